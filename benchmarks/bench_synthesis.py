@@ -1,0 +1,73 @@
+"""Data-synthesis speed: a whole sample against the bare pybullet render of the same frame.
+
+Run:  .venv/bin/python benchmarks/bench_synthesis.py [--n 300] [--full]
+Prints ms per sample per worker, total samples/s with all workers, the bare render measured
+in the same run, their ratio (target <= 1.3), and the authors' floor of 0.8 s a sample.
+``--full`` also times 8000 + 2000 samples with 2 workers (target <= 4 minutes).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+from bodyimage_lite.backgrounds import make_backgrounds
+from bodyimage_lite.config import ARM
+from bodyimage_lite.dataset import _init_worker, _make_sample, _WORKER, generate_arrays, sample_rng
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--n", type=int, default=300, help="samples per measurement")
+    ap.add_argument("--full", action="store_true", help="also time 8000 + 2000 samples with 2 workers")
+    args = ap.parse_args()
+
+    _init_worker("mixed", 0, (60, 80))
+    scene = _WORKER["scene"]
+    pb = scene.pb
+    motors = [ARM.sample(sample_rng(0, i)) for i in range(args.n)]
+    for i in range(10):  # warm up both paths
+        _make_sample(i)
+
+    def bare():
+        t = time.perf_counter()
+        for m in motors:
+            scene.set_posture(m)
+            pb.getCameraImage(320, 240, scene._view, scene._projection, renderer=pb.ER_TINY_RENDERER,
+                              flags=pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX, physicsClientId=scene.client)
+        return (time.perf_counter() - t) / args.n
+
+    def whole():
+        t = time.perf_counter()
+        for i in range(args.n):
+            _make_sample(i)
+        return (time.perf_counter() - t) / args.n
+
+    # Interleave the two measurements and keep the best of three: the machines are shared and noisy.
+    r, s = [], []
+    for _ in range(3):
+        r.append(bare())
+        s.append(whole())
+    render_s, sample_s = min(r), min(s)
+    workers = os.cpu_count() or 1
+    t = time.perf_counter()
+    generate_arrays(args.n * workers, seed=5, workers=workers, progress=False)
+    total = args.n * workers / (time.perf_counter() - t)
+
+    print(f"bare pybullet render (TinyRenderer 320x240 + segmentation): {render_s * 1e3:6.1f} ms")
+    print(f"whole sample (render + background + composite + downsample): {sample_s * 1e3:6.1f} ms per sample per worker")
+    print(f"ratio whole / bare render: {sample_s / render_s:.2f}  (target <= 1.30)")
+    print(f"throughput with {workers} workers (pool start included): {total:6.1f} samples/s")
+    print(f"authors' floor (800 ms a posture, real-time physics): {1 / 0.8:.2f} samples/s -> "
+          f"{0.8 / sample_s:.0f}x slower than one worker here")
+    if args.full:
+        t = time.perf_counter()
+        generate_arrays(8000, seed=0, workers=2, progress=False)
+        generate_arrays(2000, seed=1, workers=2, progress=False)
+        print(f"8000 + 2000 samples with 2 workers: {(time.perf_counter() - t) / 60:.2f} min  (target <= 4)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,162 @@
+"""All settings of the kit in one place: dataclasses whose defaults are the paper's values.
+
+The paper is Laflaquiere & Hafner (2019); facts it leaves out come from the authors'
+public code (see ``../shared/SPEC.md`` in the developers' tree).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ArmConfig:
+    """Pepper's right arm as the paper babbles it: joint names (paper order) and ranges (rad)."""
+
+    joint_names: tuple[str, ...] = ("RShoulderPitch", "RShoulderRoll", "RElbowRoll", "RElbowYaw")
+    joint_ranges: tuple[tuple[float, float], ...] = ((-1.0, 1.0), (-1.0, 0.0), (0.0, 1.0), (-1.0, 1.0))
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joint_names)
+
+    @property
+    def low(self) -> np.ndarray:
+        return np.array([r[0] for r in self.joint_ranges], dtype=np.float64)
+
+    @property
+    def high(self) -> np.ndarray:
+        return np.array([r[1] for r in self.joint_ranges], dtype=np.float64)
+
+    def check_motor(self, motor) -> np.ndarray:
+        """Validate motor states in radians, shape (4,) or (N, 4); return them as float64 (N, 4).
+
+        Raises ValueError naming the joint and its range when a value is NaN or out of range.
+        """
+        m = np.asarray(motor, dtype=np.float64)
+        if m.ndim == 1:
+            m = m[None, :]
+        if m.ndim != 2 or m.shape[1] != self.n_joints:
+            raise ValueError(
+                f"a motor state needs {self.n_joints} joint angles in radians "
+                f"({', '.join(self.joint_names)}); got an array of shape {np.shape(motor)}"
+            )
+        for j, (name, (lo, hi)) in enumerate(zip(self.joint_names, self.joint_ranges)):
+            col = m[:, j]
+            if np.isnan(col).any():
+                raise ValueError(f"{name} is NaN; give an angle in radians within [{lo:g}, {hi:g}]")
+            bad = (col < lo - 1e-9) | (col > hi + 1e-9)
+            if bad.any():
+                v = col[bad][0]
+                raise ValueError(
+                    f"{name} = {v:g} rad is outside its sampling range [{lo:g}, {hi:g}] rad"
+                )
+        return m
+
+    def sample(self, rng: np.random.Generator, n: int | None = None) -> np.ndarray:
+        """Uniform, independent motor babbling: (4,) or (n, 4) float64 in radians."""
+        size = (self.n_joints,) if n is None else (n, self.n_joints)
+        return rng.uniform(self.low, self.high, size=size)
+
+    def normalise(self, motor) -> np.ndarray:
+        """Map radians from each joint's sampling range to [-1, 1] (float32, same shape)."""
+        m = np.asarray(motor, dtype=np.float64)
+        return (2.0 * (m - self.low) / (self.high - self.low) - 1.0).astype(np.float32)
+
+    def denormalise(self, motor_unit) -> np.ndarray:
+        """Inverse of :meth:`normalise`: [-1, 1] back to radians (float64)."""
+        u = np.asarray(motor_unit, dtype=np.float64)
+        return self.low + (u + 1.0) * 0.5 * (self.high - self.low)
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """The authors' scene: Pepper turned by yaw 1.25*pi before a green wall, head towards the arm."""
+
+    base_yaw: float = 1.25 * math.pi  # "to avoid shadows"
+    wall_half_extents: tuple[float, float, float] = (0.1, 3.0, 1.0)
+    wall_centre: tuple[float, float, float] = (-0.65, 0.0, 1.0)
+    wall_rgba: tuple[float, float, float, float] = (0.0, 1.0, 0.0, 1.0)
+    head_pitch: float = -0.253  # qibullet's sign convention, see SPEC
+    head_yaw: float = -0.7
+    camera_width: int = 320
+    camera_height: int = 240
+    hfov_deg: float = 56.3
+    vfov_deg: float = 43.7
+    near: float = 0.01
+    far: float = 100.0
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """The two-branch deconvolutional network (SPEC's exact sizes for 60x80 and 32 filters)."""
+
+    height: int = 60
+    width: int = 80
+    filters: int = 32
+    n_motor: int = 4
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Training schedule: Adam, LR linear lr_start -> lr_end, alpha linear 0 -> 1 over alpha_fraction."""
+
+    iterations: int = 50_000
+    batch_size: int = 100
+    lr_start: float = 1e-3
+    lr_end: float = 1e-5
+    alpha_fraction: float = 0.5  # alpha reaches 1 after this fraction of the run (25k of 50k)
+    filters: int = 32
+    detach_error_target: bool = False  # the authors' code lets L_err's gradient reach the image branch
+    seed: int = 0
+    checkpoint_every: int = 500
+    figure_every: int = 0  # 0: only at the end
+    device: str = "auto"
+    precision: str = "auto"
+
+
+# Named training profiles. "quick" is chosen for ~15 min on a 2-core CPU (see README).
+PROFILES: dict[str, TrainConfig] = {
+    "paper": TrainConfig(),
+    "quick": TrainConfig(iterations=6000, batch_size=32, lr_start=2e-3, checkpoint_every=500),
+    "ci": TrainConfig(iterations=30, batch_size=8, filters=8, checkpoint_every=10),
+}
+
+
+def profile(name: str, **overrides) -> TrainConfig:
+    """Return the named training profile with any fields overridden (None values are ignored)."""
+    if name not in PROFILES:
+        raise ValueError(f"unknown profile {name!r}; choose one of {', '.join(PROFILES)}")
+    cfg = PROFILES[name]
+    fields = {f.name for f in dataclasses.fields(TrainConfig)}
+    unknown = set(overrides) - fields
+    if unknown:
+        raise ValueError(f"unknown training setting(s) {sorted(unknown)}; known: {sorted(fields)}")
+    return dataclasses.replace(cfg, **{k: v for k, v in overrides.items() if v is not None})
+
+
+@dataclass(frozen=True)
+class ThresholdConfig:
+    """The paper's threshold: a 2-component GMM on predicted errors of 100 training motor states."""
+
+    method: str = "gmm"  # or "gmm-log"
+    n_states: int = 100
+    n_init: int = 5
+    seed: int = 0
+    log_eps: float = 1e-3
+
+
+ARM = ArmConfig()
+SCENE = SceneConfig()
+
+# Paper's reported numbers, for side-by-side tables (these are the paper's, not ours).
+PAPER_RESULTS = {
+    "threshold": 0.056,
+    "mask_match_mean": 0.888,
+    "mask_match_std": 0.133,
+    "appearance_match_mean": 0.983,
+    "appearance_match_std": 0.007,
+}

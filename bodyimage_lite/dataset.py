@@ -1,0 +1,276 @@
+"""Sensorimotor data sets: motor babbling, rendering, compositing, downsampling, saving, loading.
+
+One sample = a random right-arm posture m (radians), Pepper's view of its arm over the green
+wall, the green replaced by a background, composited at the camera's 240x320 and then
+area-averaged down to the output size (anti-aliased). Per sample we keep:
+
+- ``motor``    (N, 4) float64, radians, paper order;
+- ``images``   (N, h, w, 3) uint8, the composite the network must predict;
+- ``clean``    (N, h, w, 3) uint8, the arm over green (the image before composition);
+- ``coverage`` (N, h, w) float32 in [0, 1], the fraction of each output pixel that is body.
+
+Sample i draws all its randomness from ``sample_rng(seed, i)``, so a seed gives byte-identical
+files whatever the number of worker processes.
+"""
+from __future__ import annotations
+
+import contextlib
+import json
+import multiprocessing as mp
+import os
+import platform
+import signal
+import sys
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+from .config import ARM, ArmConfig
+
+FORMAT = "bodyimage_lite.dataset/1"
+KEYS = ("motor", "images", "clean", "coverage", "meta")
+
+
+def parse_size(size) -> tuple[int, int]:
+    """``"60x80"`` or (60, 80) -> (height, width), checked to fit the 240x320 camera."""
+    if isinstance(size, str):
+        try:
+            h, w = (int(v) for v in size.lower().split("x"))
+        except ValueError:
+            raise ValueError(f"size {size!r} is not HEIGHTxWIDTH, e.g. 60x80") from None
+    else:
+        h, w = size
+    if not (1 <= h <= 240 and 1 <= w <= 320):
+        raise ValueError(f"size {h}x{w} must be between 1x1 and the camera's 240x320")
+    return int(h), int(w)
+
+
+def sample_rng(seed: int, index: int) -> np.random.Generator:
+    """The random stream of sample ``index`` in the data set of ``seed``: motor first, then background."""
+    return np.random.default_rng(np.random.SeedSequence([int(seed), int(index)]))
+
+
+def area_downsample(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """Area-average (box filter) ``image`` (H, W, 3) uint8 or (H, W) float to ``size`` (h, w)."""
+    h, w = size
+    if image.dtype == np.uint8:
+        return np.asarray(Image.fromarray(image).resize((w, h), Image.BOX))
+    return np.asarray(Image.fromarray(image.astype(np.float32), mode="F").resize((w, h), Image.BOX))
+
+
+def composite(render: np.ndarray, body_mask: np.ndarray, background: np.ndarray) -> np.ndarray:
+    """Replace every non-body pixel of ``render`` by ``background``; all (240, 320[, 3])."""
+    return np.where(body_mask[..., None], render, background)
+
+
+def synthesize(scene, backgrounds, motor: np.ndarray, rng: np.random.Generator, size=(60, 80)) -> dict:
+    """Render one posture and compose it with a background drawn from ``rng``.
+
+    Returns a dict with the full-size ``render``, ``mask``, ``background``, ``composite`` and the
+    downsampled ``image``, ``clean`` (h, w, 3) uint8 and ``coverage`` (h, w) float32.
+    """
+    render, mask = scene.render(motor)
+    background = backgrounds(rng)
+    full = composite(render, mask, background)
+    return {
+        "render": render, "mask": mask, "background": background, "composite": full,
+        "image": area_downsample(full, size),
+        "clean": area_downsample(render, size),
+        "coverage": np.clip(area_downsample(mask.astype(np.float32), size), 0.0, 1.0),
+    }
+
+
+# --- worker processes -------------------------------------------------------------------------
+_WORKER: dict = {}
+
+
+def _init_worker(backgrounds_spec: str, seed: int, size: tuple[int, int]) -> None:
+    from .backgrounds import make_backgrounds
+    from .scene import PepperScene
+
+    if mp.current_process().name != "MainProcess":
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+    _WORKER.update(scene=PepperScene(), backgrounds=make_backgrounds(backgrounds_spec), seed=seed, size=size)
+
+
+def _make_sample(index: int):
+    rng = sample_rng(_WORKER["seed"], index)
+    motor = ARM.sample(rng)
+    s = synthesize(_WORKER["scene"], _WORKER["backgrounds"], motor, rng, _WORKER["size"])
+    return index, motor, s["image"], s["clean"], s["coverage"]
+
+
+def _versions() -> dict:
+    import importlib.metadata as md
+
+    out = {"python": platform.python_version()}
+    for pkg in ("numpy", "pybullet", "qibullet", "pillow", "scikit-image", "scikit-learn"):
+        with contextlib.suppress(md.PackageNotFoundError):
+            out[pkg] = md.version(pkg)
+    from . import __version__
+
+    out["bodyimage_lite"] = __version__
+    return out
+
+
+def generate_arrays(n: int, seed: int = 0, backgrounds: str = "mixed", size=(60, 80),
+                    workers: int | None = None, progress: bool = True) -> dict:
+    """Synthesize ``n`` samples; returns the arrays of the module docstring plus ``meta`` (a dict)."""
+    if int(n) < 1:
+        raise ValueError(f"--n must be at least 1, got {n}")
+    size = parse_size(size)
+    workers = max(1, min(int(workers or os.cpu_count() or 1), n))
+    from .backgrounds import make_backgrounds
+
+    make_backgrounds(backgrounds)  # fail early, in this process, on a bad folder
+    h, w = size
+    out = {
+        "motor": np.empty((n, ARM.n_joints), np.float64),
+        "images": np.empty((n, h, w, 3), np.uint8),
+        "clean": np.empty((n, h, w, 3), np.uint8),
+        "coverage": np.empty((n, h, w), np.float32),
+    }
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=n, unit="sample", desc=f"generating {n} samples ({workers} worker{'s' * (workers > 1)})",
+               disable=not progress, smoothing=0.1)
+    if workers == 1:
+        _init_worker(backgrounds, seed, size)
+        results = map(_make_sample, range(n))
+        pool = None
+    else:
+        ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+        pool = ctx.Pool(workers, initializer=_init_worker, initargs=(backgrounds, seed, size))
+        results = pool.imap_unordered(_make_sample, range(n), chunksize=8)
+    try:
+        for i, motor, image, clean, coverage in results:
+            out["motor"][i], out["images"][i], out["clean"][i], out["coverage"][i] = motor, image, clean, coverage
+            bar.update(1)
+    except BaseException:
+        if pool is not None:
+            pool.terminate()
+        raise
+    finally:
+        bar.close()
+        if pool is not None:
+            pool.close()
+            pool.join()
+        else:
+            _WORKER.pop("scene").close()
+    out["meta"] = {
+        "format": FORMAT, "n": n, "seed": int(seed), "size": [h, w], "camera_size": [240, 320],
+        "backgrounds": str(backgrounds), "joint_names": list(ARM.joint_names),
+        "joint_ranges": [list(r) for r in ARM.joint_ranges], "versions": _versions(),
+    }
+    return out
+
+
+def save_dataset(arrays: dict, path) -> Path:
+    """Write a data set atomically (temporary name, then rename) as an uncompressed-metadata .npz.
+
+    The zip entries carry a fixed timestamp so that the same data give the same bytes.
+    """
+    path = Path(path)
+    if path.suffix != ".npz":
+        raise ValueError(f"data sets are .npz files; got {path}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f"{path.name}.partial-{os.getpid()}")
+    try:
+        with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
+            for key in KEYS:
+                value = arrays[key]
+                if key == "meta":
+                    value = np.array(json.dumps(value, sort_keys=True))
+                info = zipfile.ZipInfo(f"{key}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+                info.compress_type = zipfile.ZIP_DEFLATED
+                with zf.open(info, "w", force_zip64=True) as f:
+                    np.lib.format.write_array(f, value if value.ndim == 0 else np.ascontiguousarray(value),
+                                            allow_pickle=False)
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+    return path
+
+
+def generate_dataset(out, n: int, seed: int = 0, backgrounds: str = "mixed", size=(60, 80),
+                     workers: int | None = None, progress: bool = True) -> Path:
+    """Synthesize ``n`` samples and save them to ``out`` (.npz); nothing is left behind on failure."""
+    out = Path(out)
+    if out.suffix != ".npz":
+        raise ValueError(f"--out must name a .npz file, e.g. data/pepper_train.npz; got {out}")
+    return save_dataset(generate_arrays(n, seed, backgrounds, size, workers, progress), out)
+
+
+@dataclass
+class Dataset:
+    """A loaded data set; arrays as in the module docstring, ``meta`` a dict."""
+
+    motor: np.ndarray
+    images: np.ndarray
+    clean: np.ndarray
+    coverage: np.ndarray
+    meta: dict
+    path: Path | None = None
+
+    def __len__(self) -> int:
+        return len(self.motor)
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return tuple(self.images.shape[1:3])
+
+    def body_mask(self, min_coverage: float = 0.5) -> np.ndarray:
+        """Ground-truth body mask (N, h, w) bool: pixels at least half covered by the body."""
+        return self.coverage >= min_coverage
+
+    def subset(self, index) -> "Dataset":
+        return Dataset(self.motor[index], self.images[index], self.clean[index], self.coverage[index],
+                       self.meta, self.path)
+
+
+class DatasetError(ValueError):
+    """A file is not a valid bodyimage_lite data set; the message says what is wrong."""
+
+
+def load_dataset(path, arm: ArmConfig = ARM) -> Dataset:
+    """Load and check a data set written by :func:`save_dataset` (``bodyimage generate``)."""
+    path = Path(path)
+    hint = "make one with: bodyimage generate --n 8000 --seed 0 --out data/pepper_train.npz"
+    if not path.exists():
+        raise DatasetError(f"data set {path} does not exist; {hint}")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            missing = [k for k in KEYS if k not in z.files]
+            if missing:
+                raise DatasetError(f"{path} is not a bodyimage_lite data set: it lacks {', '.join(missing)}")
+            arrays = {k: z[k] for k in KEYS}
+    except DatasetError:
+        raise
+    except Exception as e:  # zipfile.BadZipFile, EOFError, ValueError from a truncated entry...
+        raise DatasetError(f"{path} cannot be read as a data set (truncated or not an .npz?): {e}; {hint}") from None
+    try:
+        meta = json.loads(str(arrays["meta"].reshape(-1)[0]))
+    except (json.JSONDecodeError, IndexError):
+        raise DatasetError(f"{path}: its metadata is not valid JSON") from None
+    if meta.get("format") != FORMAT:
+        raise DatasetError(f"{path}: format {meta.get('format')!r} is not {FORMAT!r}")
+    n = len(arrays["motor"])
+    h, w = meta["size"]
+    expected = {
+        "motor": ((n, arm.n_joints), np.float64), "images": ((n, h, w, 3), np.uint8),
+        "clean": ((n, h, w, 3), np.uint8), "coverage": ((n, h, w), np.float32),
+    }
+    for key, (shape, dtype) in expected.items():
+        a = arrays[key]
+        if a.shape != shape or a.dtype != dtype:
+            raise DatasetError(f"{path}: {key} is {a.dtype}{a.shape}, expected {np.dtype(dtype)}{shape}")
+    if meta.get("n") != n:
+        raise DatasetError(f"{path}: metadata says {meta.get('n')} samples but it holds {n}")
+    if list(meta.get("joint_names", [])) != list(arm.joint_names):
+        raise DatasetError(f"{path}: joints {meta.get('joint_names')} are not {list(arm.joint_names)}")
+    arm.check_motor(arrays["motor"]) if n else None
+    return Dataset(arrays["motor"], arrays["images"], arrays["clean"], arrays["coverage"], meta, path)

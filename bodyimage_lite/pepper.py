@@ -1,0 +1,175 @@
+"""Installing Pepper's meshes (SoftBank's licence first) on any Python, 3.11 included.
+
+qibullet 1.4.6 ships the meshes encrypted; its unlocking installers are compiled for
+Python 2.7 and 3.5-3.9 only. On a newer Python we run qibullet's own installer with an
+older interpreter (from PATH, pyenv, or ``BODYIMAGE_INSTALLER_PYTHON``).
+"""
+from __future__ import annotations
+
+import contextlib
+import glob
+import io
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ACCEPT_ENV = "BODYIMAGE_ACCEPT_PEPPER_LICENSE"
+INTERPRETER_ENV = "BODYIMAGE_INSTALLER_PYTHON"
+SUPPORTED = ((3, 5), (3, 6), (3, 7), (3, 8), (3, 9))
+
+
+class PepperSetupError(RuntimeError):
+    """Setting up Pepper's meshes failed; the message says why and what to do."""
+
+
+def _qibullet_paths() -> tuple[Path, Path]:
+    import qibullet
+
+    data = Path(qibullet.__file__).parent / "robot_data"
+    return data, data / "LICENSE"
+
+
+def license_path() -> Path:
+    """Where SoftBank's licence for the meshes lies (inside the installed qibullet)."""
+    return _qibullet_paths()[1]
+
+
+def resources_folder() -> Path:
+    """The folder qibullet loads Pepper from: ``~/.qibullet/<resources version>``."""
+    from qibullet import tools
+
+    return Path(tools._get_resources_folder())
+
+
+def meshes_installed() -> bool:
+    """qibullet's own check that URDFs and meshes are installed (its chatter silenced)."""
+    from qibullet import tools
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        return bool(tools._check_resources_installed())
+
+
+def _version_of(python: str) -> tuple[int, int] | None:
+    try:
+        out = subprocess.run(
+            [python, "-c", "import sys; print('%d %d' % sys.version_info[:2])"],
+            capture_output=True, text=True, timeout=30,
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    if out.returncode != 0:
+        return None
+    major, minor = out.stdout.split()
+    return int(major), int(minor)
+
+
+def find_installer_python() -> str | None:
+    """An interpreter that qibullet's installers support (3.5-3.9), or None.
+
+    Looks at ``BODYIMAGE_INSTALLER_PYTHON``, then python3.9..3.5 on PATH, then pyenv's versions.
+    """
+    named = os.environ.get(INTERPRETER_ENV)
+    if named:
+        if _version_of(named) in SUPPORTED:
+            return named
+        raise PepperSetupError(
+            f"{INTERPRETER_ENV}={named} is not a Python 3.5-3.9 interpreter that runs; "
+            "point it at one (e.g. ~/.pyenv/versions/3.9.18/bin/python) or unset it."
+        )
+    candidates = [shutil.which(f"python{a}.{b}") for a, b in reversed(SUPPORTED)]
+    pyenv_root = Path(os.environ.get("PYENV_ROOT", Path.home() / ".pyenv"))
+    for a, b in reversed(SUPPORTED):
+        candidates += sorted(glob.glob(str(pyenv_root / "versions" / f"{a}.{b}*" / "bin" / "python")), reverse=True)
+    for c in candidates:
+        if c and _version_of(c) in SUPPORTED:
+            return c
+    return None
+
+
+def _ask_acceptance(accept: bool, stdin=None, stdout=None) -> None:
+    stdin = stdin or sys.stdin
+    stdout = stdout or sys.stdout
+    if accept or os.environ.get(ACCEPT_ENV, "") in ("1", "yes", "true", "y"):
+        return
+    where = license_path()
+    if not (stdin is not None and hasattr(stdin, "isatty") and stdin.isatty()):
+        raise PepperSetupError(
+            "Pepper's meshes are under SoftBank Robotics' licence, which must be accepted first.\n"
+            f"Read it: {where}\n"
+            f"Then, in a non-interactive run, pass --accept-license or set {ACCEPT_ENV}=1."
+        )
+    stdout.write(
+        "Pepper's meshes are under SoftBank Robotics' end-user licence:\n"
+        f"  {where}\nDo you accept it? [y/N] "
+    )
+    stdout.flush()
+    answer = stdin.readline().strip().lower()
+    if answer not in ("y", "yes"):
+        raise PepperSetupError("Licence not accepted: Pepper's meshes were not installed.")
+
+
+def _run_installer(python: str | None, installers: Path, target: Path) -> bool:
+    code = (
+        "import sys; sys.path.insert(0, %r)\n"
+        "import meshes_installer_%d%d as m\n"
+        "sys.exit(0 if m._install_meshes(%r, agreement=True) else 1)\n"
+    )
+    if python is None:  # this interpreter is supported: run in-process
+        major, minor = sys.version_info[:2]
+        sys.path.insert(0, str(installers))
+        try:
+            mod = __import__(f"meshes_installer_{major}{minor}")
+            with contextlib.redirect_stdout(io.StringIO()):  # it prints the whole licence again
+                return bool(mod._install_meshes(str(target), agreement=True))
+        finally:
+            sys.path.remove(str(installers))
+    major, minor = _version_of(python)
+    out = subprocess.run(
+        [python, "-c", code % (str(installers), major, minor, str(target))],
+        capture_output=True, text=True,
+    )
+    if out.returncode != 0:
+        tail = "\n".join((out.stdout + out.stderr).strip().splitlines()[-5:])
+        raise PepperSetupError(f"qibullet's installer failed under {python}:\n{tail}")
+    return True
+
+
+def setup_pepper(accept_license: bool = False, stdin=None, stdout=None) -> Path:
+    """Install Pepper's meshes and URDFs where qibullet looks for them; return that folder.
+
+    Does nothing when they are already installed. Asks for SoftBank's licence first.
+    """
+    stdout = stdout or sys.stdout
+    if meshes_installed():
+        stdout.write(f"Pepper's meshes are already installed in {resources_folder()}\n")
+        return resources_folder()
+    _ask_acceptance(accept_license, stdin=stdin, stdout=stdout)
+    data, _ = _qibullet_paths()
+    installers = data / "installers"
+    if sys.version_info[:2] in SUPPORTED:
+        python = None
+    else:
+        python = find_installer_python()
+        if python is None:
+            raise PepperSetupError(
+                "qibullet's mesh installer runs only on Python 3.5-3.9, and none was found.\n"
+                "Any one of these works:\n"
+                "  - install one with pyenv:  pyenv install 3.9  (it is then found by itself)\n"
+                "  - put python3.9 on PATH (e.g. apt-get install python3.9, or conda)\n"
+                f"  - name one:  {INTERPRETER_ENV}=/path/to/python3.9 bodyimage setup-pepper"
+            )
+    target = resources_folder()
+    target.mkdir(parents=True, exist_ok=True)
+    stdout.write(f"Installing Pepper's meshes into {target} ...\n")
+    if not _run_installer(python, installers, target):
+        raise PepperSetupError("qibullet's installer did not extract the meshes (see its output above).")
+    for urdf in data.glob("*.urdf"):
+        shutil.copy2(urdf, target)
+    if not meshes_installed():
+        raise PepperSetupError(
+            f"qibullet still does not find its resources in {target}; remove that folder and retry."
+        )
+    stdout.write("Pepper's meshes are installed.\n")
+    return target

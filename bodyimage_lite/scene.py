@@ -1,0 +1,153 @@
+"""The authors' scene: a headless pybullet client with qibullet's Pepper before a green wall.
+
+A posture is set at once with ``resetJointState`` (no physics stepping, no waiting), and a
+render returns the RGB frame with the exact body mask from pybullet's segmentation buffer.
+"""
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+import os
+
+import numpy as np
+
+from .config import ARM, SCENE, ArmConfig, SceneConfig
+
+
+@contextlib.contextmanager
+def _quiet_fd():
+    """Silence pybullet's C-level banner on stdout while a client starts."""
+    try:
+        fd = os.dup(1)
+    except OSError:  # no real stdout (e.g. some notebook front-ends)
+        yield
+        return
+    with open(os.devnull, "w") as null:
+        os.dup2(null.fileno(), 1)
+        try:
+            yield
+        finally:
+            os.dup2(fd, 1)
+            os.close(fd)
+
+
+class PepperScene:
+    """One pybullet DIRECT client holding Pepper, the green wall and the bottom camera.
+
+    Several scenes can live side by side: each has its own client.
+    """
+
+    def __init__(self, scene: SceneConfig = SCENE, arm: ArmConfig = ARM):
+        import pybullet as pb
+        from qibullet import PepperVirtual
+
+        from .pepper import PepperSetupError, meshes_installed
+
+        if not meshes_installed():
+            raise PepperSetupError(
+                "Pepper's meshes are not installed. Run `bodyimage setup-pepper` "
+                "(it shows SoftBank's licence and asks you to accept it)."
+            )
+        self.pb, self.scene, self.arm = pb, scene, arm
+        with _quiet_fd():
+            self.client = pb.connect(pb.DIRECT)
+        self.robot = PepperVirtual()
+        quat = pb.getQuaternionFromEuler([0.0, 0.0, scene.base_yaw])
+        with contextlib.redirect_stdout(io.StringIO()):
+            self.robot.loadRobot([0.0, 0.0, 0.0], quat, physicsClientId=self.client)
+        self.robot_id = self.robot.getRobotModel()
+        shape = pb.createVisualShape(
+            pb.GEOM_BOX, halfExtents=scene.wall_half_extents, rgbaColor=scene.wall_rgba,
+            physicsClientId=self.client,
+        )
+        self.wall_id = pb.createMultiBody(
+            baseMass=0, baseVisualShapeIndex=shape, basePosition=scene.wall_centre,
+            physicsClientId=self.client,
+        )
+        self._joint_index = {name: j.getIndex() for name, j in self.robot.joint_dict.items()}
+        self._arm_indices = [self._joint_index[n] for n in arm.joint_names]
+        # All joints 0 (fingers untouched), then the head towards the right arm.
+        for name, idx in self._joint_index.items():
+            if "Finger" not in name and "Thumb" not in name:
+                pb.resetJointState(self.robot_id, idx, 0.0, physicsClientId=self.client)
+        self._reset("HeadPitch", scene.head_pitch)
+        self._reset("HeadYaw", scene.head_yaw)
+        self.link_names = {j.getIndex(): lname for lname, j in self.robot.link_dict.items()}
+        self.link_names[-1] = "base"
+        cam = self.robot.camera_dict[PepperVirtual.ID_CAMERA_BOTTOM]
+        self._camera_parent = cam.camera_link.getParentIndex()
+        n = scene.near
+        self._projection = pb.computeProjectionMatrix(
+            left=-math.tan(math.radians(scene.hfov_deg) / 2) * n,
+            right=math.tan(math.radians(scene.hfov_deg) / 2) * n,
+            bottom=-math.tan(math.radians(scene.vfov_deg) / 2) * n,
+            top=math.tan(math.radians(scene.vfov_deg) / 2) * n,
+            nearVal=n, farVal=scene.far, physicsClientId=self.client,
+        )
+        self._view = self._camera_view()  # the head never moves: the view is fixed
+
+    def _reset(self, joint: str, value: float) -> None:
+        self.pb.resetJointState(self.robot_id, self._joint_index[joint], value, physicsClientId=self.client)
+
+    def _camera_view(self):
+        pb = self.pb
+        state = pb.getLinkState(self.robot_id, self._camera_parent, computeForwardKinematics=True,
+                                physicsClientId=self.client)
+        pos, quat = state[4], state[5]
+        rot = np.array(pb.getMatrixFromQuaternion(quat)).reshape(3, 3)
+        forward, up = rot[:, 0], rot[:, 2]
+        return pb.computeViewMatrix(pos, (np.asarray(pos) + 10 * forward).tolist(), up.tolist(),
+                                    physicsClientId=self.client)
+
+    def set_posture(self, motor) -> None:
+        """Set the right arm to ``motor`` (4,) radians in the paper's joint order, at once."""
+        m = self.arm.check_motor(motor)
+        if m.shape[0] != 1:
+            raise ValueError(f"set_posture takes one motor state (4,), got {m.shape[0]} of them")
+        for idx, value in zip(self._arm_indices, m[0]):
+            self.pb.resetJointState(self.robot_id, idx, float(value), physicsClientId=self.client)
+
+    def render_segmented(self) -> tuple[np.ndarray, np.ndarray]:
+        """Render the current posture.
+
+        Returns ``rgb`` (240, 320, 3) uint8 and ``seg`` (240, 320) int32: pybullet's
+        object-and-link segmentation (objectUid + ((link + 1) << 24), -1 for empty space).
+        """
+        pb, s = self.pb, self.scene
+        _, _, rgba, _, seg = pb.getCameraImage(
+            s.camera_width, s.camera_height, self._view, self._projection,
+            renderer=pb.ER_TINY_RENDERER,
+            flags=pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX,
+            physicsClientId=self.client,
+        )
+        rgb = np.asarray(rgba, dtype=np.uint8).reshape(s.camera_height, s.camera_width, 4)[..., :3]
+        seg = np.asarray(seg, dtype=np.int32).reshape(s.camera_height, s.camera_width)
+        return rgb, seg
+
+    def render(self, motor=None) -> tuple[np.ndarray, np.ndarray]:
+        """Render (optionally after setting ``motor``): rgb (240, 320, 3) uint8, body mask (240, 320) bool."""
+        if motor is not None:
+            self.set_posture(motor)
+        rgb, seg = self.render_segmented()
+        return rgb, (seg >= 0) & ((seg & ((1 << 24) - 1)) == self.robot_id)
+
+    def visible_links(self, seg: np.ndarray) -> set[str]:
+        """Names of Pepper's links present in a segmentation buffer."""
+        body = seg[(seg >= 0) & ((seg & ((1 << 24) - 1)) == self.robot_id)]
+        return {self.link_names.get(int(v >> 24) - 1, "?") for v in np.unique(body)}
+
+    def close(self) -> None:
+        if self.client is not None:
+            self.pb.disconnect(physicsClientId=self.client)
+            self.client = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def __del__(self):
+        with contextlib.suppress(Exception):
+            self.close()
