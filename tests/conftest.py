@@ -1,0 +1,33 @@
+"""Shared fixtures: one small real data set (real Pepper renders) per test session."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bodyimage_lite.dataset import generate_dataset, load_dataset
+
+
+@pytest.fixture(scope="session")
+def small_dataset_path(tmp_path_factory):
+    """48 real samples at 60x80, seed 7, made with 2 workers."""
+    path = tmp_path_factory.mktemp("data") / "small.npz"
+    return generate_dataset(path, n=48, seed=7, workers=2, progress=False)
+
+
+@pytest.fixture(scope="session")
+def small_dataset(small_dataset_path):
+    return load_dataset(small_dataset_path)
+
+
+@pytest.fixture(scope="session")
+def scene():
+    from bodyimage_lite.scene import PepperScene
+
+    s = PepperScene()
+    yield s
+    s.close()
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(0)

@@ -1,0 +1,109 @@
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+
+import numpy as np
+import pytest
+
+from bodyimage_lite.dataset import (DatasetError, area_downsample, generate_arrays, generate_dataset, load_dataset,
+                                    parse_size, save_dataset)
+
+
+def test_contents_shapes_and_metadata(small_dataset):
+    ds = small_dataset
+    assert len(ds) == 48 and ds.size == (60, 80)
+    assert ds.motor.dtype == np.float64 and ds.images.dtype == np.uint8 and ds.clean.dtype == np.uint8
+    assert ds.coverage.dtype == np.float32 and 0 <= ds.coverage.min() and ds.coverage.max() <= 1
+    assert ds.meta["joint_names"] == ["RShoulderPitch", "RShoulderRoll", "RElbowRoll", "RElbowYaw"]
+    assert ds.meta["seed"] == 7 and ds.meta["backgrounds"] == "mixed" and "pybullet" in ds.meta["versions"]
+    # Where there is no body, the clean render is the wall's green; where the composite differs from it, a background.
+    empty = ds.coverage == 0
+    assert (ds.clean[empty][:, [0, 2]] == 0).all()
+    full = ds.coverage == 1
+    np.testing.assert_array_equal(ds.images[full], ds.clean[full])
+
+
+def test_identical_whatever_the_worker_count(tmp_path):
+    a = generate_dataset(tmp_path / "a.npz", n=12, seed=3, workers=1, progress=False)
+    b = generate_dataset(tmp_path / "b.npz", n=12, seed=3, workers=2, progress=False)
+    assert a.read_bytes() == b.read_bytes()
+    c = generate_arrays(12, seed=4, workers=1, progress=False)
+    assert not np.array_equal(c["motor"], load_dataset(a).motor)
+
+
+def test_area_downsampling_is_an_exact_box_average():
+    img = np.zeros((240, 320, 3), np.uint8)
+    img[:4, :4] = 255  # one output pixel fully white
+    img[4:8, :2] = 255  # the next one half white
+    small = area_downsample(img, (60, 80))
+    assert small[0, 0, 0] == 255 and small[1, 0, 0] in (127, 128) and small[2:, :].max() == 0
+    cov = area_downsample(np.pad(np.ones((2, 4), np.float32), ((0, 238), (0, 316))), (60, 80))
+    assert cov[0, 0] == pytest.approx(0.5)
+
+
+def test_truncated_and_foreign_files_are_explained(small_dataset_path, tmp_path):
+    cut = tmp_path / "cut.npz"
+    cut.write_bytes(small_dataset_path.read_bytes()[: small_dataset_path.stat().st_size // 2])
+    with pytest.raises(DatasetError, match="truncated"):
+        load_dataset(cut)
+    foreign = tmp_path / "foreign.npz"
+    np.savez(foreign, x=np.zeros(3))
+    with pytest.raises(DatasetError, match="lacks motor"):
+        load_dataset(foreign)
+    with pytest.raises(DatasetError, match="does not exist.*bodyimage generate"):
+        load_dataset(tmp_path / "missing.npz")
+    ds = load_dataset(small_dataset_path)
+    arrays = {"motor": ds.motor, "images": ds.images[:, :30], "clean": ds.clean, "coverage": ds.coverage,
+              "meta": ds.meta}
+    save_dataset(arrays, tmp_path / "shape.npz")
+    with pytest.raises(DatasetError, match=r"images is uint8\(48, 30, 80, 3\), expected uint8\(48, 60, 80, 3\)"):
+        load_dataset(tmp_path / "shape.npz")
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="HEIGHTxWIDTH"):
+        parse_size("sixty")
+    with pytest.raises(ValueError, match="between 1x1 and the camera's 240x320"):
+        parse_size("480x640")
+    with pytest.raises(ValueError, match="at least 1"):
+        generate_arrays(0)
+
+
+def test_cli_generate_and_interrupt_leave_no_partial_file(tmp_path):
+    out = tmp_path / "big.npz"
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen([sys.executable, "-m", "bodyimage_lite.cli", "generate", "--n", "5000", "--seed", "0",
+                             "--out", str(out), "--workers", "2"], stderr=subprocess.PIPE, text=True, env=env)
+    time.sleep(8)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err[-500:]
+    assert "interrupted" in err
+    assert list(tmp_path.iterdir()) == []
+    # kill -9: the temporary file may stay, but never under the final name.
+    proc = subprocess.Popen([sys.executable, "-m", "bodyimage_lite.cli", "generate", "--n", "5000", "--out", str(out)],
+                            stderr=subprocess.DEVNULL)
+    time.sleep(6)
+    proc.kill()
+    proc.wait()
+    assert not out.exists()
+
+
+def test_cli_generate_small_set_and_errors(tmp_path):
+    out = tmp_path / "s.npz"
+    r = subprocess.run([sys.executable, "-m", "bodyimage_lite.cli", "generate", "--n", "4", "--seed", "2", "--out",
+                        str(out), "--size", "30x40", "--backgrounds", "rooms", "--workers", "1"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    ds = load_dataset(out)
+    assert ds.size == (30, 40) and ds.meta["backgrounds"] == "rooms"
+    r = subprocess.run([sys.executable, "-m", "bodyimage_lite.cli", "generate", "--n", "4", "--out", str(out),
+                        "--backgrounds", str(tmp_path / "nope")], capture_output=True, text=True)
+    assert r.returncode == 2 and "does not exist" in r.stderr and "Traceback" not in r.stderr
+    r = subprocess.run([sys.executable, "-m", "bodyimage_lite.cli", "generate", "--n", "4", "--out",
+                        str(tmp_path / "x.npy")], capture_output=True, text=True)
+    assert r.returncode == 2 and ".npz" in r.stderr
