@@ -11,15 +11,17 @@ import numpy as np
 
 
 def _three_channels(mask: np.ndarray, like: np.ndarray) -> np.ndarray:
-    return np.broadcast_to(mask[..., None], like.shape) if mask.ndim == like.ndim - 1 else mask
+    """Repeat an (N, h, w) pixel mask over the channels of ``like`` (N, h, w, 3)."""
+    full = mask[..., None] if mask.ndim == like.ndim - 1 else mask
+    if full.shape[:-1] != like.shape[:-1]:
+        raise ValueError(f"mask shapes differ: predicted {like.shape}, ground truth {mask.shape}")
+    return np.broadcast_to(full, like.shape)
 
 
 def mask_match(pred_mask: np.ndarray, true_mask: np.ndarray) -> np.ndarray:
     """IoU per sample. pred_mask (N, h, w, 3) bool; true_mask (N, h, w) or (N, h, w, 3) bool -> (N,) float."""
     pred = np.asarray(pred_mask, bool)
     true = _three_channels(np.asarray(true_mask, bool), pred)
-    if pred.shape != true.shape:
-        raise ValueError(f"mask shapes differ: predicted {pred.shape}, ground truth {true.shape}")
     axes = tuple(range(1, pred.ndim))
     inter = (pred & true).sum(axes)
     union = (pred | true).sum(axes)

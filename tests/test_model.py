@@ -1,0 +1,64 @@
+import pytest
+import torch
+
+from bodyimage_lite.config import ModelConfig
+from bodyimage_lite.model import BodyImageNet, ModelFileError, count_parameters, load_model, save_model
+
+
+def test_parameter_count_is_the_authors():
+    assert count_parameters(BodyImageNet()) == 162_918
+
+
+def test_every_layer_output_shape():
+    net = BodyImageNet()
+    shapes = {}
+
+    def record(name):
+        def hook(module, inputs, output):
+            shapes[name] = tuple(output.shape)
+        return hook
+
+    hooks = [m.register_forward_hook(record(name))
+             for name, m in net.named_modules() if isinstance(m, (torch.nn.Linear, torch.nn.Conv2d))]
+    s, e = net(torch.zeros(2, 4))
+    for h in hooks:
+        h.remove()
+    assert shapes["trunk.0"] == (2, 192) and shapes["trunk.2"] == (2, 576)
+    for branch in ("image_branch", "error_branch"):
+        assert shapes[f"{branch}.deconv.0"] == (2, 32, 15, 20)  # from 17x22
+        assert shapes[f"{branch}.deconv.1"] == (2, 32, 30, 40)  # from 32x42
+        assert shapes[f"{branch}.deconv.2"] == (2, 32, 66, 86)  # from 68x88
+        assert shapes[f"{branch}.convs.0"] == (2, 16, 64, 84)
+        assert shapes[f"{branch}.convs.1"] == (2, 8, 62, 82)
+        assert shapes[f"{branch}.convs.2"] == (2, 3, 60, 80)
+    assert s.shape == e.shape == (2, 3, 60, 80)
+    assert (s >= 0).all() and (e >= 0).all()
+
+
+@pytest.mark.parametrize("h, w, f", [(30, 40, 16), (120, 160, 8), (48, 64, 32)])
+def test_output_size_and_filters_are_configurable(h, w, f):
+    s, e = BodyImageNet(ModelConfig(height=h, width=w, filters=f))(torch.zeros(3, 4))
+    assert s.shape == e.shape == (3, 3, h, w)
+
+
+def test_model_files_load_safely_and_refuse_other_architectures(tmp_path):
+    net = BodyImageNet(ModelConfig(filters=8))
+    path = save_model(net, tmp_path / "m.pt", extra={"note": "x"})
+    back, extra = load_model(path)
+    assert extra == {"note": "x"}
+    for a, b in zip(net.state_dict().values(), back.state_dict().values()):
+        assert torch.equal(a, b)
+    with pytest.raises(ModelFileError, match="predicts 60x80 images but the data are 30x40"):
+        load_model(path, expect=ModelConfig(height=30, width=40))
+    # Weights of another architecture under this file's config: a clear error, not a shape traceback.
+    payload = torch.load(path, weights_only=True)
+    payload["model_config"]["filters"] = 16
+    torch.save(payload, tmp_path / "bad.pt")
+    with pytest.raises(ModelFileError, match="do not fit"):
+        load_model(tmp_path / "bad.pt")
+    torch.save({"some": "thing"}, tmp_path / "foreign.pt")
+    with pytest.raises(ModelFileError, match="not a bodyimage_lite model"):
+        load_model(tmp_path / "foreign.pt")
+    (tmp_path / "junk.pt").write_bytes(b"\x80\x04junk")
+    with pytest.raises(ModelFileError, match="not a bodyimage_lite model"):
+        load_model(tmp_path / "junk.pt")
