@@ -15,6 +15,7 @@ where the masks fail), so that no logic lives only in a notebook.
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -104,24 +105,33 @@ class LessonModel:
         return iter((self.model, self.threshold, self.source))
 
 
-def _threshold_for(model, train_motor, record: dict | None) -> tuple[float, str, dict]:
-    """T from a stored record, else a fresh fit (auto, then the raw GMM even without a body mode),
-    else the paper's 0.056 as a stand-in. Returns (T, how, record)."""
-    from .evaluation import compute_threshold
-    from .threshold import ThresholdError
-    from .config import ThresholdConfig
+def _threshold_for(model, train_motor, record: dict | None, cache_file: Path | None = None) -> tuple[float, str, dict]:
+    """T from a stored record, else a fresh fit (the paper's GMM if it finds a body mode, else the
+    log GMM, else whichever has a crossing), else the paper's 0.056 as a stand-in.
+
+    ``cache_file``: where a fresh fit is kept for next time (only for the lessons' own cached runs).
+    Returns (T, how, record).
+    """
+    from .inference import predict, threshold_states
 
     if record and record.get("threshold") is not None:
         return float(record["threshold"]), f"T = {record['threshold']:.3f} ({record.get('method', '?')})", record
-    for method in ("auto", "gmm", "gmm-log"):
-        try:
-            result, _ = compute_threshold(model, train_motor, ThresholdConfig(method=method))
-        except ThresholdError:
-            continue
+    if cache_file is not None and cache_file.exists():
+        with contextlib.suppress(OSError, json.JSONDecodeError, KeyError, TypeError):
+            rec = json.loads(cache_file.read_text())
+            return float(rec["threshold"]), rec["how"], rec
+    _, errors = predict(model, threshold_states(train_motor))
+    result = fit_lesson_threshold(errors)
+    if result is not None:
         note = "" if result.body_mode_ok else ", no clear body mode yet"
-        return result.threshold, f"T = {result.threshold:.3f} ({result.method}{note})", result.as_dict()
-    t = PAPER_RESULTS["threshold"]
-    return t, f"T = {t} (the paper's; this model's errors are not bimodal yet)", {"threshold": t, "method": "paper"}
+        t, how, rec = result.threshold, f"T = {result.threshold:.3f} ({result.method}{note})", result.as_dict()
+    else:
+        t = PAPER_RESULTS["threshold"]
+        how, rec = f"T = {t} (the paper's; this model's errors are not bimodal yet)", {"threshold": t, "method": "paper"}
+    rec["how"] = how
+    if cache_file is not None:
+        cache_file.write_text(json.dumps(rec, indent=2))
+    return float(t), how, rec
 
 
 def lesson_model(train_ds=None, fast: bool | None = None, run_dir=None, prefer_pretrained: bool = True,
@@ -161,12 +171,15 @@ def lesson_model(train_ds=None, fast: bool | None = None, run_dir=None, prefer_p
         run_training(train_ds, run, cfg, progress=progress)
         made = True
     model, _ = load_model(model_file)
-    t, how, record = _threshold_for(model, train_ds.motor, load_threshold(model_file))
+    t, how, record = _threshold_for(model, train_ds.motor, load_threshold(model_file),
+                                    cache_file=run / "lesson_threshold.json")
     kind = "the 'ci' profile (seconds; it has barely learnt)" if fast else "a few-minute profile"
     source = (f"small model trained with {kind}, {cfg.iterations} iterations on {len(train_ds)} samples, "
               f"{'trained now' if made else 'reused'} in {run.relative_to(REPO_ROOT) if run.is_relative_to(REPO_ROOT) else run}")
     if verbose:
-        print(f"lesson model: no pretrained model ({pretrained.relative_to(REPO_ROOT)} missing); {source}; {how}")
+        why = (f"no pretrained model ({pretrained.relative_to(REPO_ROOT)} missing)" if not pretrained.exists()
+               else "pretrained model not used (prefer_pretrained=False)")
+        print(f"lesson model: {why}; {source}; {how}")
     return LessonModel(model, t, source, model_file, record)
 
 
@@ -372,3 +385,31 @@ def mask_match_by_arm_size(ev: LessonEvaluation, bins=(0, 0.01, 0.05, 0.1, 0.2, 
         rows.append({"from": lo, "to": hi, "n": int(sel.sum()),
                      "mask_match": float(ev.mask_match[sel].mean()) if sel.any() else float("nan")})
     return rows
+
+
+# --- small display helper -----------------------------------------------------------------------
+
+def image_grid(rows: list[tuple[str, np.ndarray]], vmax: dict | None = None, cell: float = 1.4):
+    """A figure of image rows: [(label, (n, h, w) or (n, h, w, 3) array), ...], one column a sample.
+
+    uint8 arrays are shown as 0-255, floats as 0-1 unless ``vmax`` {label: value} says otherwise;
+    2-D images in grey (or viridis for labels in ``vmax``). Returns the matplotlib Figure.
+    """
+    import matplotlib.pyplot as plt
+
+    vmax = vmax or {}
+    n = len(rows[0][1])
+    fig, axes = plt.subplots(len(rows), n, figsize=(cell * n + 1.4, cell * 0.8 * len(rows)), squeeze=False)
+    for r, (label, imgs) in enumerate(rows):
+        for c in range(n):
+            img, ax = np.asarray(imgs[c]), axes[r, c]
+            top = vmax.get(label, 255 if img.dtype == np.uint8 else 1.0)
+            if img.ndim == 2:
+                ax.imshow(img, cmap="viridis" if label in vmax else "gray", vmin=0, vmax=top)
+            else:
+                ax.imshow(np.clip(img / top, 0, 1) if img.dtype != np.uint8 else img)
+            ax.set_xticks([])
+            ax.set_yticks([])
+        axes[r, 0].set_ylabel(label, rotation=0, ha="right", va="center", fontsize=8)
+    fig.subplots_adjust(wspace=0.05, hspace=0.08)
+    return fig

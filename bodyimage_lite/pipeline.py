@@ -64,6 +64,8 @@ def _cmd_train(args) -> None:
     from .dataset import load_dataset
 
     path = run_training(load_dataset(args.data), args.out, _train_config(args), resume=args.resume)
+    if path.name != "model.pt":
+        raise SystemExit(130)  # interrupted: the checkpoint is saved and the message printed
     print(f"wrote {path}")
 
 

@@ -39,8 +39,9 @@ class PepperScene:
     """
 
     def __init__(self, scene: SceneConfig = SCENE, arm: ArmConfig = ARM):
-        import pybullet as pb
-        from qibullet import PepperVirtual
+        with _quiet_fd():  # pybullet prints its build time on import
+            import pybullet as pb
+            from qibullet import PepperVirtual
 
         from .pepper import PepperSetupError, meshes_installed
 

@@ -6,8 +6,8 @@ between the two means where both posteriors are equal. A component is body if e_
 
 A measured pitfall (SPEC): when the background errors are lumpy, the raw GMM may split the
 background in two and swallow the small body mode (T = 0.23, mask match 17 %). A body mode is a
-minority of components with a mean far below the upper one and a narrow spread; we check that
-without any ground truth. ``gmm-log`` fits the mixture to log(e_hat + eps) instead.
+minority of components with a mean far below the upper one and a compact spread; we check that
+without any ground truth (:func:`check_body_mode`). ``gmm-log`` fits the mixture to log(e_hat + eps) instead.
 """
 from __future__ import annotations
 
@@ -74,22 +74,25 @@ def _equal_posterior_point(gmm, lo: float, hi: float, n: int = 20001) -> float |
     return float(x[i] - d[i] * (x[i + 1] - x[i]) / (d[i + 1] - d[i]))
 
 
-def check_body_mode(weights, means_err, stds) -> tuple[bool, str]:
-    """Is the low component a body mode? A minority, far below the upper mean, narrower.
+def check_body_mode(weights, means, stds, to_err=lambda v: v) -> tuple[bool, str]:
+    """Is the low component a body mode? A minority, far below the upper mean, and compact.
 
-    ``means_err``: component means in the error domain (low, high); ``stds``: in the fitted domain.
+    ``weights``, ``means``, ``stds``: the two components sorted low to high, in the fitted domain
+    (raw or log); ``to_err`` maps a fitted-domain value back to an error. Compact means the low
+    mode's mean + 2 std stays below the upper mean: it does not reach into the world mode.
     """
-    w_low, (m_low, m_high), (s_low, s_high) = weights[0], means_err, stds
+    w_low = weights[0]
+    m_low, m_high = (float(to_err(v)) for v in means)
     problems = []
     if w_low >= 0.5:
         problems.append(f"the low mode holds {w_low:.0%} of the components (a body is a minority)")
     if m_high < 2.0 * max(m_low, 1e-6):
         problems.append(f"its mean {m_low:.3f} is not far below the upper mean {m_high:.3f}")
-    if s_low > s_high:
-        problems.append("it is wider than the upper mode")
+    if means[0] + 2 * stds[0] >= means[1]:
+        problems.append("it spreads into the upper mode")
     if problems:
         return False, "no body mode: " + "; ".join(problems)
-    return True, (f"body mode: {w_low:.0%} of components, mean {m_low:.3f} against {m_high:.3f}")
+    return True, f"body mode: {w_low:.0%} of components, mean {m_low:.3f} against {m_high:.3f}"
 
 
 def fit_threshold(errors: np.ndarray, method: str = "gmm", n_init: int = 5, seed: int = 0,
@@ -132,7 +135,7 @@ def fit_threshold(errors: np.ndarray, method: str = "gmm", n_init: int = 5, seed
     stds = np.sqrt(gmm.covariances_.ravel()[order])
     weights = gmm.weights_[order]
     to_err = (lambda v: np.exp(v) - log_eps) if method == "gmm-log" else (lambda v: v)
-    ok, diagnosis = check_body_mode(weights, to_err(means), stds)
+    ok, diagnosis = check_body_mode(weights, means, stds, to_err)
     t = _equal_posterior_point(gmm, means[0], means[1])
     if t is None:
         raise ThresholdError(

@@ -1,0 +1,92 @@
+"""Training speed: the kit's step against a plain reference, measured in the same run.
+
+Run:  .venv/bin/python benchmarks/bench_training.py [--steps 8] [--quick-run]
+The plain reference is the same network as anyone would first write it: eager fp32, NCHW,
+out-of-place SELU. The kit's step: channels_last, bf16 autocast (where the CPU has it),
+in-place SELU. Both at batch 100 (the paper's) and at the quick profile's batch.
+``--quick-run`` also trains the quick profile on data/pepper_train.npz, evaluates it on
+data/pepper_test.npz and prints its wall time and mask match.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+import torch
+
+from bodyimage_lite.config import ModelConfig, profile
+from bodyimage_lite.model import BodyImageNet
+from bodyimage_lite.training import autocast, losses, resolve_precision
+
+
+def plain_network(filters: int = 32) -> BodyImageNet:
+    net = BodyImageNet(ModelConfig(filters=filters))
+    for branch in (net.image_branch, net.error_branch):
+        branch.act = torch.nn.SELU()  # out of place, as written by default
+    return net
+
+
+def images_per_second(net, batch: int, channels_last: bool, precision: str, steps: int) -> float:
+    torch.manual_seed(0)
+    if channels_last:
+        net = net.to(memory_format=torch.channels_last)
+    opt = torch.optim.Adam(net.parameters(), 1e-3)
+    x = torch.rand(batch, 3, 60, 80)
+    if channels_last:
+        x = x.contiguous(memory_format=torch.channels_last)
+    m = torch.rand(batch, 4) * 2 - 1
+    dev = torch.device("cpu")
+
+    def step():
+        with autocast(dev, precision):
+            loss, _, _ = losses(net, m, x, 0.5)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+
+    for _ in range(2):
+        step()
+    t = time.perf_counter()
+    for _ in range(steps):
+        step()
+    return steps * batch / (time.perf_counter() - t)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--steps", type=int, default=8)
+    ap.add_argument("--quick-run", action="store_true")
+    args = ap.parse_args()
+    quick = profile("quick")
+    precision = resolve_precision("auto", torch.device("cpu"))
+    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, kit precision: {precision}")
+    for batch, filters in ((100, 32), (quick.batch_size, quick.filters)):
+        ref = kit = 0.0
+        for _ in range(2):  # alternate, keep the best: shared machines are noisy
+            ref = max(ref, images_per_second(plain_network(filters), batch, False, "fp32", args.steps))
+            kit = max(kit, images_per_second(BodyImageNet(ModelConfig(filters=filters)), batch, True, precision,
+                                             args.steps))
+        print(f"batch {batch:3d}, {filters} filters: plain reference {ref:6.1f} images/s, kit {kit:6.1f} images/s, "
+              f"ratio {kit / ref:.2f}x  (target >= 4x)")
+    if args.quick_run:
+        import tempfile
+        from pathlib import Path
+
+        from bodyimage_lite.dataset import load_dataset
+        from bodyimage_lite.evaluation import evaluate
+        from bodyimage_lite.pipeline import run_training
+
+        with tempfile.TemporaryDirectory() as tmp:
+            train_ds = load_dataset("data/pepper_train.npz")
+            t = time.perf_counter()
+            run_training(train_ds, Path(tmp) / "quick", quick, progress=False)
+            minutes = (time.perf_counter() - t) / 60
+            metrics = evaluate(Path(tmp) / "quick", load_dataset("data/pepper_test.npz"), train_ds, figures=False,
+                               progress=False)
+        mm = metrics["mask_match"]
+        print(f"quick profile: {minutes:.1f} min of training, mask match {mm['mean']:.1%} ± {mm['std']:.1%} "
+              f"(threshold {metrics['threshold_method']}, T = {metrics['threshold']:.3f})")
+
+
+if __name__ == "__main__":
+    main()
