@@ -30,6 +30,22 @@ def _cmd_figure_data(args) -> None:
     print(f"wrote {save_figure(dataset_figure(ds, n=args.samples), args.out)}")
 
 
+def _cmd_figure_backgrounds(args) -> None:
+    import numpy as np
+
+    from .backgrounds import make_backgrounds
+    from .dataset import area_downsample, parse_size
+    from .figures import background_stats_figure, save_figure
+
+    source, size = make_backgrounds(args.backgrounds), parse_size(args.size)
+    rng = np.random.default_rng(args.seed)
+    frames = np.stack([area_downsample(source(rng), size) for _ in range(args.n)]).astype(np.float32) / 255.0
+    std = frames.std(0)
+    print(f"{args.n} {args.backgrounds} backgrounds at {size[0]}x{size[1]}: per-component std min {std.min():.3f}, "
+          f"median {np.median(std):.3f}")
+    print(f"wrote {save_figure(background_stats_figure(frames), args.out)}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="bodyimage",
@@ -56,6 +72,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="data/figures/fig3_dataset.png", help="output image")
     p.add_argument("--samples", type=int, default=6, help="columns (default 6)")
     p.set_defaults(func=_cmd_figure_data)
+
+    p = sub.add_parser("figure-backgrounds", help="mean and standard-deviation maps of a background source")
+    p.add_argument("--backgrounds", default="mixed", help="mixed (default) | photos | rooms | a folder")
+    p.add_argument("--n", type=int, default=2000, help="how many backgrounds (default 2000)")
+    p.add_argument("--size", default="60x80")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="data/figures/backgrounds_stats.png")
+    p.set_defaults(func=_cmd_figure_backgrounds)
 
     add_method_commands(sub)
     return ap

@@ -41,6 +41,12 @@ TRAIN_SEED, TEST_SEED = 0, 1
 SMALL_PROFILE = dict(iterations=1200, batch_size=32, lr_start=2e-3, checkpoint_every=300)
 
 
+def _show(path: Path) -> str:
+    """A path relative to the repository when it is inside it (for messages)."""
+    path = Path(path)
+    return str(path.relative_to(REPO_ROOT)) if path.is_relative_to(REPO_ROOT) else str(path)
+
+
 def is_fast() -> bool:
     """``BODYIMAGE_FAST=1`` read now (the module constant :data:`FAST` is read at import)."""
     return os.environ.get("BODYIMAGE_FAST") == "1"
@@ -152,7 +158,7 @@ def lesson_model(train_ds=None, fast: bool | None = None, run_dir=None, prefer_p
         if train_ds is None and not (load_threshold(pretrained) or {}).get("threshold"):
             train_ds, _ = lesson_data(fast, verbose=False)
         t, how, record = _threshold_for(model, None if train_ds is None else train_ds.motor, load_threshold(pretrained))
-        source = f"pretrained model {pretrained.relative_to(REPO_ROOT)}"
+        source = f"pretrained model {_show(pretrained)}"
         if verbose:
             print(f"lesson model: the {source}, {how}")
         return LessonModel(model, t, source, pretrained, record)
@@ -175,9 +181,9 @@ def lesson_model(train_ds=None, fast: bool | None = None, run_dir=None, prefer_p
                                     cache_file=run / "lesson_threshold.json")
     kind = "the 'ci' profile (seconds; it has barely learnt)" if fast else "a few-minute profile"
     source = (f"small model trained with {kind}, {cfg.iterations} iterations on {len(train_ds)} samples, "
-              f"{'trained now' if made else 'reused'} in {run.relative_to(REPO_ROOT) if run.is_relative_to(REPO_ROOT) else run}")
+              f"{'trained now' if made else 'reused'} in {_show(run)}")
     if verbose:
-        why = (f"no pretrained model ({pretrained.relative_to(REPO_ROOT)} missing)" if not pretrained.exists()
+        why = (f"no pretrained model ({_show(pretrained)} missing)" if not pretrained.exists()
                else "pretrained model not used (prefer_pretrained=False)")
         print(f"lesson model: {why}; {source}; {how}")
     return LessonModel(model, t, source, model_file, record)

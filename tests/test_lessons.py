@@ -112,3 +112,26 @@ def test_comparison_table_puts_the_paper_beside_the_model():
     pred = np.broadcast_to(true[..., None], (2, 4, 4, 3)).copy()
     table = lessons.comparison_table(_evaluation(pred, true))
     assert "88.8 ± 13.3 %" in table and "100.0 ± 0.0 %" in table and "(1 of 2)" in table
+
+
+def test_lesson_model_prefers_the_pretrained_model_and_its_threshold(tmp_path, small_dataset, monkeypatch, capsys):
+    import json
+    import shutil
+
+    from bodyimage_lite import evaluation
+
+    trained = lessons.lesson_model(small_dataset, fast=True, run_dir=tmp_path / "run", prefer_pretrained=False,
+                                   progress=False)
+    shipped = tmp_path / "pretrained"
+    shipped.mkdir()
+    shutil.copy(trained.model_file, shipped / "model.pt")
+    (shipped / "threshold.json").write_text(json.dumps({"threshold": 0.07, "method": "gmm"}))
+    monkeypatch.setattr(evaluation, "PRETRAINED", shipped)
+    capsys.readouterr()
+    model, T, source = lessons.lesson_model(small_dataset, fast=True, run_dir=tmp_path / "unused")
+    assert T == 0.07 and "pretrained" in source and "pretrained" in capsys.readouterr().out
+    assert not (tmp_path / "unused").exists()  # nothing was trained
+    (shipped / "threshold.json").unlink()  # no stored threshold: fitted from the training motor states
+    _, T2, _ = lessons.lesson_model(small_dataset, fast=True)
+    assert np.isfinite(T2) and T2 >= 0
+    assert not (shipped / "lesson_threshold.json").exists()  # the shipped folder is never written to
