@@ -118,10 +118,12 @@ class TrainConfig:
     precision: str = "auto"
 
 
-# Named training profiles. "quick" is chosen for ~15 min on a 2-core CPU (see README).
+# Named training profiles. "quick" fits about 15 minutes on a 2-core CPU: the paper's network and
+# losses, smaller batches (more updates per image on a CPU) and a 3x higher LR peak, which at equal
+# images beat the paper's 1e-3 by 18 points of mask match here (README, "Choosing the quick profile").
 PROFILES: dict[str, TrainConfig] = {
     "paper": TrainConfig(),
-    "quick": TrainConfig(iterations=6000, batch_size=32, lr_start=2e-3, checkpoint_every=500),
+    "quick": TrainConfig(iterations=11_000, batch_size=32, lr_start=3e-3, checkpoint_every=500),
     "ci": TrainConfig(iterations=30, batch_size=8, filters=8, checkpoint_every=10),
 }
 

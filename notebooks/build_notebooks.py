@@ -811,6 +811,22 @@ def strip(nb) -> None:
             raise RuntimeError(f"checked cell was not executed (run without --no-execute):\n{cell.source}")
 
 
+def with_solutions(nb) -> nbformat.NotebookNode:
+    """A copy where each solution's ```python blocks follow it as code cells (to check that they run)."""
+    import copy
+    import re
+
+    out = copy.deepcopy(nb)
+    cells = []
+    for cell in out.cells:
+        cells.append(cell)
+        if cell.cell_type == "markdown" and cell.source.startswith("<details>"):
+            for block in re.findall(r"```python\n(.*?)```", cell.source, flags=re.S):
+                cells.append(new_code_cell(block))
+    out.cells = cells
+    return out
+
+
 def execute(nb, timeout: int = 900) -> None:
     from nbclient import NotebookClient
 
@@ -822,6 +838,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("only", nargs="*", help="notebook name prefixes, e.g. 01 05 (default: all)")
     ap.add_argument("--no-execute", action="store_true", help="build and validate only, write nothing")
+    ap.add_argument("--check-solutions", action="store_true",
+                    help="run each notebook with its solutions as code cells; write nothing")
     ap.add_argument("--full-copy", metavar="DIR", help="also write the executed notebooks, all outputs kept, to DIR")
     args = ap.parse_args(argv)
     for name, cells in NOTEBOOKS.items():
@@ -830,6 +848,11 @@ def main(argv=None) -> int:
         nb = build(name, cells)
         for i, cell in enumerate(nb.cells):  # stable ids: diffs stay small
             cell["id"] = f"{name[:2]}-{i:02d}"
+        if args.check_solutions:
+            t0 = time.perf_counter()
+            execute(with_solutions(nb))
+            print(f"{name}: ran with its solutions in {time.perf_counter() - t0:.0f} s")
+            continue
         if not args.no_execute:
             t0 = time.perf_counter()
             execute(nb)

@@ -42,18 +42,23 @@ def test_fast_follows_the_environment(monkeypatch):
     assert not lessons.is_fast()
 
 
-def test_lesson_model_trains_once_then_reuses(tmp_path, small_dataset, capsys):
-    lm = lessons.lesson_model(small_dataset, fast=True, run_dir=tmp_path / "run", prefer_pretrained=False,
-                              progress=False)
-    out = capsys.readouterr().out
-    assert "trained now" in out
+@pytest.fixture(scope="module")
+def ci_run(tmp_path_factory, small_dataset):
+    """One 'ci' lesson model, trained once for this module."""
+    run = tmp_path_factory.mktemp("lesson_run") / "run"
+    return run, lessons.lesson_model(small_dataset, fast=True, run_dir=run, prefer_pretrained=False, progress=False)
+
+
+def test_lesson_model_trains_once_then_reuses(ci_run, small_dataset):
+    run, lm = ci_run
     model, T, source = lm
-    assert np.isfinite(T) and T >= 0 and "ci" in source
-    stamp = (tmp_path / "run" / "model.pt").stat().st_mtime_ns
-    again = lessons.lesson_model(small_dataset, fast=True, run_dir=tmp_path / "run", prefer_pretrained=False,
-                                 progress=False)
-    assert "reused" in again.source
-    assert (tmp_path / "run" / "model.pt").stat().st_mtime_ns == stamp
+    assert "trained now" in source and "ci" in source
+    assert np.isfinite(T) and T >= 0
+    assert (run / "lesson_threshold.json").exists() or lm.threshold_record.get("threshold") is not None
+    stamp = (run / "model.pt").stat().st_mtime_ns
+    again = lessons.lesson_model(small_dataset, fast=True, run_dir=run, prefer_pretrained=False, progress=False)
+    assert "reused" in again.source and again.threshold == T
+    assert (run / "model.pt").stat().st_mtime_ns == stamp
 
 
 def test_layer_table_accounts_for_every_parameter():
@@ -114,14 +119,14 @@ def test_comparison_table_puts_the_paper_beside_the_model():
     assert "88.8 ± 13.3 %" in table and "100.0 ± 0.0 %" in table and "(1 of 2)" in table
 
 
-def test_lesson_model_prefers_the_pretrained_model_and_its_threshold(tmp_path, small_dataset, monkeypatch, capsys):
+def test_lesson_model_prefers_the_pretrained_model_and_its_threshold(tmp_path, small_dataset, ci_run, monkeypatch,
+                                                                    capsys):
     import json
     import shutil
 
     from bodyimage_lite import evaluation
 
-    trained = lessons.lesson_model(small_dataset, fast=True, run_dir=tmp_path / "run", prefer_pretrained=False,
-                                   progress=False)
+    trained = ci_run[1]
     shipped = tmp_path / "pretrained"
     shipped.mkdir()
     shutil.copy(trained.model_file, shipped / "model.pt")

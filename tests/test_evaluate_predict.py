@@ -1,0 +1,74 @@
+"""evaluate, predict and reproduce, as a user runs them, with the shipped pretrained model."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from bodyimage_lite.evaluation import evaluate, load_threshold, model_path, results_table
+from bodyimage_lite.model import ModelFileError
+
+CLI = [sys.executable, "-m", "bodyimage_lite.cli"]
+
+
+def test_pretrained_model_is_shipped_with_its_threshold_and_metrics():
+    path = model_path("pretrained")
+    record = load_threshold(path)
+    assert record["threshold"] is not None and 0 < record["threshold"] < 0.3
+    metrics = json.loads((path.parent / "metrics.json").read_text())
+    assert metrics["n_test"] == 2000 and metrics["mask_match"]["mean"] > 0.5
+
+
+def test_evaluate_writes_metrics_and_figures(small_dataset, tmp_path):
+    metrics = evaluate("pretrained", small_dataset, small_dataset, out=tmp_path, progress=False)
+    assert set(metrics["by_method"]) == {"gmm", "gmm-log"}
+    assert 0.3 < metrics["mask_match"]["mean"] <= 1 and 0.8 < metrics["appearance_match"]["mean"] <= 1
+    on_disk = json.loads((tmp_path / "metrics.json").read_text())
+    assert on_disk["mask_match"] == metrics["mask_match"]
+    for fig in ("fig4_results", "fig5_histogram", "fig6_evaluation", "fig7_sweep"):
+        assert (tmp_path / "figures" / f"{fig}.png").stat().st_size > 10_000
+    per = np.load(tmp_path / "per_sample_metrics.npz")
+    assert per["mask_match"].shape == (len(small_dataset),)
+    table = results_table(metrics)
+    assert "88.8" in table and "paper" in table
+
+
+def test_predict_cli_and_its_errors(tmp_path):
+    angles = np.array([[0.0, -0.5, 0.5, 0.0], [1.0, -1.0, 1.0, -1.0]])
+    np.save(tmp_path / "m.npy", angles)
+    r = subprocess.run(CLI + ["predict", "--motor", str(tmp_path / "m.npy"), "--out", str(tmp_path / "p.npz")],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    with np.load(tmp_path / "p.npz") as z:
+        assert z["s_hat"].shape == z["e_hat"].shape == (2, 60, 80, 3)
+        assert z["mask"].dtype == bool and 0 < float(z["threshold"]) < 0.3
+        np.testing.assert_array_equal(z["mask"], z["e_hat"] <= z["threshold"])
+    np.save(tmp_path / "bad.npy", np.array([[0.0, 0.5, 0.5, 0.0]]))
+    np.save(tmp_path / "shape.npy", np.zeros((3, 5)))
+    (tmp_path / "junk.npy").write_text("hello")
+    for motor, words in (("bad.npy", "RShoulderRoll = 0.5 rad is outside"), ("shape.npy", "shape (3, 5)"),
+                         ("junk.npy", "not a readable .npy"), ("missing.npy", "does not exist")):
+        r = subprocess.run(CLI + ["predict", "--motor", str(tmp_path / motor), "--out", str(tmp_path / "q.npz")],
+                           capture_output=True, text=True)
+        assert r.returncode == 2 and words in r.stderr and "Traceback" not in r.stderr, (motor, r.stderr)
+    assert not (tmp_path / "q.npz").exists()
+
+
+def test_unknown_model_names_are_explained(tmp_path):
+    with pytest.raises(ModelFileError, match="give a run folder"):
+        model_path(tmp_path / "nothing")
+
+
+def test_train_evaluate_cli_on_the_ci_profile(small_dataset_path, tmp_path):
+    run = tmp_path / "run"
+    r = subprocess.run(CLI + ["train", "--data", str(small_dataset_path), "--out", str(run), "--profile", "ci"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert (run / "model.pt").exists() and (run / "threshold.json").exists()
+    r = subprocess.run(CLI + ["train", "--data", str(small_dataset_path), "--out", str(run), "--profile", "ci"],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "already holds a run" in r.stderr
+    r = subprocess.run(CLI + ["evaluate", "--run", str(run), "--test", str(tmp_path / "none.npz"),
+                              "--train", str(small_dataset_path)], capture_output=True, text=True)
+    assert r.returncode == 2 and "does not exist" in r.stderr and "bodyimage generate" in r.stderr
