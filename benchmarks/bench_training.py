@@ -4,8 +4,9 @@ Run:  .venv/bin/python benchmarks/bench_training.py [--steps 8] [--quick-run]
 The plain reference is the same network as anyone would first write it: eager fp32, NCHW,
 out-of-place SELU. The kit's step: channels_last, bf16 autocast (where the CPU has it),
 in-place SELU. Both at batch 100 (the paper's) and at the quick profile's batch.
-``--quick-run`` also trains the quick profile on data/pepper_train.npz, evaluates it on
-data/pepper_test.npz and prints its wall time and mask match.
+Then the quick profile's wall time and mask match: read from runs/quick (what
+``make reproduce`` trained and evaluated) when it is there, or, with ``--quick-run``, trained
+anew on data/pepper_train.npz and evaluated on data/pepper_test.npz (about 15 minutes).
 """
 from __future__ import annotations
 
@@ -68,9 +69,21 @@ def main() -> None:
                                              args.steps))
         print(f"batch {batch:3d}, {filters} filters: plain reference {ref:6.1f} images/s, kit {kit:6.1f} images/s, "
               f"ratio {kit / ref:.2f}x  (target >= 4x)")
+    import json
+    from pathlib import Path
+
+    done = Path("runs/quick")
+    if not args.quick_run and (done / "metrics.json").exists():
+        timing = json.loads((done / "config.json").read_text()).get("timing", {})
+        mm = json.loads((done / "metrics.json").read_text())["mask_match"]
+        print(f"quick profile (from {done}, made by `make reproduce`): "
+              f"{timing.get('seconds_this_session', float('nan')) / 60:.1f} min of training at "
+              f"{timing.get('images_per_second', float('nan')):.0f} images/s, "
+              f"mask match {mm['mean']:.1%} ± {mm['std']:.1%} on {mm['n']} test samples")
+    elif not args.quick_run:
+        print("quick profile: no runs/quick yet; run `make reproduce`, or pass --quick-run to train it here")
     if args.quick_run:
         import tempfile
-        from pathlib import Path
 
         from bodyimage_lite.dataset import load_dataset
         from bodyimage_lite.evaluation import evaluate

@@ -226,5 +226,7 @@ def sweep_figure(model, threshold: float, n_steps: int = 9, joint_names=None):
     for ax in axes.ravel():
         ax.set_xticks([])
         ax.set_yticks([])
+    fig.suptitle("each joint swept from -1 to 1 (normalised: its whole sampling range) around [0, 0, 0, 0]",
+                 fontsize=8)
     fig.subplots_adjust(wspace=0.05, hspace=0.05)
     return fig
