@@ -20,12 +20,45 @@ INTERPRETER_ENV = "BODYIMAGE_INSTALLER_PYTHON"
 SUPPORTED = ((3, 5), (3, 6), (3, 7), (3, 8), (3, 9))
 
 
+def _flush_c_stdout() -> None:
+    with contextlib.suppress(Exception):
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+
+
+@contextlib.contextmanager
+def quiet_stdout_fd():
+    """Silence C-level prints on stdout and stderr (pybullet's build-time banner on import).
+
+    Python exceptions are unaffected: they propagate after the descriptors are restored.
+    """
+    try:
+        saved = [os.dup(1), os.dup(2)]
+    except OSError:  # no real descriptors (e.g. some notebook front-ends)
+        yield
+        return
+    sys.stdout.flush()
+    sys.stderr.flush()
+    with open(os.devnull, "w") as null:
+        os.dup2(null.fileno(), 1)
+        os.dup2(null.fileno(), 2)
+        try:
+            yield
+        finally:
+            _flush_c_stdout()  # C stdio buffers when piped; flush while still pointed at devnull
+            for fd, target in zip(saved, (1, 2)):
+                os.dup2(fd, target)
+                os.close(fd)
+
+
 class PepperSetupError(RuntimeError):
     """Setting up Pepper's meshes failed; the message says why and what to do."""
 
 
 def _qibullet_paths() -> tuple[Path, Path]:
-    import qibullet
+    with quiet_stdout_fd():
+        import qibullet
 
     data = Path(qibullet.__file__).parent / "robot_data"
     return data, data / "LICENSE"
@@ -38,14 +71,16 @@ def license_path() -> Path:
 
 def resources_folder() -> Path:
     """The folder qibullet loads Pepper from: ``~/.qibullet/<resources version>``."""
-    from qibullet import tools
+    with quiet_stdout_fd():
+        from qibullet import tools
 
     return Path(tools._get_resources_folder())
 
 
 def meshes_installed() -> bool:
     """qibullet's own check that URDFs and meshes are installed (its chatter silenced)."""
-    from qibullet import tools
+    with quiet_stdout_fd():
+        from qibullet import tools
 
     with contextlib.redirect_stdout(io.StringIO()):
         return bool(tools._check_resources_installed())

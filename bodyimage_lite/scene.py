@@ -8,28 +8,11 @@ from __future__ import annotations
 import contextlib
 import io
 import math
-import os
 
 import numpy as np
 
 from .config import ARM, SCENE, ArmConfig, SceneConfig
-
-
-@contextlib.contextmanager
-def _quiet_fd():
-    """Silence pybullet's C-level banner on stdout while a client starts."""
-    try:
-        fd = os.dup(1)
-    except OSError:  # no real stdout (e.g. some notebook front-ends)
-        yield
-        return
-    with open(os.devnull, "w") as null:
-        os.dup2(null.fileno(), 1)
-        try:
-            yield
-        finally:
-            os.dup2(fd, 1)
-            os.close(fd)
+from .pepper import quiet_stdout_fd
 
 
 class PepperScene:
@@ -39,7 +22,7 @@ class PepperScene:
     """
 
     def __init__(self, scene: SceneConfig = SCENE, arm: ArmConfig = ARM):
-        with _quiet_fd():  # pybullet prints its build time on import
+        with quiet_stdout_fd():  # pybullet prints its build time on import
             import pybullet as pb
             from qibullet import PepperVirtual
 
@@ -51,7 +34,7 @@ class PepperScene:
                 "(it shows SoftBank's licence and asks you to accept it)."
             )
         self.pb, self.scene, self.arm = pb, scene, arm
-        with _quiet_fd():
+        with quiet_stdout_fd():
             self.client = pb.connect(pb.DIRECT)
         self.robot = PepperVirtual()
         quat = pb.getQuaternionFromEuler([0.0, 0.0, scene.base_yaw])
