@@ -119,11 +119,12 @@ class TrainConfig:
 
 
 # Named training profiles. "quick" fits about 15 minutes on a 2-core CPU: the paper's network and
-# losses, smaller batches (more updates per image on a CPU) and a 3x higher LR peak, which at equal
-# images beat the paper's 1e-3 by 18 points of mask match here (README, "Choosing the quick profile").
+# losses, smaller batches (more updates per image on a CPU) and a higher LR peak: at equal images
+# 3e-3 beat the paper's 1e-3 by 18 points of mask match here, but one longer run at 3e-3 lost its
+# error branch (a dead final ReLU), so 2e-3 (README, "Choosing the quick profile").
 PROFILES: dict[str, TrainConfig] = {
     "paper": TrainConfig(),
-    "quick": TrainConfig(iterations=11_000, batch_size=32, lr_start=3e-3, checkpoint_every=500),
+    "quick": TrainConfig(iterations=11_000, batch_size=32, lr_start=2e-3, checkpoint_every=500),
     "ci": TrainConfig(iterations=30, batch_size=8, filters=8, checkpoint_every=10),
 }
 

@@ -24,6 +24,11 @@ from .config import ARM, ModelConfig, TrainConfig
 from .model import BodyImageNet, save_model
 
 CHECKPOINT_FORMAT = "bodyimage_lite.checkpoint/1"
+DEAD_ROWS = 30  # logged rows (10 iterations each) of e_hat == 0 everywhere before we call it dead
+
+
+class DeadErrorBranchError(ValueError):
+    """The error branch's final ReLU died: it predicts zero error everywhere and gets no gradient."""
 
 
 def lr_at(cfg: TrainConfig, it: int) -> float:
@@ -199,6 +204,7 @@ def train(data, out, cfg: TrainConfig, resume: bool = False, progress: bool = Tr
     bar = tqdm(total=cfg.iterations, initial=start, desc=f"training ({device.type}, {precision})",
                unit="it", disable=not progress, smoothing=0.05)
     it = start
+    dead_rows = 0  # L_err == L_rec exactly means e_hat == 0 for every component of the batch
     t0 = time.perf_counter()
     try:
         while it < cfg.iterations:
@@ -217,6 +223,15 @@ def train(data, out, cfg: TrainConfig, resume: bool = False, progress: bool = Tr
             if it % 10 == 0 or it == cfg.iterations:
                 row = [it, loss.item(), l_rec.item(), l_err.item(), lr, alpha]
                 history.append(row)
+                dead_rows = dead_rows + 1 if row[2] == row[3] else 0
+                if dead_rows >= DEAD_ROWS:
+                    _save_checkpoint(ckpt_path, model, opt, gen, it, history, cfg)
+                    _write_losses(out, history)
+                    bar.close()
+                    raise DeadErrorBranchError(
+                        f"the error branch died near iteration {it - 10 * DEAD_ROWS}: it predicts zero error "
+                        "everywhere, so its final ReLU gets no gradient and the run cannot recover. Train again "
+                        f"with a lower --lr-start (this run: {cfg.lr_start:g}) or another --seed.")
                 bar.set_postfix(L_rec=f"{row[2]:.4f}", L_err=f"{row[3]:.4f}", lr=f"{lr:.1e}", alpha=f"{alpha:.2f}",
                                 refresh=False)
             bar.update(1)

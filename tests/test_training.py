@@ -70,3 +70,21 @@ def test_bad_settings(small_dataset, tmp_path):
         train(small_dataset, tmp_path / "r2", profile("ci", device="cuda"), progress=False)
     with pytest.raises(ValueError, match="--resume"):
         train(small_dataset, tmp_path / "r3", profile("ci"), resume=True, progress=False)
+
+
+def test_a_dead_error_branch_stops_the_run_with_advice(small_dataset, tmp_path, monkeypatch):
+    """If the error branch's final ReLU dies (e_hat == 0 everywhere), training says so and stops."""
+    from bodyimage_lite import training
+    from bodyimage_lite.model import BodyImageNet
+
+    class DeadOnArrival(BodyImageNet):
+        def __init__(self, config):
+            super().__init__(config)
+            with torch.no_grad():
+                self.error_branch.convs[2].bias.fill_(-100.0)
+
+    monkeypatch.setattr(training, "BodyImageNet", DeadOnArrival)
+    cfg = profile("ci", iterations=400, batch_size=2, filters=4, checkpoint_every=1000)
+    with pytest.raises(training.DeadErrorBranchError, match="lower --lr-start"):
+        train(small_dataset, tmp_path / "dead", cfg, progress=False)
+    assert (tmp_path / "dead" / "checkpoint.pt").exists()
