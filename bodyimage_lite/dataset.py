@@ -137,15 +137,15 @@ def generate_arrays(n: int, seed: int = 0, backgrounds: str = "mixed", size=(60,
 
     bar = tqdm(total=n, unit="sample", desc=f"generating {n} samples ({workers} worker{'s' * (workers > 1)})",
                disable=not progress, smoothing=0.1)
-    if workers == 1:
-        _init_worker(backgrounds, seed, size)
-        results = map(_make_sample, range(n))
-        pool = None
-    else:
-        ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-        pool = ctx.Pool(workers, initializer=_init_worker, initargs=(backgrounds, seed, size))
-        results = pool.imap_unordered(_make_sample, range(n), chunksize=8)
+    pool = None
     try:
+        if workers == 1:
+            _init_worker(backgrounds, seed, size)
+            results = map(_make_sample, range(n))
+        else:
+            ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+            pool = ctx.Pool(workers, initializer=_init_worker, initargs=(backgrounds, seed, size))
+            results = pool.imap_unordered(_make_sample, range(n), chunksize=8)
         for i, motor, image, clean, coverage in results:
             out["motor"][i], out["images"][i], out["clean"][i], out["coverage"][i] = motor, image, clean, coverage
             bar.update(1)
@@ -158,7 +158,7 @@ def generate_arrays(n: int, seed: int = 0, backgrounds: str = "mixed", size=(60,
         if pool is not None:
             pool.close()
             pool.join()
-        else:
+        elif "scene" in _WORKER:
             _WORKER.pop("scene").close()
     out["meta"] = {
         "format": FORMAT, "n": n, "seed": int(seed), "size": [h, w], "camera_size": [240, 320],

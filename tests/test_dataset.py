@@ -1,10 +1,9 @@
-import json
 import os
+import re
 import signal
 import subprocess
 import sys
 import time
-import zipfile
 
 import numpy as np
 import pytest
@@ -73,21 +72,33 @@ def test_bad_arguments():
         generate_arrays(0)
 
 
+def _wait_for_progress(proc, min_samples=16, timeout=120):
+    """Read the tqdm bar on stderr until at least ``min_samples`` samples are done; return what was read."""
+    seen, start = "", time.time()
+    while time.time() - start < timeout:
+        chunk = os.read(proc.stderr.fileno(), 4096).decode(errors="replace")
+        if not chunk:
+            break
+        seen += chunk
+        done = [int(m) for m in re.findall(r"\| *(\d+)/\d+ \[", seen)]
+        if done and max(done) >= min_samples:
+            return seen
+    raise AssertionError(f"generation did not get going: {seen[-300:]}")
+
+
 def test_cli_generate_and_interrupt_leave_no_partial_file(tmp_path):
     out = tmp_path / "big.npz"
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen([sys.executable, "-m", "bodyimage_lite.cli", "generate", "--n", "5000", "--seed", "0",
-                             "--out", str(out), "--workers", "2"], stderr=subprocess.PIPE, text=True, env=env)
-    time.sleep(8)
+    cmd = [sys.executable, "-m", "bodyimage_lite.cli", "generate", "--n", "5000", "--seed", "0", "--out", str(out)]
+    proc = subprocess.Popen(cmd + ["--workers", "2"], stderr=subprocess.PIPE)
+    _wait_for_progress(proc)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    err = proc.communicate(timeout=120)[1].decode(errors="replace")
     assert proc.returncode == 130, err[-500:]
-    assert "interrupted" in err
+    assert "interrupted" in err and "Traceback" not in err
     assert list(tmp_path.iterdir()) == []
     # kill -9: the temporary file may stay, but never under the final name.
-    proc = subprocess.Popen([sys.executable, "-m", "bodyimage_lite.cli", "generate", "--n", "5000", "--out", str(out)],
-                            stderr=subprocess.DEVNULL)
-    time.sleep(6)
+    proc = subprocess.Popen(cmd + ["--workers", "1"], stderr=subprocess.PIPE)
+    _wait_for_progress(proc)
     proc.kill()
     proc.wait()
     assert not out.exists()

@@ -99,9 +99,10 @@ def test_with_the_pretrained_model_the_arm_mask_follows_the_shoulder():
         pytest.skip("no pretrained model with a threshold in data/pretrained/")
     model, _ = load_model(path)
     ex = MotorExplorer(model, record["threshold"])
-    ex.set_joint("RShoulderPitch", -1.0)
-    low = ex.views()["mask"].copy()
-    ex.set_joint("RShoulderPitch", 1.0)
-    high = ex.views()["mask"]
-    changed = (low != high).mean()
-    assert changed > 0.01, f"moving RShoulderPitch across its range changed only {changed:.2%} of the mask"
+    ex.widget()
+    start = ex.views()["mask"].copy()  # the reference posture: the arm is in view
+    assert start.mean() > 0.01, "at the reference posture the pretrained model predicts no body at all"
+    for pitch in (-0.5, 0.5):  # (at -1 and +1 the arm leaves the view: both masks would be empty)
+        ex.sliders["RShoulderPitch"].value = pitch
+        changed = (ex.views()["mask"] != start).mean()
+        assert changed > 0.02, f"RShoulderPitch = {pitch} changed only {changed:.2%} of the mask"
