@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: setup pepper reproduce test lab bench clean-data
+.PHONY: setup pepper reproduce test lab bench pretrained
 
 $(STAMP): environment.txt pyproject.toml
 	@$(PYTHON) -c 'import sys; assert sys.version_info[:2] == (3, 11)' 2>/dev/null || { \
@@ -33,3 +33,17 @@ lab: setup
 bench: setup
 	$(BIN)/python benchmarks/bench_synthesis.py
 	$(BIN)/python benchmarks/bench_training.py
+
+# How data/pretrained/ was made (about an hour on the 2-core CPU): the paper's network and losses,
+# 20,000 iterations of 32 with the LR falling linearly from 2e-3, then evaluated on the test set.
+PRETRAINED_RUN := runs/pretrained
+pretrained: setup
+	@test -f data/pepper_train.npz || $(BIN)/bodyimage generate --n 8000 --seed 0 --out data/pepper_train.npz
+	@test -f data/pepper_test.npz || $(BIN)/bodyimage generate --n 2000 --seed 1 --out data/pepper_test.npz
+	$(BIN)/bodyimage train --data data/pepper_train.npz --out $(PRETRAINED_RUN) --profile paper \
+	  --iterations 20000 --batch-size 32 --lr-start 2e-3 --checkpoint-every 1000 --figure-every 5000 \
+	  $(if $(wildcard $(PRETRAINED_RUN)/checkpoint.pt),--resume,)
+	mkdir -p data/pretrained
+	cp $(PRETRAINED_RUN)/model.pt $(PRETRAINED_RUN)/threshold.json $(PRETRAINED_RUN)/config.json \
+	  $(PRETRAINED_RUN)/environment.json $(PRETRAINED_RUN)/losses.csv data/pretrained/
+	$(BIN)/bodyimage evaluate --run pretrained --test data/pepper_test.npz --train data/pepper_train.npz

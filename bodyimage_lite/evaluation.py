@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -68,6 +69,37 @@ def save_threshold(model, train_motor, model_file: Path, cfg: ThresholdConfig = 
     return record
 
 
+@dataclass
+class TestScores:
+    """Per-sample measures on a test set and what they were computed from.
+
+    s_hat, e_hat (N, h, w, 3) float32; pred_mask (N, h, w, 3) bool; true_mask (N, h, w) bool;
+    clean (N, h, w, 3) float32 in [0, 1]; mask_match, appearance_match (N,) float; threshold T.
+    """
+
+    s_hat: np.ndarray
+    e_hat: np.ndarray
+    pred_mask: np.ndarray
+    true_mask: np.ndarray
+    clean: np.ndarray
+    mask_match: np.ndarray
+    appearance_match: np.ndarray
+    threshold: float
+
+    @property
+    def arm_visible(self) -> np.ndarray:
+        return self.true_mask.any((1, 2))
+
+
+def score_predictions(s_hat, e_hat, threshold: float, test_ds) -> TestScores:
+    """The paper's two measures for every test sample, from predictions (N, h, w, 3) and T."""
+    pred = body_mask(e_hat, threshold)
+    true = test_ds.body_mask()
+    clean = test_ds.clean.astype(np.float32) / 255.0
+    return TestScores(s_hat, e_hat, pred, true, clean, mask_match(pred, true),
+                      appearance_match(s_hat, clean, pred, true), float(threshold))
+
+
 def evaluate(model_name, test_ds, train_ds, out=None, method: str = "auto", figures: bool = True,
              progress: bool = True) -> dict:
     """Compute T from ``train_ds`` (both GMMs), metrics on ``test_ds``, figures; write metrics.json.
@@ -106,17 +138,15 @@ def evaluate(model_name, test_ds, train_ds, out=None, method: str = "auto", figu
         chosen = method
     steps.update()
     s_hat, e_hat = predict(model, test_ds.motor)
-    true_mask = test_ds.body_mask()
-    clean = test_ds.clean.astype(np.float32) / 255.0
     per_method = {}
     for m, r in thresholds.items():
-        pm = body_mask(e_hat, r.threshold)
-        mm, am = mask_match(pm, true_mask), appearance_match(s_hat, clean, pm, true_mask)
-        per_method[m] = {"threshold": r.as_dict(), "mask_match": summarise(mm), "appearance_match": summarise(am),
-                         "_mm": mm, "_am": am}
+        sc = score_predictions(s_hat, e_hat, r.threshold, test_ds)
+        per_method[m] = {"threshold": r.as_dict(), "mask_match": summarise(sc.mask_match),
+                         "appearance_match": summarise(sc.appearance_match),
+                         "_mm": sc.mask_match, "_am": sc.appearance_match}
     steps.update()
     head = per_method[chosen]
-    visible = true_mask.any((1, 2))
+    visible = test_ds.body_mask().any((1, 2))
     metrics = {
         "model": str(mfile), "test_set": str(test_ds.path), "train_set": str(train_ds.path),
         "n_test": len(test_ds), "threshold_method": chosen, "threshold": head["threshold"]["threshold"],

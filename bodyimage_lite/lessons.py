@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import PAPER_RESULTS, ModelConfig, profile
+from .evaluation import TestScores, score_predictions
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 DATA_DIR = REPO_ROOT / "data"
@@ -291,42 +292,19 @@ def fit_lesson_threshold(errors: np.ndarray):
     return (good or results or [None])[0]
 
 
-@dataclass
-class LessonEvaluation:
-    """Per-sample measures on a test set and what they were computed from.
-
-    s_hat, e_hat (N, h, w, 3) float32; pred_mask (N, h, w, 3) bool; true_mask (N, h, w) bool;
-    clean (N, h, w, 3) float32 in [0, 1]; mask_match, appearance_match (N,) float; threshold T.
-    """
-
-    s_hat: np.ndarray
-    e_hat: np.ndarray
-    pred_mask: np.ndarray
-    true_mask: np.ndarray
-    clean: np.ndarray
-    mask_match: np.ndarray
-    appearance_match: np.ndarray
-    threshold: float
-
-    @property
-    def arm_visible(self) -> np.ndarray:
-        return self.true_mask.any((1, 2))
+# The per-sample scores are the evaluation module's; the lessons only name them.
+LessonEvaluation = TestScores
 
 
-def evaluate_lesson(model, threshold: float, test_ds) -> LessonEvaluation:
+def evaluate_lesson(model, threshold: float, test_ds) -> TestScores:
     """The paper's two measures for every test sample (as ``evaluation.evaluate``, without files)."""
-    from .inference import body_mask, predict
-    from .metrics import appearance_match, mask_match
+    from .inference import predict
 
     s_hat, e_hat = predict(model, test_ds.motor)
-    pred = body_mask(e_hat, threshold)
-    true = test_ds.body_mask()
-    clean = test_ds.clean.astype(np.float32) / 255.0
-    return LessonEvaluation(s_hat, e_hat, pred, true, clean, mask_match(pred, true),
-                            appearance_match(s_hat, clean, pred, true), float(threshold))
+    return score_predictions(s_hat, e_hat, threshold, test_ds)
 
 
-def comparison_table(ev: LessonEvaluation) -> str:
+def comparison_table(ev: TestScores) -> str:
     """A markdown table of this model's measures beside the paper's."""
     p = PAPER_RESULTS
     mm, am, vis = ev.mask_match, ev.appearance_match, ev.arm_visible
@@ -352,7 +330,7 @@ def boundary_band(true_mask: np.ndarray, width: int = 1) -> np.ndarray:
     return grown & ~shrunk
 
 
-def where_masks_fail(ev: LessonEvaluation, width: int = 1) -> dict:
+def where_masks_fail(ev: TestScores, width: int = 1) -> dict:
     """Where the wrong mask components are: on the body's edge, inside it, or out in the world.
 
     Returns fractions of all wrong components (pred != true, R, G, B counted separately):
@@ -371,13 +349,13 @@ def where_masks_fail(ev: LessonEvaluation, width: int = 1) -> dict:
             "missed": int((true3 & ~ev.pred_mask).sum()), "extra": int((~true3 & ev.pred_mask).sum())}
 
 
-def error_rate_map(ev: LessonEvaluation) -> np.ndarray:
+def error_rate_map(ev: TestScores) -> np.ndarray:
     """How often each pixel's mask is wrong over the test set (any channel), (h, w) float in [0, 1]."""
     true3 = np.broadcast_to(ev.true_mask[..., None], ev.pred_mask.shape)
     return (ev.pred_mask != true3).any(-1).mean(0)
 
 
-def mask_match_by_arm_size(ev: LessonEvaluation, bins=(0, 0.01, 0.05, 0.1, 0.2, 1.0)) -> list[dict]:
+def mask_match_by_arm_size(ev: TestScores, bins=(0, 0.01, 0.05, 0.1, 0.2, 1.0)) -> list[dict]:
     """Mean mask match by the fraction of the image the arm covers: small arms are the hard cases.
 
     Rows {"from", "to", "n", "mask_match"} (mask_match NaN for an empty bin); samples with no
