@@ -86,10 +86,16 @@ def _wait_for_progress(proc, min_samples=16, timeout=120):
     raise AssertionError(f"generation did not get going: {seen[-300:]}")
 
 
+def _as_from_a_terminal():
+    # A job started in the background of a script inherits SIGINT ignored; a user's Ctrl-C comes
+    # to a foreground process, so restore the default before Python starts.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_cli_generate_and_interrupt_leave_no_partial_file(tmp_path):
     out = tmp_path / "big.npz"
     cmd = [sys.executable, "-m", "bodyimage_lite.cli", "generate", "--n", "5000", "--seed", "0", "--out", str(out)]
-    proc = subprocess.Popen(cmd + ["--workers", "2"], stderr=subprocess.PIPE)
+    proc = subprocess.Popen(cmd + ["--workers", "2"], stderr=subprocess.PIPE, preexec_fn=_as_from_a_terminal)
     _wait_for_progress(proc)
     proc.send_signal(signal.SIGINT)
     err = proc.communicate(timeout=120)[1].decode(errors="replace")
