@@ -7,12 +7,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-import matplotlib
-
-if not os.environ.get("DISPLAY") and "ipykernel" not in os.environ.get("MPLBACKEND", "") and \
-        matplotlib.get_backend().lower() not in ("module://matplotlib_inline.backend_inline", "inline"):
-    matplotlib.use("Agg")  # headless by default (CLI, CI); notebooks keep their inline backend
-import matplotlib.pyplot as plt
+import matplotlib.pyplot as plt  # headless, matplotlib falls back to Agg by itself
 import numpy as np
 
 
