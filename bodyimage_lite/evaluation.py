@@ -16,7 +16,7 @@ from .config import PAPER_RESULTS, ThresholdConfig
 from .inference import body_mask, predict, threshold_states
 from .metrics import appearance_match, mask_match, summarise
 from .model import ModelConfig, ModelFileError, load_model
-from .threshold import ThresholdError, fit_threshold
+from .threshold import ThresholdError, choose_auto, fit_threshold
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 PRETRAINED = REPO_ROOT / "data" / "pretrained"
@@ -125,13 +125,7 @@ def evaluate(model_name, test_ds, train_ds, out=None, method: str = "auto", figu
         except ThresholdError as e:
             failures[m] = str(e)
     if method == "auto":
-        candidates = [m for m in ("gmm", "gmm-log") if m in thresholds and thresholds[m].body_mode_ok]
-        if not candidates:
-            raise ThresholdError("neither GMM found a body mode in the predicted errors: "
-                                 + "; ".join(f"{m}: {thresholds[m].diagnosis}" for m in thresholds)
-                                 + "; ".join(failures.values())
-                                 + ". Train longer or use more varied backgrounds.")
-        chosen = candidates[0]
+        chosen = choose_auto(thresholds, failures)
     else:
         if method not in thresholds:
             raise ThresholdError(failures.get(method, f"unknown threshold method {method!r}"))

@@ -95,6 +95,21 @@ def check_body_mode(weights, means, stds, to_err=lambda v: v) -> tuple[bool, str
     return True, f"body mode: {w_low:.0%} of components, mean {m_low:.3f} against {m_high:.3f}"
 
 
+def choose_auto(results: dict, failures: dict | None = None) -> str:
+    """What ``auto`` uses among fitted {method: ThresholdResult}: the paper's ``gmm`` when it found a
+    body mode, else ``gmm-log`` when it did; else a ThresholdError saying what each found."""
+    for m in ("gmm", "gmm-log"):
+        if m in results and results[m].body_mode_ok:
+            return m
+    found = [f"  {m}: {r.diagnosis}" for m, r in results.items()]
+    found += [f"  {m}: {msg}" for m, msg in (failures or {}).items()]
+    raise ThresholdError(
+        "neither GMM found a body mode in the predicted errors.\n" + "\n".join(found) + "\nTrain longer "
+        "(a bigger profile or the pretrained model) or use more varied backgrounds, so that the "
+        "background's error rises above the body's."
+    )
+
+
 def fit_threshold(errors: np.ndarray, method: str = "gmm", n_init: int = 5, seed: int = 0,
                   log_eps: float = 1e-3, max_values: int = 200_000) -> ThresholdResult:
     """Fit a 2-component GMM to predicted errors (any shape, float >= 0) and return T.
@@ -110,18 +125,18 @@ def fit_threshold(errors: np.ndarray, method: str = "gmm", n_init: int = 5, seed
     if method not in METHODS:
         raise ValueError(f"threshold method must be one of {', '.join(METHODS)}; got {method!r}")
     if method == "auto":
-        first = fit_threshold(errors, "gmm", n_init, seed, log_eps, max_values)
-        if first.body_mode_ok:
-            return first
-        second = fit_threshold(errors, "gmm-log", n_init, seed, log_eps, max_values)
-        if second.body_mode_ok:
-            second.diagnosis += f" (the paper's raw GMM found {first.diagnosis}; gmm-log used instead)"
-            return second
-        raise ThresholdError(
-            f"neither GMM found a body mode in the predicted errors.\n  raw: {first.diagnosis}\n"
-            f"  log: {second.diagnosis}\nTrain longer (a bigger profile or the pretrained model) "
-            "or use more varied backgrounds, so that the background's error rises above the body's."
-        )
+        results, failures = {}, {}
+        for m in ("gmm", "gmm-log"):
+            try:
+                results[m] = fit_threshold(errors, m, n_init, seed, log_eps, max_values)
+            except ThresholdError as err:
+                failures[m] = str(err)
+            if results.get("gmm") is not None and results["gmm"].body_mode_ok:
+                break  # the paper's procedure found the body: no need for the log fit
+        chosen = results[choose_auto(results, failures)]
+        if chosen.method == "gmm-log" and "gmm" in results:
+            chosen.diagnosis += f" (the paper's raw GMM found {results['gmm'].diagnosis}; gmm-log used instead)"
+        return chosen
     e = np.asarray(errors, np.float64).ravel()
     if e.size < 10 or not np.isfinite(e).all():
         raise ValueError("fit_threshold needs at least 10 finite predicted error values")
