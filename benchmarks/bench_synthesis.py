@@ -5,17 +5,15 @@ Prints ms per sample per worker, total samples/s with all workers, the bare rend
 in the same run, their ratio (target <= 1.3), and the authors' floor of 0.8 s a sample.
 ``--full`` also times 8000 + 2000 samples with 2 workers (target <= 4 minutes).
 """
+
 from __future__ import annotations
 
 import argparse
 import os
 import time
 
-import numpy as np
-
-from bodyimage_lite.backgrounds import make_backgrounds
 from bodyimage_lite.config import ARM
-from bodyimage_lite.dataset import _init_worker, _make_sample, _WORKER, generate_arrays, sample_rng
+from bodyimage_lite.dataset import _WORKER, _init_worker, _make_sample, generate_arrays, sample_rng
 
 
 def main() -> None:
@@ -35,8 +33,15 @@ def main() -> None:
         t = time.perf_counter()
         for m in motors:
             scene.set_posture(m)
-            pb.getCameraImage(320, 240, scene._view, scene._projection, renderer=pb.ER_TINY_RENDERER,
-                              flags=pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX, physicsClientId=scene.client)
+            pb.getCameraImage(
+                320,
+                240,
+                scene._view,
+                scene._projection,
+                renderer=pb.ER_TINY_RENDERER,
+                flags=pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX,
+                physicsClientId=scene.client,
+            )
         return (time.perf_counter() - t) / args.n
 
     def whole():
@@ -57,11 +62,15 @@ def main() -> None:
     total = args.n * workers / (time.perf_counter() - t)
 
     print(f"bare pybullet render (TinyRenderer 320x240 + segmentation): {render_s * 1e3:6.1f} ms")
-    print(f"whole sample (render + background + composite + downsample): {sample_s * 1e3:6.1f} ms per sample per worker")
+    print(
+        f"whole sample (render + background + composite + downsample): {sample_s * 1e3:6.1f} ms per sample per worker"
+    )
     print(f"ratio whole / bare render: {sample_s / render_s:.2f}  (target <= 1.30)")
     print(f"throughput with {workers} workers (pool start included): {total:6.1f} samples/s")
-    print(f"authors' floor (800 ms a posture, real-time physics): {1 / 0.8:.2f} samples/s -> "
-          f"{0.8 / sample_s:.0f}x slower than one worker here")
+    print(
+        f"authors' floor (800 ms a posture, real-time physics): {1 / 0.8:.2f} samples/s -> "
+        f"{0.8 / sample_s:.0f}x slower than one worker here"
+    )
     if args.full:
         t = time.perf_counter()
         generate_arrays(8000, seed=0, workers=2, progress=False)

@@ -8,6 +8,7 @@ Then the quick profile's wall time and mask match: read from runs/quick (what
 ``make reproduce`` trained and evaluated) when it is there, or, with ``--quick-run``, trained
 anew on data/pepper_train.npz and evaluated on data/pepper_test.npz (about 15 minutes).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -17,7 +18,7 @@ import torch
 
 from bodyimage_lite.config import ModelConfig, profile
 from bodyimage_lite.model import BodyImageNet
-from bodyimage_lite.training import autocast, losses, resolve_precision
+from bodyimage_lite.training import autocast, paper_losses, resolve_precision
 
 
 def plain_network(filters: int = 32) -> BodyImageNet:
@@ -40,7 +41,8 @@ def images_per_second(net, batch: int, channels_last: bool, precision: str, step
 
     def step():
         with autocast(dev, precision):
-            loss, _, _ = losses(net, m, x, 0.5)
+            l_rec, l_err = paper_losses(*net(m), x)
+            loss = l_rec + 0.5 * l_err
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -65,10 +67,16 @@ def main() -> None:
         ref = kit = 0.0
         for _ in range(2):  # alternate, keep the best: shared machines are noisy
             ref = max(ref, images_per_second(plain_network(filters), batch, False, "fp32", args.steps))
-            kit = max(kit, images_per_second(BodyImageNet(ModelConfig(filters=filters)), batch, True, precision,
-                                             args.steps))
-        print(f"batch {batch:3d}, {filters} filters: plain reference {ref:6.1f} images/s, kit {kit:6.1f} images/s, "
-              f"ratio {kit / ref:.2f}x  (target >= 4x)")
+            kit = max(
+                kit,
+                images_per_second(
+                    BodyImageNet(ModelConfig(filters=filters)), batch, True, precision, args.steps
+                ),
+            )
+        print(
+            f"batch {batch:3d}, {filters} filters: plain reference {ref:6.1f} images/s, kit {kit:6.1f} images/s, "
+            f"ratio {kit / ref:.2f}x  (target >= 4x)"
+        )
     import json
     from pathlib import Path
 
@@ -76,10 +84,12 @@ def main() -> None:
     if not args.quick_run and (done / "metrics.json").exists():
         timing = json.loads((done / "config.json").read_text()).get("timing", {})
         mm = json.loads((done / "metrics.json").read_text())["mask_match"]
-        print(f"quick profile (from {done}, made by `make reproduce`): "
-              f"{timing.get('seconds_this_session', float('nan')) / 60:.1f} min of training at "
-              f"{timing.get('images_per_second', float('nan')):.0f} images/s, "
-              f"mask match {mm['mean']:.1%} ± {mm['std']:.1%} on {mm['n']} test samples")
+        print(
+            f"quick profile (from {done}, made by `make reproduce`): "
+            f"{timing.get('seconds_this_session', float('nan')) / 60:.1f} min of training at "
+            f"{timing.get('images_per_second', float('nan')):.0f} images/s, "
+            f"mask match {mm['mean']:.1%} ± {mm['std']:.1%} on {mm['n']} test samples"
+        )
     elif not args.quick_run:
         print("quick profile: no runs/quick yet; run `make reproduce`, or pass --quick-run to train it here")
     if args.quick_run:
@@ -87,18 +97,25 @@ def main() -> None:
 
         from bodyimage_lite.dataset import load_dataset
         from bodyimage_lite.evaluation import evaluate
-        from bodyimage_lite.pipeline import run_training
+        from bodyimage_lite.training import run_training
 
         with tempfile.TemporaryDirectory() as tmp:
             train_ds = load_dataset("data/pepper_train.npz")
             t = time.perf_counter()
             run_training(train_ds, Path(tmp) / "quick", quick, progress=False)
             minutes = (time.perf_counter() - t) / 60
-            metrics = evaluate(Path(tmp) / "quick", load_dataset("data/pepper_test.npz"), train_ds, figures=False,
-                               progress=False)
+            metrics = evaluate(
+                Path(tmp) / "quick",
+                load_dataset("data/pepper_test.npz"),
+                train_ds,
+                figures=False,
+                progress=False,
+            )
         mm = metrics["mask_match"]
-        print(f"quick profile: {minutes:.1f} min of training, mask match {mm['mean']:.1%} ± {mm['std']:.1%} "
-              f"(threshold {metrics['threshold_method']}, T = {metrics['threshold']:.3f})")
+        print(
+            f"quick profile: {minutes:.1f} min of training, mask match {mm['mean']:.1%} ± {mm['std']:.1%} "
+            f"(threshold {metrics['threshold_method']}, T = {metrics['threshold']:.3f})"
+        )
 
 
 if __name__ == "__main__":

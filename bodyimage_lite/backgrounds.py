@@ -12,6 +12,7 @@ Three sources, each a callable ``source(rng) -> (240, 320, 3) uint8``:
 :class:`MixedBackgrounds` (the default) draws from photos and rooms half and half.
 Everything is vectorised numpy or Pillow; a whole background costs about a millisecond.
 """
+
 from __future__ import annotations
 
 import warnings
@@ -40,7 +41,9 @@ def _to_rgb_array(img: Image.Image, max_side: int = 640) -> np.ndarray:
     img = img.convert("RGB")
     scale = max_side / max(img.size)
     if scale < 1:
-        img = img.resize((max(1, round(img.width * scale)), max(1, round(img.height * scale))), Image.BILINEAR)
+        img = img.resize(
+            (max(1, round(img.width * scale)), max(1, round(img.height * scale))), Image.BILINEAR
+        )
     return np.asarray(img, dtype=np.uint8)
 
 
@@ -92,10 +95,27 @@ def package_photos() -> list[tuple[str, np.ndarray]]:
 
     paths: list[Path] = []
     sk_names = [
-        "astronaut.png", "brick.png", "camera.png", "chelsea.png", "coffee.png", "coins.png",
-        "color.png", "grass.png", "gravel.png", "hubble_deep_field.jpg", "ihc.png", "moon.png",
-        "motorcycle_left.png", "motorcycle_right.png", "page.png", "retina.jpg", "rocket.jpg",
-        "text.png", "horse.png", "cell.png", "microaneurysms.png",
+        "astronaut.png",
+        "brick.png",
+        "camera.png",
+        "chelsea.png",
+        "coffee.png",
+        "coins.png",
+        "color.png",
+        "grass.png",
+        "gravel.png",
+        "hubble_deep_field.jpg",
+        "ihc.png",
+        "moon.png",
+        "motorcycle_left.png",
+        "motorcycle_right.png",
+        "page.png",
+        "retina.jpg",
+        "rocket.jpg",
+        "text.png",
+        "horse.png",
+        "cell.png",
+        "microaneurysms.png",
     ]
     skdir = Path(skimage.data.__file__).parent
     paths += [skdir / n for n in sk_names]
@@ -132,7 +152,9 @@ class FolderBackgrounds(PhotoBackgrounds):
     def __init__(self, folder, augment: bool = True):
         folder = Path(folder)
         if not folder.is_dir():
-            raise ValueError(f"background folder {folder} does not exist; give a folder of .png or .jpg images")
+            raise ValueError(
+                f"background folder {folder} does not exist; give a folder of .png or .jpg images"
+            )
         files = sorted(p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
         if not files:
             raise ValueError(f"background folder {folder} holds no .png or .jpg image")
@@ -144,8 +166,9 @@ class FolderBackgrounds(PhotoBackgrounds):
             except Exception:  # PIL raises several kinds for broken files
                 skipped.append(p.name)
         if skipped:
-            warnings.warn(f"skipped {len(skipped)} unreadable image(s) in {folder}: {', '.join(skipped)}",
-                          stacklevel=2)
+            warnings.warn(
+                f"skipped {len(skipped)} unreadable image(s) in {folder}: {', '.join(skipped)}", stacklevel=2
+            )
         if not photos:
             raise ValueError(f"none of the {len(files)} images in {folder} could be read")
         super().__init__(photos)
@@ -225,7 +248,7 @@ class RoomBackgrounds:
         noise = np.asarray(Image.fromarray(noise).resize((w, h), Image.BICUBIC))
         img += (noise * u(0.0, 0.06))[..., None]
         img += rng.normal(0, u(0.0, 0.03), (h, w, 1)).astype(np.float32)
-        grad = (u(-0.3, 0.3) * (xx / w - 0.5) + u(-0.2, 0.2) * (yy / h - 0.5))
+        grad = u(-0.3, 0.3) * (xx / w - 0.5) + u(-0.2, 0.2) * (yy / h - 0.5)
         img *= (1 + grad)[..., None] * u(0.7, 1.2)
         out = Image.fromarray((np.clip(img, 0, 1) * 255 + 0.5).astype(np.uint8))
         radius = u(0, 1.0)
@@ -259,3 +282,15 @@ def make_backgrounds(spec: str = "mixed"):
     if Path(spec).exists() or "/" in spec or "\\" in spec:
         return FolderBackgrounds(spec)
     raise ValueError(f"unknown backgrounds {spec!r}: use mixed, photos, rooms, or a folder of images")
+
+
+def background_samples(spec: str = "mixed", n: int = 2000, size=(60, 80), seed: int = 0) -> np.ndarray:
+    """``n`` backgrounds of a source, area-averaged to ``size``: (n, h, w, 3) float32 in [0, 1].
+
+    Their per-component standard deviation (``.std(0)``) is what the method needs to be high.
+    """
+    from .dataset import area_downsample
+
+    source = make_backgrounds(spec)
+    rng = np.random.default_rng(seed)
+    return np.stack([area_downsample(source(rng), size) for _ in range(n)]).astype(np.float32) / 255.0

@@ -1,11 +1,19 @@
-"""The ``bodyimage`` command: setup-pepper, generate, figure-data, train, evaluate, predict, reproduce."""
+"""The ``bodyimage`` command: all of the kit's argument parsing, and nothing else.
+
+Each sub-command calls one library function. Library errors speak in parameter names; here
+they are printed without a traceback, with the matching flag added (exit code 2). Ctrl-C
+prints a message and exits with 130 (training has saved its checkpoint by then).
+"""
+
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
+from pathlib import Path
 
-from .pipeline import add_method_commands
+from .config import PROFILES, SettingError, TrainConfig
 
 
 def _cmd_setup_pepper(args) -> None:
@@ -17,8 +25,14 @@ def _cmd_setup_pepper(args) -> None:
 def _cmd_generate(args) -> None:
     from .dataset import generate_dataset, parse_size
 
-    path = generate_dataset(args.out, n=args.n, seed=args.seed, backgrounds=args.backgrounds,
-                            size=parse_size(args.size), workers=args.workers)
+    path = generate_dataset(
+        args.out,
+        n=args.n,
+        seed=args.seed,
+        backgrounds=args.backgrounds,
+        size=parse_size(args.size),
+        workers=args.workers,
+    )
     print(f"wrote {path} ({args.n} samples, seed {args.seed}, backgrounds {args.backgrounds})")
 
 
@@ -26,24 +40,82 @@ def _cmd_figure_data(args) -> None:
     from .dataset import load_dataset
     from .figures import dataset_figure, save_figure
 
-    ds = load_dataset(args.data)
-    print(f"wrote {save_figure(dataset_figure(ds, n=args.samples), args.out)}")
+    print(f"wrote {save_figure(dataset_figure(load_dataset(args.data), n=args.samples), args.out)}")
 
 
 def _cmd_figure_backgrounds(args) -> None:
     import numpy as np
 
-    from .backgrounds import make_backgrounds
-    from .dataset import area_downsample, parse_size
+    from .backgrounds import background_samples
+    from .dataset import parse_size
     from .figures import background_stats_figure, save_figure
 
-    source, size = make_backgrounds(args.backgrounds), parse_size(args.size)
-    rng = np.random.default_rng(args.seed)
-    frames = np.stack([area_downsample(source(rng), size) for _ in range(args.n)]).astype(np.float32) / 255.0
+    size = parse_size(args.size)
+    frames = background_samples(args.backgrounds, args.n, size, args.seed)
     std = frames.std(0)
-    print(f"{args.n} {args.backgrounds} backgrounds at {size[0]}x{size[1]}: per-component std min {std.min():.3f}, "
-          f"median {np.median(std):.3f}")
+    print(
+        f"{args.n} {args.backgrounds} backgrounds at {size[0]}x{size[1]}: per-component std "
+        f"min {std.min():.3f}, median {np.median(std):.3f}"
+    )
     print(f"wrote {save_figure(background_stats_figure(frames), args.out)}")
+
+
+def _cmd_train(args) -> None:
+    from .config import profile
+    from .dataset import load_dataset
+    from .training import run_training
+
+    overrides = {f.name: getattr(args, f.name) for f in dataclasses.fields(TrainConfig)}
+    result = run_training(
+        load_dataset(args.data), args.out, profile(args.profile, **overrides), resume=args.resume
+    )
+    print(f"wrote {result.model_file}")
+
+
+def _cmd_evaluate(args) -> None:
+    from .dataset import load_dataset
+    from .evaluation import evaluate
+    from .report import results_table
+
+    metrics = evaluate(
+        args.run, load_dataset(args.test), load_dataset(args.train), out=args.out, method=args.threshold
+    )
+    print(results_table(metrics))
+    print(f"\nwrote {Path(args.out or Path(metrics['model']).parent) / 'metrics.json'} and figures/")
+
+
+def _cmd_predict(args) -> None:
+    from .inference import predict_file
+
+    arrays = predict_file(args.model, args.motor, args.out, batch_size=args.batch_size)
+    t = float(arrays["threshold"])
+    note = (
+        "no threshold stored with this model (run `bodyimage evaluate`)" if t != t else f"T = {t:.4f}, mask"
+    )
+    print(f"wrote {args.out}: s_hat, e_hat {arrays['s_hat'].shape}; {note}")
+
+
+def _cmd_reproduce(args) -> None:
+    from .report import reproduce
+
+    reproduce(args.profile, Path(args.data_dir), Path(args.runs_dir), args.n_train, args.n_test, args.workers)
+
+
+def _add_train_overrides(p) -> None:
+    """One flag per TrainConfig field (``--batch-size 64``), None meaning "the profile's value"."""
+    for f in dataclasses.fields(TrainConfig):
+        flag = "--" + f.name.replace("_", "-")
+        if f.type in ("bool", bool):
+            p.add_argument(
+                flag,
+                type=lambda v: v.lower() in ("1", "true", "yes", "on"),
+                default=None,
+                metavar="BOOL",
+                help="override the profile's value",
+            )
+        else:
+            kind = {"int": int, "float": float, "str": str}.get(str(f.type), str)
+            p.add_argument(flag, type=kind, default=None, help=f"override the profile's {f.name}")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -54,15 +126,22 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("setup-pepper", help="install Pepper's meshes after you accept SoftBank's licence")
-    p.add_argument("--accept-license", action="store_true",
-                   help="accept SoftBank's licence non-interactively (or set BODYIMAGE_ACCEPT_PEPPER_LICENSE=1)")
+    p.add_argument(
+        "--accept-license",
+        action="store_true",
+        help="accept SoftBank's licence non-interactively (or set BODYIMAGE_ACCEPT_PEPPER_LICENSE=1)",
+    )
     p.set_defaults(func=_cmd_setup_pepper)
 
     p = sub.add_parser("generate", help="synthesize a data set of motor states and composite images")
-    p.add_argument("--n", type=int, required=True, help="number of samples (the paper: 8000 train, 2000 test)")
+    p.add_argument(
+        "--n", type=int, required=True, help="number of samples (the paper: 8000 train, 2000 test)"
+    )
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0; use another for a test set)")
     p.add_argument("--out", required=True, help="output .npz, e.g. data/pepper_train.npz")
-    p.add_argument("--backgrounds", default="mixed", help="mixed (default) | photos | rooms | a folder of images")
+    p.add_argument(
+        "--backgrounds", default="mixed", help="mixed (default) | photos | rooms | a folder of images"
+    )
     p.add_argument("--size", default="60x80", help="output HEIGHTxWIDTH (default 60x80, as the paper)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
     p.set_defaults(func=_cmd_generate)
@@ -81,26 +160,87 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="data/figures/backgrounds_stats.png")
     p.set_defaults(func=_cmd_figure_backgrounds)
 
-    add_method_commands(sub)
+    p = sub.add_parser("train", help="train the network on a data set into a run folder")
+    p.add_argument(
+        "--data", default="data/pepper_train.npz", help="training set (default data/pepper_train.npz)"
+    )
+    p.add_argument("--out", required=True, help="run folder, e.g. runs/quick")
+    p.add_argument(
+        "--profile",
+        default="quick",
+        choices=sorted(PROFILES),
+        help="paper (50k x 100), quick (a class's CPU, default) or ci (seconds)",
+    )
+    p.add_argument("--resume", action="store_true", help="continue a stopped run exactly where it stopped")
+    _add_train_overrides(p)
+    p.set_defaults(func=_cmd_train)
+
+    p = sub.add_parser("evaluate", help="threshold from training data, metrics and figures on a test set")
+    p.add_argument("--run", default="pretrained", help="run folder, model.pt, or `pretrained` (default)")
+    p.add_argument("--test", default="data/pepper_test.npz", help="test set (default data/pepper_test.npz)")
+    p.add_argument("--train", default="data/pepper_train.npz", help="training set, for the threshold")
+    p.add_argument(
+        "--threshold",
+        default="auto",
+        choices=("auto", "gmm", "gmm-log"),
+        help="auto (default): the paper's GMM when it finds a body mode, else gmm-log",
+    )
+    p.add_argument("--out", default=None, help="where metrics.json and figures go (default: the run folder)")
+    p.set_defaults(func=_cmd_evaluate)
+
+    p = sub.add_parser("predict", help="predicted images and errors for joint angles in a .npy file")
+    p.add_argument("--model", default="pretrained", help="run folder, model.pt, or `pretrained` (default)")
+    p.add_argument("--motor", required=True, help=".npy of shape (N, 4): radians, paper joint order")
+    p.add_argument("--out", required=True, help="output .npz with s_hat, e_hat, mask and threshold")
+    p.add_argument("--batch-size", type=int, default=500)
+    p.set_defaults(func=_cmd_predict)
+
+    p = sub.add_parser("reproduce", help="generate (if missing), train, evaluate, and write a report")
+    p.add_argument("--profile", default="quick", choices=sorted(PROFILES))
+    p.add_argument("--data-dir", default="data", help="where the data sets are (default data/)")
+    p.add_argument("--runs-dir", default="runs", help="where the run goes (default runs/)")
+    p.add_argument("--n-train", type=int, default=8000)
+    p.add_argument("--n-test", type=int, default=2000)
+    p.add_argument("--workers", type=int, default=None)
+    p.set_defaults(func=_cmd_reproduce)
     return ap
+
+
+def _with_flag(e: Exception) -> str:
+    """The library's message, with the flag that sets the named setting."""
+    setting = getattr(e, "setting", None)
+    if not setting:
+        return str(e)
+    return f"{e} (command line: --{setting.replace('_', '-')})"
 
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     from .dataset import DatasetError
-    from .model import ModelFileError
     from .pepper import PepperSetupError
+    from .runs import ModelFileError
     from .threshold import ThresholdError
 
     try:
         args.func(args)
     except KeyboardInterrupt:
-        print("\ninterrupted: nothing half-written was left behind", file=sys.stderr)
+        print(
+            "\ninterrupted: nothing half-written was left behind (training continues with --resume)",
+            file=sys.stderr,
+        )
         return 130
-    except (ValueError, PepperSetupError, DatasetError, ModelFileError, ThresholdError, FileNotFoundError) as e:
+    except (
+        SettingError,
+        ValueError,
+        PepperSetupError,
+        DatasetError,
+        ModelFileError,
+        ThresholdError,
+        OSError,
+    ) as e:
         if os.environ.get("BODYIMAGE_DEBUG"):
             raise
-        print(f"error: {e}", file=sys.stderr)
+        print(f"error: {_with_flag(e)}", file=sys.stderr)
         return 2
     return 0
 

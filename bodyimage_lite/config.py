@@ -1,13 +1,14 @@
 """All settings of the kit in one place: dataclasses whose defaults are the paper's values.
 
-The paper is Laflaquiere & Hafner (2019); facts it leaves out come from the authors'
-public code (see ``../shared/SPEC.md`` in the developers' tree).
+The paper is Laflaquiere & Hafner (2019); facts it leaves out come from the authors' public
+code (github alaflaquiere/learn-masked-body-image), summarised in ``docs/``.
 """
+
 from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -51,9 +52,7 @@ class ArmConfig:
             bad = (col < lo - 1e-9) | (col > hi + 1e-9)
             if bad.any():
                 v = col[bad][0]
-                raise ValueError(
-                    f"{name} = {v:g} rad is outside its sampling range [{lo:g}, {hi:g}] rad"
-                )
+                raise ValueError(f"{name} = {v:g} rad is outside its sampling range [{lo:g}, {hi:g}] rad")
         return m
 
     def sample(self, rng: np.random.Generator, n: int | None = None) -> np.ndarray:
@@ -80,7 +79,7 @@ class SceneConfig:
     wall_half_extents: tuple[float, float, float] = (0.1, 3.0, 1.0)
     wall_centre: tuple[float, float, float] = (-0.65, 0.0, 1.0)
     wall_rgba: tuple[float, float, float, float] = (0.0, 1.0, 0.0, 1.0)
-    head_pitch: float = -0.253  # qibullet's sign convention, see SPEC
+    head_pitch: float = -0.253  # qibullet's sign convention (docs/scene.md)
     head_yaw: float = -0.7
     camera_width: int = 320
     camera_height: int = 240
@@ -92,12 +91,17 @@ class SceneConfig:
 
 @dataclass(frozen=True)
 class ModelConfig:
-    """The two-branch deconvolutional network (SPEC's exact sizes for 60x80 and 32 filters)."""
+    """The two-branch deconvolutional network (docs/network.md: the authors' sizes at 60x80).
+
+    ``init``: ``pytorch`` (PyTorch's default initialisation, the kit's) or ``glorot`` (the
+    authors' TF1 default: Glorot-uniform weights, zero biases).
+    """
 
     height: int = 60
     width: int = 80
     filters: int = 32
     n_motor: int = 4
+    init: str = "pytorch"
 
 
 @dataclass(frozen=True)
@@ -116,12 +120,11 @@ class TrainConfig:
     figure_every: int = 0  # 0: only at the end
     device: str = "auto"
     precision: str = "auto"
+    init: str = "pytorch"  # or "glorot", the authors' (ModelConfig.init)
 
 
-# Named training profiles. "quick" fits about 15 minutes on a 2-core CPU: the paper's network and
-# losses, smaller batches (more updates per image on a CPU) and a higher LR peak: at equal images
-# 3e-3 beat the paper's 1e-3 by 18 points of mask match here, but one longer run at 3e-3 lost its
-# error branch (a dead final ReLU), so 2e-3 (README, "Choosing the quick profile").
+# Named training profiles. "quick" fits a class's CPU: the paper's network and losses, batches of
+# 32 and an LR peak of 2e-3 (why: the README's "Choosing the quick profile").
 PROFILES: dict[str, TrainConfig] = {
     "paper": TrainConfig(),
     "quick": TrainConfig(iterations=11_000, batch_size=32, lr_start=2e-3, checkpoint_every=500),
@@ -129,27 +132,46 @@ PROFILES: dict[str, TrainConfig] = {
 }
 
 
+class SettingError(ValueError):
+    """A setting has a value the kit cannot use; ``setting`` names it (e.g. ``"lr_start"``).
+
+    The command line adds the matching flag (``--lr-start``) to the message.
+    """
+
+    def __init__(self, message: str, setting: str | None = None):
+        super().__init__(message)
+        self.setting = setting
+
+
 def profile(name: str, **overrides) -> TrainConfig:
     """Return the named training profile with any fields overridden (None values are ignored)."""
     if name not in PROFILES:
-        raise ValueError(f"unknown profile {name!r}; choose one of {', '.join(PROFILES)}")
-    cfg = PROFILES[name]
+        raise SettingError(f"unknown profile {name!r}; choose one of {', '.join(PROFILES)}", "profile")
     fields = {f.name for f in dataclasses.fields(TrainConfig)}
     unknown = set(overrides) - fields
     if unknown:
-        raise ValueError(f"unknown training setting(s) {sorted(unknown)}; known: {sorted(fields)}")
-    return dataclasses.replace(cfg, **{k: v for k, v in overrides.items() if v is not None})
+        raise SettingError(f"unknown training setting(s) {sorted(unknown)}; known: {sorted(fields)}")
+    return dataclasses.replace(PROFILES[name], **{k: v for k, v in overrides.items() if v is not None})
 
 
 @dataclass(frozen=True)
 class ThresholdConfig:
-    """The paper's threshold: a 2-component GMM on predicted errors of 100 training motor states."""
+    """The paper's threshold: a 2-component GMM on predicted errors of 100 training motor states.
 
-    method: str = "gmm"  # or "gmm-log"
+    ``method``: ``auto`` (the paper's raw GMM when its low component is a body mode, else the
+    log-domain GMM), ``gmm`` (the paper's) or ``gmm-log``. ``require_body_mode``: when False, a
+    model whose errors show no body mode yet still gets a T (the mixture's crossing), flagged as
+    such; the lessons use that for a barely trained stand-in model. ``max_values``: a seeded
+    random subset of the 1.44 M error values keeps the fit to seconds (means move by < 1e-3).
+    """
+
+    method: str = "auto"
     n_states: int = 100
     n_init: int = 5
     seed: int = 0
     log_eps: float = 1e-3
+    max_values: int = 200_000
+    require_body_mode: bool = True
 
 
 ARM = ArmConfig()

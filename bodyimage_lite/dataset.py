@@ -12,6 +12,7 @@ area-averaged down to the output size (anti-aliased). Per sample we keep:
 Sample i draws all its randomness from ``sample_rng(seed, i)``, so a seed gives byte-identical
 files whatever the number of worker processes.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -28,7 +29,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from .config import ARM, ArmConfig
+from .config import ARM, ArmConfig, SettingError
 
 FORMAT = "bodyimage_lite.dataset/1"
 KEYS = ("motor", "images", "clean", "coverage", "meta")
@@ -76,7 +77,10 @@ def synthesize(scene, backgrounds, motor: np.ndarray, rng: np.random.Generator, 
     background = backgrounds(rng)
     full = composite(render, mask, background)
     return {
-        "render": render, "mask": mask, "background": background, "composite": full,
+        "render": render,
+        "mask": mask,
+        "background": background,
+        "composite": full,
         "image": area_downsample(full, size),
         "clean": area_downsample(render, size),
         "coverage": np.clip(area_downsample(mask.astype(np.float32), size), 0.0, 1.0),
@@ -116,11 +120,17 @@ def _versions() -> dict:
     return out
 
 
-def generate_arrays(n: int, seed: int = 0, backgrounds: str = "mixed", size=(60, 80),
-                    workers: int | None = None, progress: bool = True) -> dict:
+def generate_arrays(
+    n: int,
+    seed: int = 0,
+    backgrounds: str = "mixed",
+    size=(60, 80),
+    workers: int | None = None,
+    progress: bool = True,
+) -> dict:
     """Synthesize ``n`` samples; returns the arrays of the module docstring plus ``meta`` (a dict)."""
     if int(n) < 1:
-        raise ValueError(f"--n must be at least 1, got {n}")
+        raise SettingError(f"the number of samples n must be at least 1; got {n}", "n")
     size = parse_size(size)
     workers = max(1, min(int(workers or os.cpu_count() or 1), n))
     from .backgrounds import make_backgrounds
@@ -135,8 +145,13 @@ def generate_arrays(n: int, seed: int = 0, backgrounds: str = "mixed", size=(60,
     }
     from tqdm.auto import tqdm
 
-    bar = tqdm(total=n, unit="sample", desc=f"generating {n} samples ({workers} worker{'s' * (workers > 1)})",
-               disable=not progress, smoothing=0.1)
+    bar = tqdm(
+        total=n,
+        unit="sample",
+        desc=f"generating {n} samples ({workers} worker{'s' * (workers > 1)})",
+        disable=not progress,
+        smoothing=0.1,
+    )
     pool = None
     try:
         if workers == 1:
@@ -147,7 +162,12 @@ def generate_arrays(n: int, seed: int = 0, backgrounds: str = "mixed", size=(60,
             pool = ctx.Pool(workers, initializer=_init_worker, initargs=(backgrounds, seed, size))
             results = pool.imap_unordered(_make_sample, range(n), chunksize=8)
         for i, motor, image, clean, coverage in results:
-            out["motor"][i], out["images"][i], out["clean"][i], out["coverage"][i] = motor, image, clean, coverage
+            out["motor"][i], out["images"][i], out["clean"][i], out["coverage"][i] = (
+                motor,
+                image,
+                clean,
+                coverage,
+            )
             bar.update(1)
     except BaseException:
         if pool is not None:
@@ -161,9 +181,15 @@ def generate_arrays(n: int, seed: int = 0, backgrounds: str = "mixed", size=(60,
         elif "scene" in _WORKER:
             _WORKER.pop("scene").close()
     out["meta"] = {
-        "format": FORMAT, "n": n, "seed": int(seed), "size": [h, w], "camera_size": [240, 320],
-        "backgrounds": str(backgrounds), "joint_names": list(ARM.joint_names),
-        "joint_ranges": [list(r) for r in ARM.joint_ranges], "versions": _versions(),
+        "format": FORMAT,
+        "n": n,
+        "seed": int(seed),
+        "size": [h, w],
+        "camera_size": [240, 320],
+        "backgrounds": str(backgrounds),
+        "joint_names": list(ARM.joint_names),
+        "joint_ranges": [list(r) for r in ARM.joint_ranges],
+        "versions": _versions(),
     }
     return out
 
@@ -173,12 +199,12 @@ def save_dataset(arrays: dict, path) -> Path:
 
     The zip entries carry a fixed timestamp so that the same data give the same bytes.
     """
+    from .runs import atomic_path
+
     path = Path(path)
     if path.suffix != ".npz":
         raise ValueError(f"data sets are .npz files; got {path}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f"{path.name}.partial-{os.getpid()}")
-    try:
+    with atomic_path(path) as tmp:
         with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
             for key in KEYS:
                 value = arrays[key]
@@ -187,22 +213,21 @@ def save_dataset(arrays: dict, path) -> Path:
                 info = zipfile.ZipInfo(f"{key}.npy", date_time=(1980, 1, 1, 0, 0, 0))
                 info.compress_type = zipfile.ZIP_DEFLATED
                 with zf.open(info, "w", force_zip64=True) as f:
-                    np.lib.format.write_array(f, value if value.ndim == 0 else np.ascontiguousarray(value),
-                                            allow_pickle=False)
-        os.replace(tmp, path)
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
+                    np.lib.format.write_array(
+                        f, value if value.ndim == 0 else np.ascontiguousarray(value), allow_pickle=False
+                    )
     return path
 
 
-def generate_dataset(out, n: int, seed: int = 0, backgrounds: str = "mixed", size=(60, 80),
-                     workers: int | None = None, progress: bool = True) -> Path:
-    """Synthesize ``n`` samples and save them to ``out`` (.npz); nothing is left behind on failure."""
+def generate_dataset(out, n: int, seed: int = 0, **options) -> Path:
+    """Synthesize ``n`` samples and save them to ``out`` (.npz); nothing is left behind on failure.
+
+    ``options``: as :func:`generate_arrays` (backgrounds, size, workers, progress).
+    """
     out = Path(out)
     if out.suffix != ".npz":
-        raise ValueError(f"--out must name a .npz file, e.g. data/pepper_train.npz; got {out}")
-    return save_dataset(generate_arrays(n, seed, backgrounds, size, workers, progress), out)
+        raise SettingError(f"the output must be a .npz file, e.g. data/pepper_train.npz; got {out}", "out")
+    return save_dataset(generate_arrays(n, seed, **options), out)
 
 
 @dataclass
@@ -227,10 +252,6 @@ class Dataset:
         """Ground-truth body mask (N, h, w) bool: pixels at least half covered by the body."""
         return self.coverage >= min_coverage
 
-    def subset(self, index) -> "Dataset":
-        return Dataset(self.motor[index], self.images[index], self.clean[index], self.coverage[index],
-                       self.meta, self.path)
-
 
 class DatasetError(ValueError):
     """A file is not a valid bodyimage_lite data set; the message says what is wrong."""
@@ -239,7 +260,7 @@ class DatasetError(ValueError):
 def load_dataset(path, arm: ArmConfig = ARM) -> Dataset:
     """Load and check a data set written by :func:`save_dataset` (``bodyimage generate``)."""
     path = Path(path)
-    hint = "make one with: bodyimage generate --n 8000 --seed 0 --out data/pepper_train.npz"
+    hint = "make one with dataset.generate_dataset(path, n=8000, seed=0), or `bodyimage generate`"
     if not path.exists():
         raise DatasetError(f"data set {path} does not exist; {hint}")
     try:
@@ -251,7 +272,9 @@ def load_dataset(path, arm: ArmConfig = ARM) -> Dataset:
     except DatasetError:
         raise
     except Exception as e:  # zipfile.BadZipFile, EOFError, ValueError from a truncated entry...
-        raise DatasetError(f"{path} cannot be read as a data set (truncated or not an .npz?): {e}; {hint}") from None
+        raise DatasetError(
+            f"{path} cannot be read as a data set (truncated or not an .npz?): {e}; {hint}"
+        ) from None
     try:
         meta = json.loads(str(arrays["meta"].reshape(-1)[0]))
     except (json.JSONDecodeError, IndexError):
@@ -261,8 +284,10 @@ def load_dataset(path, arm: ArmConfig = ARM) -> Dataset:
     n = len(arrays["motor"])
     h, w = meta["size"]
     expected = {
-        "motor": ((n, arm.n_joints), np.float64), "images": ((n, h, w, 3), np.uint8),
-        "clean": ((n, h, w, 3), np.uint8), "coverage": ((n, h, w), np.float32),
+        "motor": ((n, arm.n_joints), np.float64),
+        "images": ((n, h, w, 3), np.uint8),
+        "clean": ((n, h, w, 3), np.uint8),
+        "coverage": ((n, h, w), np.float32),
     }
     for key, (shape, dtype) in expected.items():
         a = arrays[key]

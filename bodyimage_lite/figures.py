@@ -2,9 +2,9 @@
 
 Every function returns a matplotlib Figure; :func:`save_figure` writes it atomically.
 """
+
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import matplotlib.pyplot as plt  # headless, matplotlib falls back to Agg by itself
@@ -12,33 +12,36 @@ import numpy as np
 
 
 def save_figure(fig, path, dpi: int = 110) -> Path:
-    """Save ``fig`` to ``path`` via a temporary name and close it; return the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.partial{path.suffix}")
-    fig.savefig(tmp, dpi=dpi, bbox_inches="tight")
-    os.replace(tmp, path)
+    """Save ``fig`` to ``path`` (atomically, the format from the suffix) and close it; return the path."""
+    from .runs import atomic_path
+
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, bbox_inches="tight")
     plt.close(fig)
-    return path
+    return Path(path)
 
 
-def _grid(rows: list[tuple[str, np.ndarray]], cmap_rows=(), figsize_per=(1.3, 1.0)):
-    """Rows of images: [(label, (n, h, w[, 3]) array in [0, 1] or uint8)], one column a sample."""
+def image_grid(rows: list[tuple[str, np.ndarray]], vmax: dict | None = None, cell=(1.3, 1.0)):
+    """A figure of image rows: [(label, (n, h, w) or (n, h, w, 3) array), ...], one column a sample.
+
+    uint8 arrays are shown as 0-255, floats as 0-1 unless ``vmax`` {label: value} says otherwise;
+    2-D images in grey, or in viridis for the labels in ``vmax``. ``cell``: inches per image
+    (width, height). Returns the matplotlib Figure.
+    """
+    vmax = vmax or {}
     n = len(rows[0][1])
-    fig, axes = plt.subplots(len(rows), n, figsize=(figsize_per[0] * n + 1.2, figsize_per[1] * len(rows)),
-                             squeeze=False)
+    fig, axes = plt.subplots(len(rows), n, figsize=(cell[0] * n + 1.2, cell[1] * len(rows)), squeeze=False)
     for r, (label, imgs) in enumerate(rows):
         for c in range(n):
-            ax = axes[r, c]
-            img = imgs[c]
-            if img.ndim == 2 or label in cmap_rows:
-                ax.imshow(img if img.ndim == 2 else img.mean(-1), cmap="gray", vmin=0,
-                          vmax=1 if img.dtype != np.uint8 else 255)
+            img, ax = np.asarray(imgs[c]), axes[r, c]
+            top = vmax.get(label, 255 if img.dtype == np.uint8 else 1.0)
+            if img.ndim == 2:
+                ax.imshow(img, cmap="viridis" if label in vmax else "gray", vmin=0, vmax=top)
             else:
-                ax.imshow(img, vmin=0, vmax=1)
+                ax.imshow(img if img.dtype == np.uint8 else np.clip(img / top, 0, 1))
             ax.set_xticks([])
             ax.set_yticks([])
-        axes[r, 0].set_ylabel(label, rotation=0, ha="right", va="center", fontsize=8)
+        axes[r, 0].set_ylabel(label, rotation=0, ha="right", va="center", fontsize=9)
     fig.subplots_adjust(wspace=0.05, hspace=0.05)
     return fig
 
@@ -59,12 +62,14 @@ def dataset_figure(ds, n: int = 6, backgrounds=None):
         rng = sample_rng(ds.meta["seed"], i)
         ARM.sample(rng)  # the motor state comes first in the stream
         bgs.append(area_downsample(source(rng), ds.size))
-    return _grid([
-        ("arm on green\n(qibullet)", ds.clean[:n]),
-        ("background", np.stack(bgs)),
-        ("composite", ds.images[:n]),
-        ("body mask", ds.body_mask()[:n].astype(np.float32)),
-    ])
+    return image_grid(
+        [
+            ("arm on green\n(qibullet)", ds.clean[:n]),
+            ("background", np.stack(bgs)),
+            ("composite", ds.images[:n]),
+            ("body mask", ds.body_mask()[:n].astype(np.float32)),
+        ]
+    )
 
 
 def background_stats_figure(backgrounds: np.ndarray):
@@ -105,12 +110,17 @@ def loss_figure(history: np.ndarray, cfg=None):
     return fig
 
 
-def progress_figure(image: np.ndarray, s_hat: np.ndarray, e_hat: np.ndarray, iteration: int, threshold: float = 0.056):
+def progress_figure(
+    image: np.ndarray, s_hat: np.ndarray, e_hat: np.ndarray, iteration: int, threshold: float = 0.056
+):
     """One training sample: ground truth, prediction, predicted error, and the mask at a provisional T."""
     fig, axes = plt.subplots(1, 4, figsize=(9, 2))
-    panels = [(image, "ground truth"), (np.clip(s_hat, 0, 1), "predicted image"),
-              (np.clip(e_hat / 0.3, 0, 1), "predicted error (0-0.3)"),
-              ((e_hat <= threshold).astype(np.float32), f"mask at T={threshold} (provisional)")]
+    panels = [
+        (image, "ground truth"),
+        (np.clip(s_hat, 0, 1), "predicted image"),
+        (np.clip(e_hat / 0.3, 0, 1), "predicted error (0-0.3)"),
+        ((e_hat <= threshold).astype(np.float32), f"mask at T={threshold} (provisional)"),
+    ]
     for ax, (img, title) in zip(axes, panels):
         ax.imshow(img, vmin=0, vmax=1)
         ax.set_title(title, fontsize=8)
@@ -132,13 +142,15 @@ def results_figure(images, s_hat, e_hat, threshold: float, error_vmax: float = 0
     """
     images = images / 255.0 if images.dtype == np.uint8 else images
     mask = e_hat <= threshold
-    return _grid([
-        ("ground truth\ns", images),
-        ("predicted\nimage ŝ", np.clip(s_hat, 0, 1)),
-        ("predicted\nerror ê", np.clip(e_hat / error_vmax, 0, 1)),
-        (f"mask\nê ≤ {threshold:.3f}", mask.astype(np.float32)),
-        ("masked\nprediction", masked_on_white(np.clip(s_hat, 0, 1), mask)),
-    ])
+    return image_grid(
+        [
+            ("ground truth\ns", images),
+            ("predicted\nimage ŝ", np.clip(s_hat, 0, 1)),
+            ("predicted\nerror ê", np.clip(e_hat / error_vmax, 0, 1)),
+            (f"mask\nê ≤ {threshold:.3f}", mask.astype(np.float32)),
+            ("masked\nprediction", masked_on_white(np.clip(s_hat, 0, 1), mask)),
+        ]
+    )
 
 
 def histogram_figure(errors: np.ndarray, result, paper_threshold: float = 0.056, bins: int = 200):
@@ -182,15 +194,17 @@ def evaluation_figure(clean, true_mask, s_hat, pred_mask, mask_scores, appearanc
     agree[fp] = (1, 0.2, 0.2)
     agree[fn] = (0.2, 0.4, 1)
     agree[both] = 1
-    fig = _grid([
-        ("true mask", true3.astype(np.float32)),
-        ("predicted\nmask", pred_mask.astype(np.float32)),
-        ("agreement\nwhite=both\nred=extra\nblue=missed", agree),
-        ("true arm\n(in both)", masked_on_white(clean, inter)),
-        ("predicted\narm", masked_on_white(np.clip(s_hat, 0, 1), inter)),
-        ("|ŝ - s|\n(x5)", np.where(inter, np.clip(5 * np.abs(s_hat - clean), 0, 1), 0)),
-    ])
-    for c, ax in enumerate(fig.axes[:len(mask_scores)]):
+    fig = image_grid(
+        [
+            ("true mask", true3.astype(np.float32)),
+            ("predicted\nmask", pred_mask.astype(np.float32)),
+            ("agreement\nwhite=both\nred=extra\nblue=missed", agree),
+            ("true arm\n(in both)", masked_on_white(clean, inter)),
+            ("predicted\narm", masked_on_white(np.clip(s_hat, 0, 1), inter)),
+            ("|ŝ - s|\n(x5)", np.where(inter, np.clip(5 * np.abs(s_hat - clean), 0, 1), 0)),
+        ]
+    )
+    for c, ax in enumerate(fig.axes[: len(mask_scores)]):
         ax.set_title(f"IoU {mask_scores[c]:.0%}\napp {appearance_scores[c]:.0%}", fontsize=7)
     return fig
 
@@ -205,8 +219,9 @@ def sweep_figure(model, threshold: float, n_steps: int = 9, joint_names=None):
 
     names = joint_names or ARM.joint_names
     steps = np.linspace(-1, 1, n_steps)
-    fig, axes = plt.subplots(2 * len(names), n_steps, figsize=(1.2 * n_steps + 1.3, 1.0 * 2 * len(names)),
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        2 * len(names), n_steps, figsize=(1.2 * n_steps + 1.3, 1.0 * 2 * len(names)), squeeze=False
+    )
     for j, name in enumerate(names):
         unit = np.zeros((n_steps, len(names)))
         unit[:, j] = steps
@@ -221,7 +236,8 @@ def sweep_figure(model, threshold: float, n_steps: int = 9, joint_names=None):
     for ax in axes.ravel():
         ax.set_xticks([])
         ax.set_yticks([])
-    fig.suptitle("each joint swept from -1 to 1 (normalised: its whole sampling range) around [0, 0, 0, 0]",
-                 fontsize=8)
+    fig.suptitle(
+        "each joint swept from -1 to 1 (normalised: its whole sampling range) around [0, 0, 0, 0]", fontsize=8
+    )
     fig.subplots_adjust(wspace=0.05, hspace=0.05)
     return fig

@@ -1,10 +1,13 @@
-"""Running a trained network: predicted images, predicted errors, masks, from raw joint angles."""
+"""Running a trained network: predicted images and predicted errors from raw joint angles."""
+
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import torch
 
-from .config import ARM
+from .config import ARM, SettingError
 
 
 def predict(model, motor_rad, batch_size: int = 500, device="cpu") -> tuple[np.ndarray, np.ndarray]:
@@ -18,24 +21,40 @@ def predict(model, motor_rad, batch_size: int = 500, device="cpu") -> tuple[np.n
     s_out, e_out = [], []
     with torch.inference_mode():
         for i in range(0, len(unit), batch_size):
-            s, e = model(unit[i:i + batch_size].to(device))
+            s, e = model(unit[i : i + batch_size].to(device))
             s_out.append(s.float().clamp_(0, 1).permute(0, 2, 3, 1).cpu().numpy())
             e_out.append(e.float().permute(0, 2, 3, 1).cpu().numpy())
     return np.concatenate(s_out), np.concatenate(e_out)
 
 
-def predict_error_map(model, motor_rad, **kw) -> np.ndarray:
-    """Only the predicted error, (N, h, w, 3) float32."""
-    return predict(model, motor_rad, **kw)[1]
+def predict_file(model_name, motor_file, out, batch_size: int = 500) -> dict:
+    """Predict for the joint angles in a ``.npy`` file (N, 4) rad; write ``out`` (.npz) atomically.
 
+    The file holds ``motor``, ``s_hat``, ``e_hat`` (N, h, w, 3) float32, ``threshold`` (NaN when
+    the model has none stored) and, with a threshold, ``mask`` (N, h, w, 3) bool. Returns the arrays.
+    """
+    from .runs import load_model, load_threshold, model_path, save_npz
 
-def body_mask(e_hat: np.ndarray, threshold: float) -> np.ndarray:
-    """The paper's mask: a component (pixel and channel) is body where e_hat <= T; same shape, bool."""
-    return np.asarray(e_hat) <= threshold
-
-
-def threshold_states(train_motor: np.ndarray, n_states: int = 100, seed: int = 0) -> np.ndarray:
-    """The ``n_states`` random training motor states (radians) whose errors the GMM is fitted to."""
-    rng = np.random.default_rng(seed)
-    n = min(n_states, len(train_motor))
-    return train_motor[rng.choice(len(train_motor), n, replace=False)]
+    motor_file = Path(motor_file)
+    if not motor_file.exists():
+        raise SettingError(f"the motor file {motor_file} does not exist", "motor")
+    try:
+        motor = np.load(motor_file, allow_pickle=False)
+    except Exception as e:
+        raise SettingError(f"{motor_file} is not a readable .npy file: {e}", "motor") from None
+    if motor.ndim != 2 or motor.shape[1] != ARM.n_joints or not np.issubdtype(motor.dtype, np.number):
+        raise SettingError(
+            f"the motor file must hold numbers of shape (N, {ARM.n_joints}), joint angles in radians "
+            f"({', '.join(ARM.joint_names)}); {motor_file} holds {motor.dtype} of shape {motor.shape}",
+            "motor",
+        )
+    mfile = model_path(model_name)
+    model, _ = load_model(mfile)
+    s_hat, e_hat = predict(model, motor, batch_size=batch_size)
+    t = (load_threshold(mfile) or {}).get("threshold")
+    arrays = {"motor": motor.astype(np.float64), "s_hat": s_hat, "e_hat": e_hat}
+    arrays["threshold"] = np.float64(np.nan if t is None else t)
+    if t is not None:
+        arrays["mask"] = e_hat <= t
+    save_npz(out, **arrays)
+    return arrays

@@ -5,7 +5,10 @@
 - appearance match: 1 - mean |s_hat - s| over the components in the intersection, s being
   the image before composition (arm over green); 1 when the intersection is empty.
 """
+
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -28,8 +31,9 @@ def mask_match(pred_mask: np.ndarray, true_mask: np.ndarray) -> np.ndarray:
     return np.where(union > 0, inter / np.maximum(union, 1), 1.0)
 
 
-def appearance_match(pred_image: np.ndarray, true_image: np.ndarray, pred_mask: np.ndarray,
-                     true_mask: np.ndarray) -> np.ndarray:
+def appearance_match(
+    pred_image: np.ndarray, true_image: np.ndarray, pred_mask: np.ndarray, true_mask: np.ndarray
+) -> np.ndarray:
     """1 - mean |s_hat - s| over the mask intersection, per sample.
 
     pred_image, true_image (N, h, w, 3) float in [0, 1]; masks as in :func:`mask_match` -> (N,) float.
@@ -47,3 +51,64 @@ def summarise(values: np.ndarray) -> dict:
     """{'mean', 'std', 'n'} of a per-sample array (population std, as numpy's default)."""
     v = np.asarray(values, np.float64)
     return {"mean": float(v.mean()), "std": float(v.std()), "n": int(v.size)}
+
+
+@dataclass
+class Scores:
+    """Per-sample measures on a test set and what they were computed from.
+
+    s_hat, e_hat (N, h, w, 3) float32; pred_mask (N, h, w, 3) bool; true_mask (N, h, w) bool;
+    clean (N, h, w, 3) float32 in [0, 1]; mask_match, appearance_match (N,) float; threshold T.
+    """
+
+    s_hat: np.ndarray
+    e_hat: np.ndarray
+    pred_mask: np.ndarray
+    true_mask: np.ndarray
+    clean: np.ndarray
+    mask_match: np.ndarray
+    appearance_match: np.ndarray
+    threshold: float
+
+    @property
+    def arm_visible(self) -> np.ndarray:
+        """(N,) bool: samples whose ground truth holds some body."""
+        return self.true_mask.any((1, 2))
+
+    def summary(self) -> dict:
+        """The headline numbers in the layout of ``metrics.json`` (see ``report.results_table``)."""
+        vis = self.arm_visible
+        return {
+            "threshold": self.threshold,
+            "n_test": len(self.mask_match),
+            "mask_match": summarise(self.mask_match),
+            "appearance_match": summarise(self.appearance_match),
+            "mask_match_arm_visible": summarise(self.mask_match[vis]) if vis.any() else None,
+        }
+
+
+def score_predictions(s_hat, e_hat, threshold: float, test_ds) -> Scores:
+    """The paper's two measures for every test sample, from predictions (N, h, w, 3) and T."""
+    from .threshold import body_mask
+
+    pred = body_mask(e_hat, threshold)
+    true = test_ds.body_mask()
+    clean = test_ds.clean.astype(np.float32) / 255.0
+    return Scores(
+        s_hat,
+        e_hat,
+        pred,
+        true,
+        clean,
+        mask_match(pred, true),
+        appearance_match(s_hat, clean, pred, true),
+        float(threshold),
+    )
+
+
+def score_model(model, threshold: float, test_ds) -> Scores:
+    """Predict every test sample's image and error, then :func:`score_predictions` (no files)."""
+    from .inference import predict
+
+    s_hat, e_hat = predict(model, test_ds.motor)
+    return score_predictions(s_hat, e_hat, threshold, test_ds)

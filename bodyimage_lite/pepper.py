@@ -4,6 +4,7 @@ qibullet 1.4.6 ships the meshes encrypted; its unlocking installers are compiled
 Python 2.7 and 3.5-3.9 only. On a newer Python we run qibullet's own installer with an
 older interpreter (from PATH, pyenv, or ``BODYIMAGE_INSTALLER_PYTHON``).
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -53,7 +54,14 @@ def quiet_stdout_fd():
 
 
 class PepperSetupError(RuntimeError):
-    """Setting up Pepper's meshes failed; the message says why and what to do."""
+    """Setting up Pepper's meshes failed; the message says why and what to do.
+
+    ``setting``: the parameter that would fix it, if any (the command line names its flag).
+    """
+
+    def __init__(self, message: str, setting: str | None = None):
+        super().__init__(message)
+        self.setting = setting
 
 
 def _qibullet_paths() -> tuple[Path, Path]:
@@ -90,7 +98,9 @@ def _version_of(python: str) -> tuple[int, int] | None:
     try:
         out = subprocess.run(
             [python, "-c", "import sys; print('%d %d' % sys.version_info[:2])"],
-            capture_output=True, text=True, timeout=30,
+            capture_output=True,
+            text=True,
+            timeout=30,
         )
     except (OSError, subprocess.TimeoutExpired):
         return None
@@ -116,7 +126,9 @@ def find_installer_python() -> str | None:
     candidates = [shutil.which(f"python{a}.{b}") for a, b in reversed(SUPPORTED)]
     pyenv_root = Path(os.environ.get("PYENV_ROOT", Path.home() / ".pyenv"))
     for a, b in reversed(SUPPORTED):
-        candidates += sorted(glob.glob(str(pyenv_root / "versions" / f"{a}.{b}*" / "bin" / "python")), reverse=True)
+        candidates += sorted(
+            glob.glob(str(pyenv_root / "versions" / f"{a}.{b}*" / "bin" / "python")), reverse=True
+        )
     for c in candidates:
         if c and _version_of(c) in SUPPORTED:
             return c
@@ -133,11 +145,11 @@ def _ask_acceptance(accept: bool, stdin=None, stdout=None) -> None:
         raise PepperSetupError(
             "Pepper's meshes are under SoftBank Robotics' licence, which must be accepted first.\n"
             f"Read it: {where}\n"
-            f"Then, in a non-interactive run, pass --accept-license or set {ACCEPT_ENV}=1."
+            f"Then, in a non-interactive run, call setup_pepper(accept_license=True) or set {ACCEPT_ENV}=1.",
+            "accept_license",
         )
     stdout.write(
-        "Pepper's meshes are under SoftBank Robotics' end-user licence:\n"
-        f"  {where}\nDo you accept it? [y/N] "
+        f"Pepper's meshes are under SoftBank Robotics' end-user licence:\n  {where}\nDo you accept it? [y/N] "
     )
     stdout.flush()
     answer = stdin.readline().strip().lower()
@@ -163,7 +175,8 @@ def _run_installer(python: str | None, installers: Path, target: Path) -> bool:
     major, minor = _version_of(python)
     out = subprocess.run(
         [python, "-c", code % (str(installers), major, minor, str(target))],
-        capture_output=True, text=True,
+        capture_output=True,
+        text=True,
     )
     if out.returncode != 0:
         tail = "\n".join((out.stdout + out.stderr).strip().splitlines()[-5:])

@@ -3,6 +3,7 @@
 A posture is set at once with ``resetJointState`` (no physics stepping, no waiting), and a
 render returns the RGB frame with the exact body mask from pybullet's segmentation buffer.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -42,11 +43,15 @@ class PepperScene:
             self.robot.loadRobot([0.0, 0.0, 0.0], quat, physicsClientId=self.client)
         self.robot_id = self.robot.getRobotModel()
         shape = pb.createVisualShape(
-            pb.GEOM_BOX, halfExtents=scene.wall_half_extents, rgbaColor=scene.wall_rgba,
+            pb.GEOM_BOX,
+            halfExtents=scene.wall_half_extents,
+            rgbaColor=scene.wall_rgba,
             physicsClientId=self.client,
         )
         self.wall_id = pb.createMultiBody(
-            baseMass=0, baseVisualShapeIndex=shape, basePosition=scene.wall_centre,
+            baseMass=0,
+            baseVisualShapeIndex=shape,
+            basePosition=scene.wall_centre,
             physicsClientId=self.client,
         )
         self._joint_index = {name: j.getIndex() for name, j in self.robot.joint_dict.items()}
@@ -67,7 +72,9 @@ class PepperScene:
             right=math.tan(math.radians(scene.hfov_deg) / 2) * n,
             bottom=-math.tan(math.radians(scene.vfov_deg) / 2) * n,
             top=math.tan(math.radians(scene.vfov_deg) / 2) * n,
-            nearVal=n, farVal=scene.far, physicsClientId=self.client,
+            nearVal=n,
+            farVal=scene.far,
+            physicsClientId=self.client,
         )
         self._view = self._camera_view()  # the head never moves: the view is fixed
 
@@ -76,13 +83,15 @@ class PepperScene:
 
     def _camera_view(self):
         pb = self.pb
-        state = pb.getLinkState(self.robot_id, self._camera_parent, computeForwardKinematics=True,
-                                physicsClientId=self.client)
+        state = pb.getLinkState(
+            self.robot_id, self._camera_parent, computeForwardKinematics=True, physicsClientId=self.client
+        )
         pos, quat = state[4], state[5]
         rot = np.array(pb.getMatrixFromQuaternion(quat)).reshape(3, 3)
         forward, up = rot[:, 0], rot[:, 2]
-        return pb.computeViewMatrix(pos, (np.asarray(pos) + 10 * forward).tolist(), up.tolist(),
-                                    physicsClientId=self.client)
+        return pb.computeViewMatrix(
+            pos, (np.asarray(pos) + 10 * forward).tolist(), up.tolist(), physicsClientId=self.client
+        )
 
     def set_posture(self, motor) -> None:
         """Set the right arm to ``motor`` (4,) radians in the paper's joint order, at once."""
@@ -100,7 +109,10 @@ class PepperScene:
         """
         pb, s = self.pb, self.scene
         _, _, rgba, _, seg = pb.getCameraImage(
-            s.camera_width, s.camera_height, self._view, self._projection,
+            s.camera_width,
+            s.camera_height,
+            self._view,
+            self._projection,
             renderer=pb.ER_TINY_RENDERER,
             flags=pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX,
             physicsClientId=self.client,

@@ -3,31 +3,32 @@
 Adam; the LR falls linearly from ``lr_start`` to ``lr_end`` over the run; alpha rises linearly
 from 0 to 1 over the first ``alpha_fraction`` of it; mini-batches are drawn with replacement.
 A run folder holds config.json, environment.json, losses.csv, checkpoint.pt, model.pt and
-figures. ``resume=True`` continues a killed run exactly (same RNG streams, same final weights).
+figures (``bodyimage_lite.runs``). ``resume=True`` continues a stopped run exactly.
 """
+
 from __future__ import annotations
 
 import contextlib
-import csv
 import dataclasses
+import functools
 import io
-import json
-import os
 import platform
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from .config import ARM, ModelConfig, TrainConfig
-from .model import BodyImageNet, save_model
+from .config import ARM, ModelConfig, SettingError, ThresholdConfig, TrainConfig, profile
+from .model import BodyImageNet
+from .runs import read_json, save_model, save_torch, write_json, write_losses
 
 CHECKPOINT_FORMAT = "bodyimage_lite.checkpoint/1"
 DEAD_ROWS = 30  # logged rows (10 iterations each) of e_hat == 0 everywhere before we call it dead
 
 
-class DeadErrorBranchError(ValueError):
+class DeadErrorBranchError(SettingError):
     """The error branch's final ReLU died: it predicts zero error everywhere and gets no gradient."""
 
 
@@ -43,14 +44,27 @@ def alpha_at(cfg: TrainConfig, it: int) -> float:
     return float(min(1.0, it / ramp))
 
 
-def losses(model, motor_unit, images, alpha: float, detach_error_target: bool = False):
-    """(total, L_rec, L_err) for a batch: motor (B, 4) in [-1, 1], images (B, 3, h, w) in [0, 1]."""
-    s_hat, e_hat = model(motor_unit)
-    err = (s_hat.float() - images).abs()
-    l_rec = err.mean()
+def schedule_curves(cfg: TrainConfig | None = None, n_points: int = 200) -> dict:
+    """The LR and alpha schedules of a profile: {"iteration", "lr", "alpha"}, (n_points,) arrays."""
+    cfg = cfg or profile("paper")
+    its = np.unique(np.linspace(0, cfg.iterations - 1, n_points).round().astype(int))
+    return {
+        "iteration": its,
+        "lr": np.array([lr_at(cfg, i) for i in its]),
+        "alpha": np.array([alpha_at(cfg, i) for i in its]),
+    }
+
+
+def paper_losses(s_hat, e_hat, s, detach_error_target: bool = False):
+    """The paper's Eq. 2-3 for a batch (docs/losses.md): (L_rec, L_err), scalar tensors.
+
+    s_hat, e_hat, s: (B, 3, h, w), s in [0, 1]. L_rec = mean |s_hat - s|;
+    L_err = mean |e_hat - |s_hat - s||, whose target is not detached in the authors' code, so
+    L_err's gradient also reaches the image branch.
+    """
+    err = (s_hat.float() - s).abs()
     target = err.detach() if detach_error_target else err
-    l_err = (e_hat.float() - target).abs().mean()
-    return l_rec + alpha * l_err, l_rec, l_err
+    return err.mean(), (e_hat.float() - target).abs().mean()
 
 
 def _cpu_has_bf16() -> bool:
@@ -66,16 +80,18 @@ def resolve_device(device: str = "auto") -> torch.device:
     if device == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     if device == "cuda" and not torch.cuda.is_available():
-        raise ValueError("--device cuda was asked for but torch sees no CUDA GPU; use --device cpu or auto")
+        raise SettingError(
+            "device 'cuda' was asked for but torch sees no CUDA GPU; use 'cpu' or 'auto'", "device"
+        )
     if device not in ("cpu", "cuda"):
-        raise ValueError(f"--device must be auto, cpu or cuda; got {device!r}")
+        raise SettingError(f"device must be 'auto', 'cpu' or 'cuda'; got {device!r}", "device")
     return torch.device(device)
 
 
 def resolve_precision(precision: str, device: torch.device) -> str:
     """``auto`` -> bf16 where the CPU (AVX512-BF16/AMX) or GPU supports it, else fp32."""
     if precision not in ("auto", "fp32", "bf16"):
-        raise ValueError(f"--precision must be auto, fp32 or bf16; got {precision!r}")
+        raise SettingError(f"precision must be 'auto', 'fp32' or 'bf16'; got {precision!r}", "precision")
     if precision != "auto":
         return precision
     if device.type == "cuda":
@@ -115,9 +131,15 @@ class TrainingData:
 def _environment(device, precision) -> dict:
     import importlib.metadata as md
 
-    env = {"python": platform.python_version(), "torch": torch.__version__, "device": str(device),
-           "precision": precision, "threads": torch.get_num_threads(), "platform": platform.platform(),
-           "processor": platform.processor() or platform.machine()}
+    env = {
+        "python": platform.python_version(),
+        "torch": torch.__version__,
+        "device": str(device),
+        "precision": precision,
+        "threads": torch.get_num_threads(),
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+    }
     if device.type == "cuda":
         env["gpu"] = torch.cuda.get_device_name(device)
     with contextlib.suppress(md.PackageNotFoundError):
@@ -125,61 +147,93 @@ def _environment(device, precision) -> dict:
     return env
 
 
-def _write_json(path: Path, obj) -> None:
-    tmp = path.with_name(path.name + ".partial")
-    tmp.write_text(json.dumps(obj, indent=2, sort_keys=True))
-    os.replace(tmp, path)
-
-
 def _save_checkpoint(path: Path, model, opt, gen: torch.Generator, it: int, history: list, cfg) -> None:
     payload = {
-        "format": CHECKPOINT_FORMAT, "iteration": it, "train_config": dataclasses.asdict(cfg),
+        "format": CHECKPOINT_FORMAT,
+        "iteration": it,
+        "train_config": dataclasses.asdict(cfg),
         "model": {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()},
-        "optimizer": opt.state_dict(), "generator": gen.get_state(),
-        "torch_rng": torch.get_rng_state(), "history": history,
+        "optimizer": opt.state_dict(),
+        "generator": gen.get_state(),
+        "torch_rng": torch.get_rng_state(),
+        "history": history,
     }
-    tmp = path.with_name(path.name + ".partial")
-    torch.save(payload, tmp)
-    os.replace(tmp, path)
+    save_torch(path, payload)
 
 
-LOSS_FIELDS = ("iteration", "loss", "l_rec", "l_err", "lr", "alpha")
+@dataclass
+class TrainingResult:
+    """Where a training call left its run: the folder, the iteration reached, finished or not."""
+
+    folder: Path
+    iteration: int
+    finished: bool
+
+    @property
+    def model_file(self) -> Path:
+        """``model.pt`` (exists once the run is finished)."""
+        return self.folder / "model.pt"
 
 
-def train(data, out, cfg: TrainConfig, resume: bool = False, progress: bool = True,
-          progress_sample: int | None = None, stop_after: int | None = None) -> Path:
-    """Train on a loaded data set ``data`` into run folder ``out``; returns the path of model.pt.
+def _check_settings(cfg: TrainConfig, out: Path, resume: bool) -> None:
+    if cfg.iterations < 1:
+        raise SettingError(f"iterations must be at least 1; got {cfg.iterations}", "iterations")
+    if cfg.batch_size < 1:
+        raise SettingError(f"batch_size must be at least 1; got {cfg.batch_size}", "batch_size")
+    if cfg.filters < 4 or cfg.filters % 4:
+        raise SettingError(
+            f"filters must be a multiple of 4 (the branches use f, f/2, f/4); got {cfg.filters}", "filters"
+        )
+    ckpt = out / "checkpoint.pt"
+    if resume:
+        if not ckpt.exists():
+            raise SettingError(f"resuming needs {ckpt}, which does not exist; start the run afresh", "resume")
+        saved = read_json(out / "config.json") or {}
+        if saved.get("train") != json_roundtrip(dataclasses.asdict(cfg)):
+            raise SettingError(
+                f"the settings differ from the run's config.json in {out}; resume with the same settings",
+                "resume",
+            )
+    elif ckpt.exists() or (out / "model.pt").exists():
+        raise SettingError(f"{out} already holds a run; resume it, or choose another output folder", "resume")
 
-    ``stop_after`` (tests) stops after that many iterations as if interrupted, checkpoint written.
-    Ctrl-C writes a checkpoint and returns cleanly; ``resume=True`` continues from it.
+
+def json_roundtrip(obj):
+    """``obj`` as it reads back from JSON (tuples become lists), for comparing with a stored config."""
+    import json
+
+    return json.loads(json.dumps(obj))
+
+
+def train(
+    data,
+    out,
+    cfg: TrainConfig,
+    resume: bool = False,
+    progress: bool = True,
+    progress_sample: int | None = None,
+    until: int | None = None,
+    loss_fn=None,
+) -> TrainingResult:
+    """Train on a loaded data set ``data`` into run folder ``out`` (see ``bodyimage_lite.runs``).
+
+    ``resume``: continue from ``checkpoint.pt`` exactly (same RNG streams, same final weights).
+    ``until``: stop after that iteration with a checkpoint written (``resume`` continues later).
+    ``loss_fn(s_hat, e_hat, s) -> (L_rec, L_err)``: replaces :func:`paper_losses` (lesson 03).
+    Ctrl-C writes a checkpoint, then raises KeyboardInterrupt.
     """
     from tqdm.auto import tqdm
 
     out = Path(out)
     device = resolve_device(cfg.device)
     precision = resolve_precision(cfg.precision, device)
-    if cfg.iterations < 1 or cfg.batch_size < 1:
-        raise ValueError("iterations and batch size must be at least 1")
-    if cfg.filters < 4 or cfg.filters % 4:
-        raise ValueError(f"filters must be a multiple of 4 (the branches use f, f/2, f/4); got {cfg.filters}")
+    _check_settings(cfg, out, resume)
     h, w = data.size
-    mcfg = ModelConfig(height=h, width=w, filters=cfg.filters)
+    mcfg = ModelConfig(height=h, width=w, filters=cfg.filters, init=cfg.init)
     ckpt_path = out / "checkpoint.pt"
-    config_record = {"train": dataclasses.asdict(cfg), "model": dataclasses.asdict(mcfg),
-                     "data": {"path": str(data.path) if data.path else None, "n": len(data),
-                              "seed": data.meta.get("seed"), "backgrounds": data.meta.get("backgrounds")}}
-    if resume:
-        if not ckpt_path.exists():
-            raise ValueError(f"--resume: {ckpt_path} does not exist; start the run without --resume")
-        saved = json.loads((out / "config.json").read_text())
-        if saved["train"] != json.loads(json.dumps(dataclasses.asdict(cfg))):
-            raise ValueError(f"--resume: the settings differ from the run's config.json in {out}; "
-                             "resume with the same profile and flags")
-    elif ckpt_path.exists() or (out / "model.pt").exists():
-        raise ValueError(f"{out} already holds a run; use --resume to continue it, or choose another --out")
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "figures").mkdir(exist_ok=True)
+    loss_fn = loss_fn or functools.partial(paper_losses, detach_error_target=cfg.detach_error_target)
 
+    # 1. the model, the optimiser and the batch sampler, fresh or from the checkpoint
     torch.manual_seed(cfg.seed)
     model = prepare_model(BodyImageNet(mcfg), device)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr_start)
@@ -188,88 +242,134 @@ def train(data, out, cfg: TrainConfig, resume: bool = False, progress: bool = Tr
     if resume:
         ck = torch.load(ckpt_path, map_location="cpu", weights_only=True)
         if ck.get("format") != CHECKPOINT_FORMAT:
-            raise ValueError(f"{ckpt_path} is not a bodyimage_lite checkpoint")
+            raise SettingError(f"{ckpt_path} is not a bodyimage_lite checkpoint", "resume")
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optimizer"])
         gen.set_state(ck["generator"])
         torch.set_rng_state(ck["torch_rng"])
         start, history = ck["iteration"], ck["history"]
     else:
-        _write_json(out / "config.json", config_record)
-        _write_json(out / "environment.json", _environment(device, precision))
+        data_record = {"path": str(data.path) if data.path else None, "n": len(data)}
+        data_record.update({k: data.meta.get(k) for k in ("seed", "backgrounds")})
+        record = {"train": dataclasses.asdict(cfg), "model": dataclasses.asdict(mcfg), "data": data_record}
+        write_json(out / "config.json", record)
+        write_json(out / "environment.json", _environment(device, precision))
 
     tensors = TrainingData(data, device)
-    fixed = progress_sample if progress_sample is not None else int(np.argmax(data.coverage.sum((1, 2)) > 100))
+    fixed = (
+        progress_sample if progress_sample is not None else int(np.argmax(data.coverage.sum((1, 2)) > 100))
+    )
+    stop = cfg.iterations if until is None else min(int(until), cfg.iterations)
     model.train()
-    bar = tqdm(total=cfg.iterations, initial=start, desc=f"training ({device.type}, {precision})",
-               unit="it", disable=not progress, smoothing=0.05)
-    it = start
-    dead_rows = 0  # L_err == L_rec exactly means e_hat == 0 for every component of the batch
-    t0 = time.perf_counter()
+    bar = tqdm(
+        total=cfg.iterations,
+        initial=start,
+        desc=f"training ({device.type}, {precision})",
+        unit="it",
+        disable=not progress,
+        smoothing=0.05,
+    )
+    it, dead_rows, t0 = start, 0, time.perf_counter()
+
+    def save_state():
+        _save_checkpoint(ckpt_path, model, opt, gen, it, history, cfg)
+        write_losses(out, history)
+
     try:
-        while it < cfg.iterations:
+        while it < stop:
+            # 2. this iteration's LR and alpha (paper: both linear), a batch drawn with replacement
             lr, alpha = lr_at(cfg, it), alpha_at(cfg, it)
             for group in opt.param_groups:
                 group["lr"] = lr
             index = torch.randint(tensors.n, (cfg.batch_size,), generator=gen).to(device)
             m, x = tensors.batch(index)
+            # 3. L = L_rec + alpha L_err, one Adam step
             with autocast(device, precision):
-                loss, l_rec, l_err = losses(model, m, x, alpha, cfg.detach_error_target)
-            l_rec, l_err = l_rec.detach(), l_err.detach()
+                s_hat, e_hat = model(m)
+                l_rec, l_err = loss_fn(s_hat, e_hat, x)
+                loss = l_rec + alpha * l_err
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
             it += 1
+            # 4. log every 10 iterations; L_err == L_rec exactly means e_hat == 0 everywhere
             if it % 10 == 0 or it == cfg.iterations:
                 row = [it, loss.item(), l_rec.item(), l_err.item(), lr, alpha]
                 history.append(row)
                 dead_rows = dead_rows + 1 if row[2] == row[3] else 0
                 if dead_rows >= DEAD_ROWS:
-                    _save_checkpoint(ckpt_path, model, opt, gen, it, history, cfg)
-                    _write_losses(out, history)
-                    bar.close()
+                    save_state()
                     raise DeadErrorBranchError(
                         f"the error branch died near iteration {it - 10 * DEAD_ROWS}: it predicts zero error "
-                        "everywhere, so its final ReLU gets no gradient and the run cannot recover. Train again "
-                        f"with a lower --lr-start (this run: {cfg.lr_start:g}) or another --seed.")
-                bar.set_postfix(L_rec=f"{row[2]:.4f}", L_err=f"{row[3]:.4f}", lr=f"{lr:.1e}", alpha=f"{alpha:.2f}",
-                                refresh=False)
+                        "everywhere, so its final ReLU gets no gradient and the run cannot recover. Train "
+                        f"again with a lower lr_start (this run: {cfg.lr_start:g}) or another seed.",
+                        "lr_start",
+                    )
+                bar.set_postfix(
+                    L_rec=f"{row[2]:.4f}",
+                    L_err=f"{row[3]:.4f}",
+                    lr=f"{lr:.1e}",
+                    alpha=f"{alpha:.2f}",
+                    refresh=False,
+                )
             bar.update(1)
-            if it % cfg.checkpoint_every == 0 or it == cfg.iterations:
-                _save_checkpoint(ckpt_path, model, opt, gen, it, history, cfg)
-                _write_losses(out, history)
+            # 5. checkpoints and progress figures
+            if it % cfg.checkpoint_every == 0 or it == stop:
+                save_state()
             if cfg.figure_every and it % cfg.figure_every == 0:
                 _progress_figure(model, data, fixed, out / "figures" / f"progress_{it:06d}.png", it, device)
-            if stop_after is not None and it >= stop_after and it < cfg.iterations:
-                raise KeyboardInterrupt
     except KeyboardInterrupt:
-        _save_checkpoint(ckpt_path, model, opt, gen, it, history, cfg)
-        _write_losses(out, history)
+        save_state()
+        print(f"\nstopped at iteration {it}; checkpoint saved. Resume with the same settings to continue.")
+        raise
+    finally:
         bar.close()
-        print(f"\nstopped at iteration {it}; checkpoint saved. Continue with --resume (same flags).")
-        return out / "checkpoint.pt"
-    bar.close()
+    if it < cfg.iterations:
+        return TrainingResult(out, it, finished=False)
+
+    # 6. the finished run: timing, loss curves, the final progress figure, the model
     seconds = time.perf_counter() - t0
-    _write_losses(out, history)
     from .figures import loss_figure, save_figure
 
     save_figure(loss_figure(np.array(history), cfg), out / "figures" / "loss_curves.png")
     _progress_figure(model, data, fixed, out / "figures" / f"progress_{it:06d}.png", it, device)
-    record = json.loads((out / "config.json").read_text())
-    record["timing"] = {"seconds_this_session": seconds, "iterations_this_session": it - start,
-                        "images_per_second": (it - start) * cfg.batch_size / max(seconds, 1e-9)}
-    _write_json(out / "config.json", record)
-    return save_model(model.cpu().to(memory_format=torch.contiguous_format), out / "model.pt",
-                      extra={"train_config": dataclasses.asdict(cfg), "iterations": it})
+    record = read_json(out / "config.json")
+    record["timing"] = {
+        "seconds_this_session": seconds,
+        "iterations_this_session": it - start,
+        "images_per_second": (it - start) * cfg.batch_size / max(seconds, 1e-9),
+    }
+    write_json(out / "config.json", record)
+    extra = {"train_config": dataclasses.asdict(cfg), "iterations": it}
+    save_model(model.cpu().to(memory_format=torch.contiguous_format), out / "model.pt", extra=extra)
+    return TrainingResult(out, it, finished=True)
 
 
-def _write_losses(out: Path, history: list) -> None:
-    tmp = out / "losses.csv.partial"
-    with open(tmp, "w", newline="") as f:
-        wr = csv.writer(f)
-        wr.writerow(LOSS_FIELDS)
-        wr.writerows(history)
-    os.replace(tmp, out / "losses.csv")
+def run_training(
+    ds, out, cfg: TrainConfig, resume: bool = False, progress: bool = True, threshold=None, **train_kw
+) -> TrainingResult:
+    """:func:`train`, then, once finished, T from the training motor states into ``threshold.json``.
+
+    ``threshold``: a ThresholdConfig (default the paper's procedure with the ``auto`` rule).
+    When no threshold can be found the record says why and a warning is printed.
+    """
+    from .runs import load_model
+    from .threshold import ThresholdError, threshold_for_model
+
+    result = train(ds, out, cfg, resume=resume, progress=progress, **train_kw)
+    if not result.finished:
+        return result
+    model, _ = load_model(result.model_file)
+    tcfg = threshold or ThresholdConfig()
+    try:
+        choice, _ = threshold_for_model(model, ds.motor, tcfg)
+        record = choice.as_dict()
+        print(f"threshold T = {choice.threshold:.4f} ({choice.method}; {choice.reason})")
+    except ThresholdError as e:
+        record = {"threshold": None, "method": tcfg.method, "error": str(e)}
+        print(f"warning: no threshold for this model yet: {e}")
+    write_json(Path(out) / "threshold.json", record)
+    return result
 
 
 def _progress_figure(model, data, index: int, path: Path, it: int, device) -> None:
@@ -278,7 +378,7 @@ def _progress_figure(model, data, index: int, path: Path, it: int, device) -> No
     was_training = model.training
     model.eval()
     with torch.no_grad():
-        m = torch.from_numpy(ARM.normalise(data.motor[index:index + 1])).to(device)
+        m = torch.from_numpy(ARM.normalise(data.motor[index : index + 1])).to(device)
         s_hat, e_hat = (t.float().cpu().numpy()[0].transpose(1, 2, 0) for t in model(m))
     model.train(was_training)
     with contextlib.redirect_stdout(io.StringIO()):

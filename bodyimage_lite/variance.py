@@ -19,6 +19,7 @@ Units: motor states are in radians (or any unit: they are normalised per joint b
 neighbour search); sensory values in whatever unit they come in (the toy world and images
 scaled to [0, 1]); variances in that unit squared.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -52,13 +53,23 @@ class ToyWorld:
         return body_function(m, self.directions, self.phases, self.frequency)
 
 
-def body_function(motor: np.ndarray, directions: np.ndarray, phases: np.ndarray, frequency: float) -> np.ndarray:
+def body_function(
+    motor: np.ndarray, directions: np.ndarray, phases: np.ndarray, frequency: float
+) -> np.ndarray:
     """(N, d) motor states -> (N, n_body) body components in [0, 1], a smooth fixed function of m."""
     return 0.5 + 0.5 * np.sin(frequency * motor @ directions.T + phases)
 
 
-def toy_world(n: int = 2000, n_motor: int = 2, n_body: int = 3, n_world: int = 3, world: str = "random",
-              body_noise: float = 0.0, frequency: float = 3.0, seed: int = 0) -> ToyWorld:
+def toy_world(
+    n: int = 2000,
+    n_motor: int = 2,
+    n_body: int = 3,
+    n_world: int = 3,
+    world: str = "random",
+    body_noise: float = 0.0,
+    frequency: float = 3.0,
+    seed: int = 0,
+) -> ToyWorld:
     """Draw ``n`` samples of a toy sensorimotor world.
 
     - motor babbling: m uniform in [-1, 1]^``n_motor``;
@@ -99,7 +110,11 @@ def repeated_variance(toy: ToyWorld, motor, n_repeats: int = 1000, seed: int = 0
     m = np.repeat(np.atleast_2d(np.asarray(motor, np.float64)), n_repeats, axis=0)
     body = toy.body_appearance(m)
     n_world = int((~toy.is_body).sum())
-    wld = rng.uniform(0.0, 1.0, (n_repeats, n_world)) if toy.world == "random" else np.full((n_repeats, n_world), 0.5)
+    wld = (
+        rng.uniform(0.0, 1.0, (n_repeats, n_world))
+        if toy.world == "random"
+        else np.full((n_repeats, n_world), 0.5)
+    )
     return np.concatenate([body, wld], axis=1).var(axis=0)
 
 
@@ -134,8 +149,9 @@ def knn_indices(motor: np.ndarray, k: int, query=None, ranges=None) -> tuple[np.
     return nn.kneighbors(q)
 
 
-def knn_conditional_variance(motor, sensors, k: int = 10, query=None, ranges=None,
-                             chunk_bytes: int = 64 * 2 ** 20) -> np.ndarray:
+def knn_conditional_variance(
+    motor, sensors, k: int = 10, query=None, ranges=None, chunk_bytes: int = 64 * 2**20
+) -> np.ndarray:
     """Estimate Var(s_i | m) for every sample and component from its k nearest neighbours in motor space.
 
     The motor states of the k nearest samples (the sample itself included) are taken as "the same
@@ -162,8 +178,8 @@ def knn_conditional_variance(motor, sensors, k: int = 10, query=None, ranges=Non
     out = np.empty((len(idx), flat.shape[1]), np.float32)
     rows = max(1, int(chunk_bytes // max(k * flat.shape[1] * 4, 1)))
     for start in range(0, len(idx), rows):
-        block = flat[idx[start:start + rows]].astype(np.float32) * np.float32(scale)  # (rows, k, C)
-        out[start:start + rows] = block.var(axis=1, ddof=1)
+        block = flat[idx[start : start + rows]].astype(np.float32) * np.float32(scale)  # (rows, k, C)
+        out[start : start + rows] = block.var(axis=1, ddof=1)
     return out.reshape((len(idx),) + sensors.shape[1:])
 
 
@@ -206,8 +222,9 @@ def knn_distance_vs_dimension(dims=(1, 2, 4, 8, 16), n: int = 2000, k: int = 10,
     return {"dims": dims, "mean_kth_distance": np.asarray(out), "diameter": 2 * np.sqrt(dims)}
 
 
-def separability_vs_dimension(dims=(1, 2, 4, 8, 16), n: int = 2000, k: int = 10, n_body: int = 5,
-                              n_world: int = 5, seed: int = 0) -> dict:
+def separability_vs_dimension(
+    dims=(1, 2, 4, 8, 16), n: int = 2000, k: int = 10, n_body: int = 5, n_world: int = 5, seed: int = 0
+) -> dict:
     """The kNN estimate of Eq. 1 on the toy world, as the motor space grows and n stays fixed.
 
     For each dimension d: a toy world whose body components depend on all d joints, ``n`` samples,
@@ -223,4 +240,9 @@ def separability_vs_dimension(dims=(1, 2, 4, 8, 16), n: int = 2000, k: int = 10,
         body.append(b)
         world.append(w)
     body, world = np.asarray(body), np.asarray(world)
-    return {"dims": np.asarray(dims, int), "body_variance": body, "world_variance": world, "ratio": body / world}
+    return {
+        "dims": np.asarray(dims, int),
+        "body_variance": body,
+        "world_variance": world,
+        "ratio": body / world,
+    }

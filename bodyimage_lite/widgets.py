@@ -5,6 +5,7 @@ sampling ranges, and the four views the network gives for it); :meth:`MotorExplo
 wraps it in ipywidgets sliders and one image. An update is a single ``predict`` call on one
 motor state plus a PNG encode of a 4-panel strip, a few tens of milliseconds on a laptop CPU.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -33,8 +34,14 @@ def single_thread():
         yield
     finally:
         torch.set_num_threads(n)
-VIEW_TITLES = {"image": "predicted image ŝ", "error": "predicted error ê (0 to {vmax:g})",
-               "mask": "mask ê ≤ T", "masked": "masked prediction"}
+
+
+VIEW_TITLES = {
+    "image": "predicted image ŝ",
+    "error": "predicted error ê (0 to {vmax:g})",
+    "mask": "mask ê ≤ T",
+    "masked": "masked prediction",
+}
 
 
 class MotorExplorer:
@@ -65,7 +72,9 @@ class MotorExplorer:
     def set_joint(self, name: str, value: float) -> None:
         """Set one joint (radians). ValueError for an unknown joint or a value outside its range."""
         if name not in ARM.joint_names:
-            raise ValueError(f"there is no joint {name!r}; Pepper's babbled joints are {', '.join(ARM.joint_names)}")
+            raise ValueError(
+                f"there is no joint {name!r}; Pepper's babbled joints are {', '.join(ARM.joint_names)}"
+            )
         motor = self.motor.copy()
         motor[ARM.joint_names.index(name)] = value
         self.motor = ARM.check_motor(motor)[0]  # names the joint and its range if out of it
@@ -80,8 +89,10 @@ class MotorExplorer:
             motor = self.motor.copy()
             for name, v in values.items():
                 if name not in ARM.joint_names:
-                    raise ValueError(f"there is no joint {name!r}; Pepper's babbled joints are "
-                                     f"{', '.join(ARM.joint_names)}")
+                    raise ValueError(
+                        f"there is no joint {name!r}; Pepper's babbled joints are "
+                        f"{', '.join(ARM.joint_names)}"
+                    )
                 motor[ARM.joint_names.index(name)] = v
         else:
             motor = values
@@ -118,7 +129,12 @@ class MotorExplorer:
     def panel(self) -> np.ndarray:
         """The four views side by side, upscaled by ``scale`` (nearest), (h*scale, 4*w*scale + gaps, 3) uint8."""
         v = self.views()
-        tiles = [v["image"], np.clip(v["error"] / self.error_vmax, 0, 1), v["mask"].astype(np.float32), v["masked"]]
+        tiles = [
+            v["image"],
+            np.clip(v["error"] / self.error_vmax, 0, 1),
+            v["mask"].astype(np.float32),
+            v["masked"],
+        ]
         h, w = tiles[0].shape[:2]
         gap = np.ones((h, 2, 3), np.float32)
         strip = np.concatenate(sum(([t, gap] for t in tiles), [])[:-1], axis=1)
@@ -143,21 +159,39 @@ class MotorExplorer:
 
         self.sliders = {}
         for name, (lo, hi), value in zip(ARM.joint_names, ARM.joint_ranges, self.motor):
-            s = W.FloatSlider(value=float(value), min=lo, max=hi, step=0.01, description=name,
-                              readout_format=".2f", continuous_update=True,
-                              style={"description_width": "120px"}, layout=W.Layout(width="420px"))
+            s = W.FloatSlider(
+                value=float(value),
+                min=lo,
+                max=hi,
+                step=0.01,
+                description=name,
+                readout_format=".2f",
+                continuous_update=True,
+                style={"description_width": "120px"},
+                layout=W.Layout(width="420px"),
+            )
             s.observe(self._on_slider, names="value")
             self.sliders[name] = s
         controls = list(self.sliders.values())
         if threshold_slider:
-            self.t_slider = W.FloatSlider(value=self.threshold, min=0.0, max=max(0.5, 2 * self.threshold),
-                                          step=0.002, description="threshold T", readout_format=".3f",
-                                          style={"description_width": "120px"}, layout=W.Layout(width="420px"))
+            self.t_slider = W.FloatSlider(
+                value=self.threshold,
+                min=0.0,
+                max=max(0.5, 2 * self.threshold),
+                step=0.002,
+                description="threshold T",
+                readout_format=".3f",
+                style={"description_width": "120px"},
+                layout=W.Layout(width="420px"),
+            )
             self.t_slider.observe(self._on_threshold, names="value")
             controls.append(self.t_slider)
         w = self.views()["image"].shape[1] * self.scale
-        titles = "".join(f"<div style='width:{w + 2 * self.scale}px;text-align:center;font-size:12px'>"
-                         f"{VIEW_TITLES[n].format(vmax=self.error_vmax)}</div>" for n in VIEW_NAMES)
+        titles = "".join(
+            f"<div style='width:{w + 2 * self.scale}px;text-align:center;font-size:12px'>"
+            f"{VIEW_TITLES[n].format(vmax=self.error_vmax)}</div>"
+            for n in VIEW_NAMES
+        )
         self.title = W.HTML(f"<div style='display:flex'>{titles}</div>")
         self.image = W.Image(value=self.png(), format="png")
         self.label = W.Label(self.caption())
@@ -191,18 +225,13 @@ class MotorExplorer:
         self._refresh()
 
 
-def sweep(model, threshold: float, n_steps: int = 9):
-    """The paper's Fig. 7: from the reference posture, each joint swept over its range (figures.sweep_figure)."""
-    from .figures import sweep_figure
-
-    return sweep_figure(model, threshold, n_steps=n_steps)
-
-
 def sweep_views(model, joint: str, n_steps: int = 9) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The motor states (n_steps, 4) rad of one joint's sweep from the reference posture, and
     s_hat, e_hat (n_steps, h, w, 3) for them (the numbers behind one pair of rows of Fig. 7)."""
     if joint not in ARM.joint_names:
-        raise ValueError(f"there is no joint {joint!r}; Pepper's babbled joints are {', '.join(ARM.joint_names)}")
+        raise ValueError(
+            f"there is no joint {joint!r}; Pepper's babbled joints are {', '.join(ARM.joint_names)}"
+        )
     unit = np.zeros((n_steps, ARM.n_joints))
     unit[:, ARM.joint_names.index(joint)] = np.linspace(-1, 1, n_steps)
     motor = ARM.denormalise(unit)

@@ -1,4 +1,5 @@
 """Shared fixtures: one small real data set (real Pepper renders) per test session."""
+
 from __future__ import annotations
 
 import numpy as np

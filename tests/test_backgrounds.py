@@ -4,8 +4,13 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from bodyimage_lite.backgrounds import (FolderBackgrounds, MixedBackgrounds, PhotoBackgrounds, RoomBackgrounds,
-                                        make_backgrounds)
+from bodyimage_lite.backgrounds import (
+    FolderBackgrounds,
+    MixedBackgrounds,
+    PhotoBackgrounds,
+    RoomBackgrounds,
+    make_backgrounds,
+)
 
 
 @pytest.mark.parametrize("source", [PhotoBackgrounds, RoomBackgrounds, MixedBackgrounds])
@@ -37,7 +42,9 @@ def test_default_backgrounds_vary_in_every_component():
 def test_folder_reads_any_mode_and_size_and_skips_broken_files(tmp_path):
     Image.fromarray(np.full((50, 70), 128, np.uint8)).save(tmp_path / "grey.png")
     Image.fromarray(np.zeros((300, 500, 4), np.uint8)).save(tmp_path / "rgba.png")
-    Image.fromarray(np.arange(64 * 64, dtype=np.uint8).reshape(64, 64) % 16).convert("P").save(tmp_path / "pal.png")
+    Image.fromarray(np.arange(64 * 64, dtype=np.uint8).reshape(64, 64) % 16).convert("P").save(
+        tmp_path / "pal.png"
+    )
     Image.fromarray(np.full((480, 640, 3), 200, np.uint8)).save(tmp_path / "photo.JPG")
     (tmp_path / "broken.jpg").write_bytes(b"not an image at all")
     (tmp_path / "notes.txt").write_text("ignored")

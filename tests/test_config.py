@@ -19,14 +19,17 @@ def test_sampling_stays_in_range_and_normalises_to_unit_box(rng):
     np.testing.assert_allclose(ARM.normalise(ARM.high), 1)
 
 
-@pytest.mark.parametrize("motor, words", [
-    ([0.0, 0.0, 0.0], "needs 4 joint angles"),
-    ([0.0, -0.5, 0.5, 0.0, 1.0], "needs 4 joint angles"),
-    ([np.nan, -0.5, 0.5, 0.0], "RShoulderPitch is NaN"),
-    ([0.0, 0.5, 0.5, 0.0], r"RShoulderRoll = 0.5 rad is outside its sampling range \[-1, 0\]"),
-    ([0.0, -0.5, 1.5, 0.0], r"RElbowRoll = 1.5 rad is outside its sampling range \[0, 1\]"),
-    ([0.0, -0.5, 0.5, -2.0], r"RElbowYaw = -2 rad is outside"),
-])
+@pytest.mark.parametrize(
+    "motor, words",
+    [
+        ([0.0, 0.0, 0.0], "needs 4 joint angles"),
+        ([0.0, -0.5, 0.5, 0.0, 1.0], "needs 4 joint angles"),
+        ([np.nan, -0.5, 0.5, 0.0], "RShoulderPitch is NaN"),
+        ([0.0, 0.5, 0.5, 0.0], r"RShoulderRoll = 0.5 rad is outside its sampling range \[-1, 0\]"),
+        ([0.0, -0.5, 1.5, 0.0], r"RElbowRoll = 1.5 rad is outside its sampling range \[0, 1\]"),
+        ([0.0, -0.5, 0.5, -2.0], r"RElbowYaw = -2 rad is outside"),
+    ],
+)
 def test_bad_motor_states_name_the_joint_and_range(motor, words):
     with pytest.raises(ValueError, match=words):
         ARM.check_motor(motor)

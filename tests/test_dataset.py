@@ -8,8 +8,15 @@ import time
 import numpy as np
 import pytest
 
-from bodyimage_lite.dataset import (DatasetError, area_downsample, generate_arrays, generate_dataset, load_dataset,
-                                    parse_size, save_dataset)
+from bodyimage_lite.dataset import (
+    DatasetError,
+    area_downsample,
+    generate_arrays,
+    generate_dataset,
+    load_dataset,
+    parse_size,
+    save_dataset,
+)
 
 
 def test_contents_shapes_and_metadata(small_dataset):
@@ -56,10 +63,17 @@ def test_truncated_and_foreign_files_are_explained(small_dataset_path, tmp_path)
     with pytest.raises(DatasetError, match="does not exist.*bodyimage generate"):
         load_dataset(tmp_path / "missing.npz")
     ds = load_dataset(small_dataset_path)
-    arrays = {"motor": ds.motor, "images": ds.images[:, :30], "clean": ds.clean, "coverage": ds.coverage,
-              "meta": ds.meta}
+    arrays = {
+        "motor": ds.motor,
+        "images": ds.images[:, :30],
+        "clean": ds.clean,
+        "coverage": ds.coverage,
+        "meta": ds.meta,
+    }
     save_dataset(arrays, tmp_path / "shape.npz")
-    with pytest.raises(DatasetError, match=r"images is uint8\(48, 30, 80, 3\), expected uint8\(48, 60, 80, 3\)"):
+    with pytest.raises(
+        DatasetError, match=r"images is uint8\(48, 30, 80, 3\), expected uint8\(48, 60, 80, 3\)"
+    ):
         load_dataset(tmp_path / "shape.npz")
 
 
@@ -94,7 +108,18 @@ def _as_from_a_terminal():
 
 def test_cli_generate_and_interrupt_leave_no_partial_file(tmp_path):
     out = tmp_path / "big.npz"
-    cmd = [sys.executable, "-m", "bodyimage_lite.cli", "generate", "--n", "5000", "--seed", "0", "--out", str(out)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "bodyimage_lite.cli",
+        "generate",
+        "--n",
+        "5000",
+        "--seed",
+        "0",
+        "--out",
+        str(out),
+    ]
     proc = subprocess.Popen(cmd + ["--workers", "2"], stderr=subprocess.PIPE, preexec_fn=_as_from_a_terminal)
     _wait_for_progress(proc)
     proc.send_signal(signal.SIGINT)
@@ -112,15 +137,60 @@ def test_cli_generate_and_interrupt_leave_no_partial_file(tmp_path):
 
 def test_cli_generate_small_set_and_errors(tmp_path):
     out = tmp_path / "s.npz"
-    r = subprocess.run([sys.executable, "-m", "bodyimage_lite.cli", "generate", "--n", "4", "--seed", "2", "--out",
-                        str(out), "--size", "30x40", "--backgrounds", "rooms", "--workers", "1"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bodyimage_lite.cli",
+            "generate",
+            "--n",
+            "4",
+            "--seed",
+            "2",
+            "--out",
+            str(out),
+            "--size",
+            "30x40",
+            "--backgrounds",
+            "rooms",
+            "--workers",
+            "1",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     ds = load_dataset(out)
     assert ds.size == (30, 40) and ds.meta["backgrounds"] == "rooms"
-    r = subprocess.run([sys.executable, "-m", "bodyimage_lite.cli", "generate", "--n", "4", "--out", str(out),
-                        "--backgrounds", str(tmp_path / "nope")], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bodyimage_lite.cli",
+            "generate",
+            "--n",
+            "4",
+            "--out",
+            str(out),
+            "--backgrounds",
+            str(tmp_path / "nope"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and "does not exist" in r.stderr and "Traceback" not in r.stderr
-    r = subprocess.run([sys.executable, "-m", "bodyimage_lite.cli", "generate", "--n", "4", "--out",
-                        str(tmp_path / "x.npy")], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bodyimage_lite.cli",
+            "generate",
+            "--n",
+            "4",
+            "--out",
+            str(tmp_path / "x.npy"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and ".npz" in r.stderr

@@ -1,4 +1,5 @@
 """evaluate, predict and reproduce, as a user runs them, with the shipped pretrained model."""
+
 import json
 import subprocess
 import sys
@@ -6,8 +7,9 @@ import sys
 import numpy as np
 import pytest
 
-from bodyimage_lite.evaluation import evaluate, load_threshold, model_path, results_table
-from bodyimage_lite.model import ModelFileError
+from bodyimage_lite.evaluation import evaluate
+from bodyimage_lite.report import results_table
+from bodyimage_lite.runs import ModelFileError, load_threshold, model_path
 
 CLI = [sys.executable, "-m", "bodyimage_lite.cli"]
 
@@ -37,8 +39,11 @@ def test_evaluate_writes_metrics_and_figures(small_dataset, tmp_path):
 def test_predict_cli_and_its_errors(tmp_path):
     angles = np.array([[0.0, -0.5, 0.5, 0.0], [1.0, -1.0, 1.0, -1.0]])
     np.save(tmp_path / "m.npy", angles)
-    r = subprocess.run(CLI + ["predict", "--motor", str(tmp_path / "m.npy"), "--out", str(tmp_path / "p.npz")],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        CLI + ["predict", "--motor", str(tmp_path / "m.npy"), "--out", str(tmp_path / "p.npz")],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     with np.load(tmp_path / "p.npz") as z:
         assert z["s_hat"].shape == z["e_hat"].shape == (2, 60, 80, 3)
@@ -47,10 +52,17 @@ def test_predict_cli_and_its_errors(tmp_path):
     np.save(tmp_path / "bad.npy", np.array([[0.0, 0.5, 0.5, 0.0]]))
     np.save(tmp_path / "shape.npy", np.zeros((3, 5)))
     (tmp_path / "junk.npy").write_text("hello")
-    for motor, words in (("bad.npy", "RShoulderRoll = 0.5 rad is outside"), ("shape.npy", "shape (3, 5)"),
-                         ("junk.npy", "not a readable .npy"), ("missing.npy", "does not exist")):
-        r = subprocess.run(CLI + ["predict", "--motor", str(tmp_path / motor), "--out", str(tmp_path / "q.npz")],
-                           capture_output=True, text=True)
+    for motor, words in (
+        ("bad.npy", "RShoulderRoll = 0.5 rad is outside"),
+        ("shape.npy", "shape (3, 5)"),
+        ("junk.npy", "not a readable .npy"),
+        ("missing.npy", "does not exist"),
+    ):
+        r = subprocess.run(
+            CLI + ["predict", "--motor", str(tmp_path / motor), "--out", str(tmp_path / "q.npz")],
+            capture_output=True,
+            text=True,
+        )
         assert r.returncode == 2 and words in r.stderr and "Traceback" not in r.stderr, (motor, r.stderr)
     assert not (tmp_path / "q.npz").exists()
 
@@ -62,13 +74,77 @@ def test_unknown_model_names_are_explained(tmp_path):
 
 def test_train_evaluate_cli_on_the_ci_profile(small_dataset_path, tmp_path):
     run = tmp_path / "run"
-    r = subprocess.run(CLI + ["train", "--data", str(small_dataset_path), "--out", str(run), "--profile", "ci"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        CLI + ["train", "--data", str(small_dataset_path), "--out", str(run), "--profile", "ci"],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     assert (run / "model.pt").exists() and (run / "threshold.json").exists()
-    r = subprocess.run(CLI + ["train", "--data", str(small_dataset_path), "--out", str(run), "--profile", "ci"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        CLI + ["train", "--data", str(small_dataset_path), "--out", str(run), "--profile", "ci"],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and "already holds a run" in r.stderr
-    r = subprocess.run(CLI + ["evaluate", "--run", str(run), "--test", str(tmp_path / "none.npz"),
-                              "--train", str(small_dataset_path)], capture_output=True, text=True)
+    r = subprocess.run(
+        CLI
+        + [
+            "evaluate",
+            "--run",
+            str(run),
+            "--test",
+            str(tmp_path / "none.npz"),
+            "--train",
+            str(small_dataset_path),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and "does not exist" in r.stderr and "bodyimage generate" in r.stderr
+
+
+def test_a_file_that_is_not_a_model_is_refused_without_unpickling(tmp_path):
+    import pathlib
+
+    import torch
+
+    torch.save({"x": pathlib.PurePosixPath("a")}, tmp_path / "junk.pt")  # a class weights_only refuses
+    np.save(tmp_path / "m.npy", np.zeros((1, 4)) + [0, -0.5, 0.5, 0])
+    r = subprocess.run(
+        CLI
+        + [
+            "predict",
+            "--model",
+            str(tmp_path / "junk.pt"),
+            "--motor",
+            str(tmp_path / "m.npy"),
+            "--out",
+            str(tmp_path / "p.npz"),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2 and "not a bodyimage_lite model file" in r.stderr
+    assert "weights_only" not in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "p.npz").exists()
+
+
+def test_library_errors_get_their_flag_on_the_command_line(small_dataset_path, tmp_path):
+    r = subprocess.run(
+        CLI
+        + [
+            "train",
+            "--data",
+            str(small_dataset_path),
+            "--out",
+            str(tmp_path / "r"),
+            "--profile",
+            "ci",
+            "--filters",
+            "6",
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2 and "multiple of 4" in r.stderr and "(command line: --filters)" in r.stderr

@@ -7,11 +7,11 @@ from bodyimage_lite.metrics import appearance_match, mask_match, summarise
 def test_mask_match_on_hand_made_masks():
     true = np.zeros((3, 4, 4), bool)
     pred = np.zeros((3, 4, 4, 3), bool)
-    true[0, :2] = True               # 8 pixels -> 24 components
-    pred[0, :1] = True               # 4 pixels x 3 channels = 12 inside
+    true[0, :2] = True  # 8 pixels -> 24 components
+    pred[0, :1] = True  # 4 pixels x 3 channels = 12 inside
     true[1, 0, 0] = True
-    pred[1, 0, 0, 0] = True          # one channel of one pixel: 1 / 3
-    pred[1, 3, 3, :] = True          # 3 extra components: 1 / 6
+    pred[1, 0, 0, 0] = True  # one channel of one pixel: 1 / 3
+    pred[1, 3, 3, :] = True  # 3 extra components: 1 / 6
     # sample 2: nothing true, nothing predicted -> 1
     np.testing.assert_allclose(mask_match(pred, true), [0.5, 1 / 6, 1.0])
 
@@ -22,8 +22,8 @@ def test_appearance_match_over_the_intersection_only():
     pred[0, 0, 0, :] = True
     s = np.zeros((2, 2, 2, 3))
     s_hat = np.zeros((2, 2, 2, 3))
-    s_hat[0, 0, 0] = [0.1, 0.2, 0.3]   # mean error 0.2 over the intersection
-    s_hat[0, 1, 1] = 1.0               # outside the predicted mask: ignored
+    s_hat[0, 0, 0] = [0.1, 0.2, 0.3]  # mean error 0.2 over the intersection
+    s_hat[0, 1, 1] = 1.0  # outside the predicted mask: ignored
     np.testing.assert_allclose(appearance_match(s_hat, s, pred, true), [0.8, 1.0])
 
 

@@ -2,7 +2,8 @@ import pytest
 import torch
 
 from bodyimage_lite.config import ModelConfig
-from bodyimage_lite.model import BodyImageNet, ModelFileError, count_parameters, load_model, save_model
+from bodyimage_lite.model import BodyImageNet, count_parameters, format_layer_table, glorot_init, layer_table
+from bodyimage_lite.runs import ModelFileError, load_model, save_model
 
 
 def test_parameter_count_is_the_authors():
@@ -16,10 +17,14 @@ def test_every_layer_output_shape():
     def record(name):
         def hook(module, inputs, output):
             shapes[name] = tuple(output.shape)
+
         return hook
 
-    hooks = [m.register_forward_hook(record(name))
-             for name, m in net.named_modules() if isinstance(m, (torch.nn.Linear, torch.nn.Conv2d))]
+    hooks = [
+        m.register_forward_hook(record(name))
+        for name, m in net.named_modules()
+        if isinstance(m, (torch.nn.Linear, torch.nn.Conv2d))
+    ]
     s, e = net(torch.zeros(2, 4))
     for h in hooks:
         h.remove()
@@ -62,3 +67,35 @@ def test_model_files_load_safely_and_refuse_other_architectures(tmp_path):
     (tmp_path / "junk.pt").write_bytes(b"\x80\x04junk")
     with pytest.raises(ModelFileError, match="not a bodyimage_lite model"):
         load_model(tmp_path / "junk.pt")
+
+
+def test_layer_table_accounts_for_every_parameter():
+    rows = layer_table(config=ModelConfig())
+    assert sum(r["params"] for r in rows) == 162918
+    assert rows[1]["output"] == (576,)
+    deconv = [r for r in rows if r["layer"].startswith("image_branch.deconv")]
+    assert [r["input"][1:] for r in deconv] == [(17, 22), (32, 42), (68, 88)]
+    assert rows[-1]["output"] == (3, 60, 80) and rows[-1]["activation"] == "ReLU"
+    assert "162918" in format_layer_table(rows)
+
+
+def test_glorot_init_is_the_authors():
+    """TF1's tf.layers default: Glorot-uniform kernels, U(-a, a) with a = sqrt(6 / (fan_in + fan_out)), zero biases."""
+    torch.manual_seed(0)
+    net = BodyImageNet(ModelConfig(init="glorot"))
+    conv = net.image_branch.deconv[1]  # 32 -> 32, 3x3
+    fan_in = fan_out = 32 * 9
+    bound = (6 / (fan_in + fan_out)) ** 0.5
+    w = conv.weight.detach()
+    assert float(w.abs().max()) <= bound and float(w.abs().max()) > 0.95 * bound
+    assert float(w.var()) == pytest.approx(bound**2 / 3, rel=0.05)  # variance of U(-a, a)
+    assert all(
+        float(m.bias.abs().max()) == 0 for m in net.modules() if hasattr(m, "bias") and m.bias is not None
+    )
+    torch.manual_seed(0)
+    default = BodyImageNet(ModelConfig())
+    assert float(default.image_branch.deconv[1].weight.var()) < 0.5 * float(w.var())  # PyTorch's is smaller
+    glorot_init(default)
+    assert float(default.image_branch.deconv[1].bias.abs().max()) == 0
+    with pytest.raises(ValueError, match="init must be"):
+        BodyImageNet(ModelConfig(init="he"))

@@ -27,7 +27,8 @@ def test_non_interactive_without_acceptance_stops_and_says_how(monkeypatch):
     with pytest.raises(PepperSetupError) as e:
         setup_pepper(stdin=io.StringIO(""), stdout=io.StringIO())
     msg = str(e.value)
-    assert "--accept-license" in msg and "BODYIMAGE_ACCEPT_PEPPER_LICENSE=1" in msg
+    assert "accept_license=True" in msg and "BODYIMAGE_ACCEPT_PEPPER_LICENSE=1" in msg
+    assert e.value.setting == "accept_license"  # the command line adds --accept-license
     assert str(pepper.license_path()) in msg and Path(pepper.license_path()).exists()
 
 

@@ -1,4 +1,5 @@
 """The authors' scene, rendered for real by pybullet with qibullet's Pepper."""
+
 import numpy as np
 import pytest
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import torch
 
-from bodyimage_lite.config import profile
-from bodyimage_lite.training import alpha_at, losses, lr_at, train
+from bodyimage_lite.config import SettingError, profile
+from bodyimage_lite.training import alpha_at, lr_at, paper_losses, schedule_curves, train
 
 
 def test_schedules_are_the_papers():
@@ -25,7 +25,8 @@ def test_error_target_reaches_the_image_branch_unless_detached():
     grads = {}
     for detach in (False, True):
         net.zero_grad()
-        _, _, l_err = losses(net, m, x, alpha=1.0, detach_error_target=detach)
+        s_hat, e_hat = net(m)
+        _, l_err = paper_losses(s_hat, e_hat, x, detach_error_target=detach)
         l_err.backward()
         w = net.image_branch.convs[2].weight.grad
         grads[detach] = 0.0 if w is None else float(w.abs().sum())
@@ -34,9 +35,9 @@ def test_error_target_reaches_the_image_branch_unless_detached():
 
 def test_ci_profile_trains_and_writes_a_complete_run(small_dataset, tmp_path):
     cfg = profile("ci")
-    path = train(small_dataset, tmp_path / "run", cfg, progress=False)
+    result = train(small_dataset, tmp_path / "run", cfg, progress=False)
     run = tmp_path / "run"
-    assert path == run / "model.pt"
+    assert result.finished and result.model_file == run / "model.pt" and result.iteration == cfg.iterations
     for name in ("config.json", "environment.json", "losses.csv", "checkpoint.pt", "figures/loss_curves.png"):
         assert (run / name).exists(), name
     assert list((run / "figures").glob("progress_*.png"))
@@ -51,12 +52,12 @@ def test_ci_profile_trains_and_writes_a_complete_run(small_dataset, tmp_path):
 def test_resume_gives_the_weights_of_an_uninterrupted_run(small_dataset, tmp_path):
     cfg = profile("ci", checkpoint_every=7)
     whole = train(small_dataset, tmp_path / "whole", cfg, progress=False)
-    stopped = train(small_dataset, tmp_path / "split", cfg, progress=False, stop_after=13)
-    assert stopped.name == "checkpoint.pt"
-    assert torch.load(stopped, weights_only=True)["iteration"] == 13
+    stopped = train(small_dataset, tmp_path / "split", cfg, progress=False, until=13)
+    assert not stopped.finished and stopped.iteration == 13 and not stopped.model_file.exists()
+    assert torch.load(tmp_path / "split" / "checkpoint.pt", weights_only=True)["iteration"] == 13
     resumed = train(small_dataset, tmp_path / "split", cfg, resume=True, progress=False)
-    a = torch.load(whole, weights_only=True)["state_dict"]
-    b = torch.load(resumed, weights_only=True)["state_dict"]
+    a = torch.load(whole.model_file, weights_only=True)["state_dict"]
+    b = torch.load(resumed.model_file, weights_only=True)["state_dict"]
     for k in a:
         assert torch.equal(a[k], b[k]), k
     with pytest.raises(ValueError, match="settings differ"):
@@ -68,8 +69,9 @@ def test_bad_settings(small_dataset, tmp_path):
         train(small_dataset, tmp_path / "r", profile("ci", filters=6), progress=False)
     with pytest.raises(ValueError, match="no CUDA" if not torch.cuda.is_available() else "never"):
         train(small_dataset, tmp_path / "r2", profile("ci", device="cuda"), progress=False)
-    with pytest.raises(ValueError, match="--resume"):
+    with pytest.raises(SettingError, match="resuming needs") as err:
         train(small_dataset, tmp_path / "r3", profile("ci"), resume=True, progress=False)
+    assert err.value.setting == "resume" and "--" not in str(err.value)  # library words, not flags
 
 
 def test_a_dead_error_branch_stops_the_run_with_advice(small_dataset, tmp_path, monkeypatch):
@@ -85,6 +87,41 @@ def test_a_dead_error_branch_stops_the_run_with_advice(small_dataset, tmp_path, 
 
     monkeypatch.setattr(training, "BodyImageNet", DeadOnArrival)
     cfg = profile("ci", iterations=400, batch_size=2, filters=4, checkpoint_every=1000)
-    with pytest.raises(training.DeadErrorBranchError, match="lower --lr-start"):
+    with pytest.raises(training.DeadErrorBranchError, match="lower lr_start"):
         train(small_dataset, tmp_path / "dead", cfg, progress=False)
     assert (tmp_path / "dead" / "checkpoint.pt").exists()
+
+
+def test_schedule_curves_follow_the_paper():
+    c = schedule_curves()
+    assert c["lr"][0] == pytest.approx(1e-3) and c["lr"][-1] == pytest.approx(1e-5)
+    assert c["alpha"][0] == 0 and c["alpha"][-1] == 1
+    half = np.searchsorted(c["iteration"], 25_000)
+    assert np.all(c["alpha"][half:] == 1)
+
+
+def test_a_custom_loss_function_is_what_training_minimises(small_dataset, tmp_path):
+    """Lesson 03 trains with the student's loss: the loop must call it, not the kit's."""
+    calls = []
+
+    def loss_fn(s_hat, e_hat, s):
+        calls.append(s_hat.shape)
+        return paper_losses(s_hat, e_hat, s)
+
+    cfg = profile("ci", iterations=5)
+    assert train(small_dataset, tmp_path / "run", cfg, progress=False, loss_fn=loss_fn).finished
+    assert len(calls) == 5 and calls[0][0] == cfg.batch_size
+
+
+def test_ctrl_c_saves_a_checkpoint_and_reraises(small_dataset, tmp_path):
+    def interrupt(s_hat, e_hat, s):
+        if interrupt.calls == 3:
+            raise KeyboardInterrupt
+        interrupt.calls += 1
+        return paper_losses(s_hat, e_hat, s)
+
+    interrupt.calls = 0
+    with pytest.raises(KeyboardInterrupt):
+        train(small_dataset, tmp_path / "run", profile("ci"), progress=False, loss_fn=interrupt)
+    assert torch.load(tmp_path / "run" / "checkpoint.pt", weights_only=True)["iteration"] == 3
+    assert not list((tmp_path / "run").glob(".*partial*"))

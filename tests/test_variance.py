@@ -1,4 +1,5 @@
 """Eq. 1 without a network: the kNN estimate of Var(s_i | m) finds the body, and what breaks it."""
+
 import numpy as np
 import pytest
 

@@ -1,4 +1,5 @@
 """The motor-space explorer: what a student sees changes when a slider moves; bad values are refused."""
+
 import numpy as np
 import pytest
 import torch
@@ -90,8 +91,7 @@ def test_sweep_views_cross_one_joint_from_end_to_end(net):
 
 
 def test_with_the_pretrained_model_the_arm_mask_follows_the_shoulder():
-    from bodyimage_lite.evaluation import PRETRAINED, load_threshold
-    from bodyimage_lite.model import load_model
+    from bodyimage_lite.runs import PRETRAINED, load_model, load_threshold
 
     path = PRETRAINED / "model.pt"
     record = load_threshold(path) if path.exists() else None

@@ -1,0 +1,122 @@
+"""The main job and what it tells: data sets, training, evaluation, and a report beside the paper.
+
+:func:`reproduce` is what ``make reproduce`` runs; :func:`results_table` is the one table of a
+model's numbers beside the paper's, for ``metrics.json`` dicts and for
+:meth:`bodyimage_lite.metrics.Scores.summary` alike.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from .config import PAPER_RESULTS, TrainConfig, profile
+from .runs import read_json, write_text
+
+
+def _pct(summary: dict) -> str:
+    return f"{100 * summary['mean']:.1f} ± {100 * summary['std']:.1f} %"
+
+
+def results_table(metrics: dict) -> str:
+    """A markdown table of a model's numbers beside the paper's.
+
+    ``metrics``: a ``metrics.json`` dict (``evaluation.evaluate``) or ``Scores.summary()``.
+    """
+    p = PAPER_RESULTS
+    how = f" ({metrics['threshold_method']})" if "threshold_method" in metrics else ""
+    rows = [
+        "| | paper | this model |",
+        "|---|---|---|",
+        f"| threshold T | {p['threshold']} | {metrics['threshold']:.3f}{how} |",
+        f"| mask match (IoU) | {_pct({'mean': p['mask_match_mean'], 'std': p['mask_match_std']})} "
+        f"| {_pct(metrics['mask_match'])} |",
+        f"| appearance match | {_pct({'mean': p['appearance_match_mean'], 'std': p['appearance_match_std']})} "
+        f"| {_pct(metrics['appearance_match'])} |",
+    ]
+    visible = metrics.get("mask_match_arm_visible")
+    if visible:
+        rows.append(
+            f"| mask match, arm in view only | | {_pct(visible)} ({visible['n']} of {metrics['n_test']}) |"
+        )
+    for m, d in metrics.get("by_method", {}).items():
+        rows.append(
+            f"| with `{m}` (T = {d['threshold']['threshold']:.3f}) | | mask {_pct(d['mask_match'])}, "
+            f"appearance {_pct(d['appearance_match'])}; {d['threshold']['diagnosis']} |"
+        )
+    return "\n".join(rows)
+
+
+def write_report(run: Path, metrics: dict, cfg: TrainConfig, seconds: float, profile_name: str) -> Path:
+    """``report.md`` in the run folder: the training, the table beside the paper, the figures."""
+    timing = (read_json(run / "config.json") or {}).get("timing", {})
+    env = read_json(run / "environment.json") or {}
+    lines = [
+        f"# bodyimage_lite report: profile `{profile_name}`",
+        "",
+        f"Training: {cfg.iterations} iterations of batch {cfg.batch_size}, {cfg.filters} filters, LR "
+        f"{cfg.lr_start:g} -> {cfg.lr_end:g}, alpha 0 -> 1 over the first {cfg.alpha_fraction:.0%}; "
+        f"{env.get('device', '?')}, {env.get('precision', '?')}, "
+        f"{timing.get('seconds_this_session', float('nan')) / 60:.1f} min "
+        f"({timing.get('images_per_second', float('nan')):.0f} images/s). Whole job: {seconds / 60:.1f} min.",
+        "",
+        f"Test set: {metrics['test_set']} ({metrics['n_test']} samples). Threshold: {metrics['threshold_reason']}.",
+        "",
+        results_table(metrics),
+        "",
+        f"Made by `bodyimage reproduce --profile {profile_name}`; all numbers are computed by it.",
+        "",
+        "## Figures",
+        "",
+    ]
+    for name in ("fig4_results", "fig5_histogram", "fig6_evaluation", "fig7_sweep", "loss_curves"):
+        lines += [f"![{name}](figures/{name}.png)", ""]
+    return write_text(run / "report.md", "\n".join(lines))
+
+
+def reproduce(
+    profile_name: str = "quick",
+    data_dir: Path = Path("data"),
+    runs_dir: Path = Path("runs"),
+    n_train: int = 8000,
+    n_test: int = 2000,
+    workers=None,
+) -> Path:
+    """The main job: data sets (made if missing), training, evaluation, a markdown report.
+
+    Data sets are ``data_dir/pepper_{train,test}.npz`` (seeds 0 and 1); the run is
+    ``runs_dir/<profile_name>``, resumed when a checkpoint is there. Returns the report's path.
+    """
+    from .dataset import generate_dataset, load_dataset
+    from .evaluation import evaluate
+    from .training import run_training
+
+    t0 = time.perf_counter()
+    sets = {}
+    for name, n, seed in (("train", n_train, 0), ("test", n_test, 1)):
+        path = Path(data_dir) / f"pepper_{name}.npz"
+        if path.exists():
+            ds = load_dataset(path)
+            if len(ds) != n or ds.meta["seed"] != seed:
+                raise ValueError(
+                    f"{path} holds {len(ds)} samples of seed {ds.meta['seed']}, not {n} of seed {seed}; "
+                    "move it away or use another data folder"
+                )
+            print(f"[1/4] using {path} ({n} samples, seed {seed})")
+        else:
+            print(f"[1/4] generating {path} ({n} samples, seed {seed})")
+            generate_dataset(path, n=n, seed=seed, workers=workers)
+        sets[name] = load_dataset(path)
+    run = Path(runs_dir) / profile_name
+    cfg = profile(profile_name)
+    if (run / "model.pt").exists():
+        print(f"[2/4] {run} is already trained; using it (delete the folder to train again)")
+    else:
+        print(f"[2/4] training the {profile_name!r} profile: {cfg.iterations} iterations of {cfg.batch_size}")
+        run_training(sets["train"], run, cfg, resume=(run / "checkpoint.pt").exists())
+    print("[3/4] evaluating on the test set")
+    metrics = evaluate(run, sets["test"], sets["train"])
+    report = write_report(run, metrics, cfg, time.perf_counter() - t0, profile_name)
+    print(results_table(metrics))
+    print(f"[4/4] report: {report}")
+    return report

@@ -1,0 +1,186 @@
+"""Run folders and every file the kit writes.
+
+A run folder (``runs/NAME/``, or the shipped ``data/pretrained/``) holds:
+
+- ``config.json``      the training, model and data settings (and the training time);
+- ``environment.json`` the machine and versions it was trained on;
+- ``losses.csv``       one row every 10 iterations (see :data:`LOSS_FIELDS`);
+- ``checkpoint.pt``    the state needed to resume (while a run is unfinished);
+- ``model.pt``         the trained weights and model config (:func:`save_model`);
+- ``threshold.json``   T from the paper's GMM procedure (``bodyimage_lite.threshold``);
+- ``metrics.json``, ``per_sample_metrics.npz``, ``figures/``, ``report.md`` after evaluation.
+
+Every file goes through :func:`atomic_path`: written under a temporary name in the same folder,
+renamed into place only once complete, so an interrupted command never leaves half a file.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import dataclasses
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .config import ModelConfig
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+PRETRAINED = REPO_ROOT / "data" / "pretrained"
+MODEL_FORMAT = "bodyimage_lite.model/1"
+LOSS_FIELDS = ("iteration", "loss", "l_rec", "l_err", "lr", "alpha")
+
+
+class ModelFileError(ValueError):
+    """A model file is missing, foreign, or made for another architecture or resolution."""
+
+
+@contextlib.contextmanager
+def atomic_path(path):
+    """Yield a temporary path beside ``path``; rename it to ``path`` when the block succeeds.
+
+    The temporary name keeps the suffix (``.png``, ``.npz``: writers pick the format from it).
+    On any exception, Ctrl-C included, the temporary file is removed and ``path`` is untouched.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.partial-{os.getpid()}{path.suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+
+
+def write_text(path, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically; return the path."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+    return Path(path)
+
+
+def write_json(path, obj) -> Path:
+    """Write ``obj`` as indented, key-sorted JSON, atomically; return the path."""
+    return write_text(path, json.dumps(obj, indent=2, sort_keys=True))
+
+
+def read_json(path) -> dict | None:
+    """The JSON object in ``path``, or None when the file does not exist."""
+    path = Path(path)
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def write_csv(path, header, rows) -> Path:
+    """Write a CSV file (one header row, then ``rows``) atomically; return the path."""
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(header)
+        writer.writerows(rows)
+    return Path(path)
+
+
+def save_npz(path, **arrays) -> Path:
+    """Write arrays to an uncompressed ``.npz`` atomically; return the path."""
+    with atomic_path(path) as tmp:
+        np.savez(tmp, **arrays)
+    return Path(path)
+
+
+def save_torch(path, payload) -> Path:
+    """``torch.save`` a payload of plain tensors and containers atomically; return the path."""
+    import torch
+
+    with atomic_path(path) as tmp:
+        torch.save(payload, tmp)
+    return Path(path)
+
+
+def write_losses(run, history: list) -> Path:
+    """``losses.csv`` of a run folder from the training history rows (:data:`LOSS_FIELDS`)."""
+    return write_csv(Path(run) / "losses.csv", LOSS_FIELDS, history)
+
+
+# --- finding and loading models -----------------------------------------------------------------
+
+
+def model_path(name) -> Path:
+    """``"pretrained"`` | a run folder | a ``model.pt`` file -> the model file's path.
+
+    Raises ModelFileError naming what was looked for when there is no model there.
+    """
+    if str(name) == "pretrained":
+        p = PRETRAINED / "model.pt"
+        if not p.exists():
+            raise ModelFileError(f"the pretrained model is missing ({p}); restore data/pretrained/ from git")
+        return p
+    p = Path(name)
+    if p.is_dir():
+        p = p / "model.pt"
+    if not p.exists():
+        raise ModelFileError(
+            f"no model at {p}: give a run folder made by training, a model.pt file, or 'pretrained'"
+        )
+    return p
+
+
+def load_threshold(model_file) -> dict | None:
+    """The threshold record (``threshold.json``) beside a model file, or None."""
+    return read_json(Path(model_file).parent / "threshold.json")
+
+
+def save_model(model, path, extra: dict | None = None) -> Path:
+    """Write weights (plain tensors) and the model config; loadable with ``weights_only=True``."""
+    payload = {
+        "format": MODEL_FORMAT,
+        "model_config": dataclasses.asdict(model.config),
+        "state_dict": {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()},
+        "extra": extra or {},
+    }
+    return save_torch(path, payload)
+
+
+def load_model(path, expect: ModelConfig | None = None, device="cpu"):
+    """Load a model saved by :func:`save_model`; returns (BodyImageNet in eval mode, extra dict).
+
+    Only plain tensors are read (``weights_only=True``): a file that is anything else is refused
+    with a ModelFileError, never unpickled. ``expect``: refuse a model of another image size.
+    """
+    import torch
+
+    from .model import BodyImageNet
+
+    path = Path(path)
+    if not path.exists():
+        raise ModelFileError(f"model file {path} does not exist")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception:  # pickle errors, truncation, a file that is not torch's: never retry unsafely
+        raise ModelFileError(
+            f"{path} is not a bodyimage_lite model file (or it is truncated); it was not loaded. "
+            "A model file is the model.pt that training writes."
+        ) from None
+    if not isinstance(payload, dict) or payload.get("format") != MODEL_FORMAT:
+        raise ModelFileError(f"{path} is not a bodyimage_lite model file (format {MODEL_FORMAT!r} expected)")
+    try:
+        config = ModelConfig(**payload["model_config"])
+    except TypeError as e:
+        raise ModelFileError(f"{path}: unknown model settings: {e}") from None
+    if expect is not None and (expect.height, expect.width) != (config.height, config.width):
+        raise ModelFileError(
+            f"{path} predicts {config.height}x{config.width} images but the data are "
+            f"{expect.height}x{expect.width}; train a model at that size or generate data of size "
+            f"{config.height}x{config.width}"
+        )
+    model = BodyImageNet(config)
+    own, theirs = model.state_dict(), payload["state_dict"]
+    bad = [k for k in own if k not in theirs or tuple(theirs[k].shape) != tuple(own[k].shape)]
+    if bad or set(theirs) - set(own):
+        raise ModelFileError(
+            f"{path}: its weights do not fit the network described by its own config "
+            f"({config}); first mismatch: {(bad or sorted(set(theirs) - set(own)))[0]}"
+        )
+    model.load_state_dict(theirs)
+    return model.to(device).eval(), payload.get("extra", {})

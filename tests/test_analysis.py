@@ -1,0 +1,50 @@
+"""Where masks fail (analysis), and the table of a model's scores beside the paper (report)."""
+
+import numpy as np
+import pytest
+
+from bodyimage_lite.analysis import mask_match_by_arm_size, where_masks_fail
+from bodyimage_lite.metrics import Scores, appearance_match, mask_match
+from bodyimage_lite.report import results_table
+
+
+def _evaluation(pred, true):
+    s = np.zeros(pred.shape, np.float32)
+    return Scores(s, s, pred, true, s, mask_match(pred, true), appearance_match(s, s, pred, true), 0.1)
+
+
+def test_where_masks_fail_puts_a_one_pixel_shift_on_the_edge():
+    true = np.zeros((1, 20, 20), bool)
+    true[0, 5:15, 5:15] = True
+    pred = np.broadcast_to(np.roll(true, 1, axis=2)[..., None], (1, 20, 20, 3)).copy()
+    f = where_masks_fail(_evaluation(pred, true), width=1)
+    assert f["edge"] == pytest.approx(1.0) and f["world"] == 0 and f["body_interior"] == 0
+    assert f["missed"] == f["extra"] == 30  # one column of 10 pixels x 3 channels each way
+
+
+def test_where_masks_fail_sees_far_extras_in_the_world():
+    true = np.zeros((1, 20, 20), bool)
+    true[0, 2:6, 2:6] = True
+    pred = np.zeros((1, 20, 20, 3), bool)
+    pred[0, 2:6, 2:6] = True
+    pred[0, 15, 15] = True
+    f = where_masks_fail(_evaluation(pred, true))
+    assert f["world"] == pytest.approx(1.0) and f["extra"] == 3
+
+
+def test_comparison_table_puts_the_paper_beside_the_model():
+    true = np.zeros((2, 4, 4), bool)
+    true[0, :2] = True
+    pred = np.broadcast_to(true[..., None], (2, 4, 4, 3)).copy()
+    table = results_table(_evaluation(pred, true).summary())
+    assert "88.8 ± 13.3 %" in table and "100.0 ± 0.0 %" in table and "(1 of 2)" in table
+
+
+def test_mask_match_by_arm_size_puts_each_sample_in_one_bin():
+    true = np.zeros((3, 10, 10), bool)
+    true[1, :1, :1] = True  # 1 %
+    true[2, :5] = True  # 50 %
+    pred = np.broadcast_to(true[..., None], (3, 10, 10, 3)).copy()
+    rows = mask_match_by_arm_size(_evaluation(pred, true))
+    assert [r["n"] for r in rows] == [1, 1, 0, 0, 0, 1]
+    assert rows[0]["mask_match"] == 1.0 and np.isnan(rows[2]["mask_match"])
