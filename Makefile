@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: setup pepper reproduce test lab bench pretrained
+.PHONY: setup pepper reproduce test lint lab bench pretrained notebooks notebooks-executed student
 
 $(STAMP): environment.txt pyproject.toml
 	@$(PYTHON) -c 'import sys; assert sys.version_info[:2] == (3, 11)' 2>/dev/null || { \
@@ -24,8 +24,24 @@ pepper: $(STAMP)
 reproduce: setup
 	$(BIN)/bodyimage reproduce --profile quick
 
-test: setup
+test: setup lint
 	BODYIMAGE_FAST=1 $(BIN)/python -m pytest
+
+lint: $(STAMP)
+	$(BIN)/ruff format --check . && $(BIN)/ruff check .
+
+# The lessons' sources are notebooks/0N_name.py (jupytext percent format); these write the notebooks.
+# notebooks: the instructor edition notebooks/0N_name.ipynb (unchanged cells keep their outputs).
+notebooks: $(STAMP)
+	$(BIN)/python notebooks/editions.py instructor
+
+# notebooks-executed: the same, then run each one (without BODYIMAGE_FAST) and store every output.
+notebooks-executed: setup
+	$(BIN)/python notebooks/editions.py instructor --execute
+
+# student: notebooks/student/0N_name.ipynb (git-ignored): no outputs, exercise solutions stubbed.
+student: $(STAMP)
+	$(BIN)/python notebooks/editions.py student
 
 lab: setup
 	$(BIN)/jupyter lab notebooks/

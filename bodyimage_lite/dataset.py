@@ -62,48 +62,71 @@ def area_downsample(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     return np.asarray(Image.fromarray(image.astype(np.float32), mode="F").resize((w, h), Image.BOX))
 
 
+def nearest_downsample(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """Pick pixels as ``cv2.resize(image, (w, h), interpolation=cv2.INTER_NEAREST)`` does.
+
+    Output pixel (i, j) is source pixel (floor(i * H / h), floor(j * W / w)): for 240x320 to
+    60x80, rows 0, 4, ..., 236 and columns 0, 4, ..., 316 (docs/authors_pipeline.md). Any
+    (H, W[, C]) array; no pixel mixes two source pixels.
+    """
+    big_h, big_w = image.shape[:2]
+    h, w = size
+    rows = np.floor(np.arange(h) * (big_h / h)).astype(int)
+    cols = np.floor(np.arange(w) * (big_w / w)).astype(int)
+    return image[rows][:, cols]
+
+
 def composite(render: np.ndarray, body_mask: np.ndarray, background: np.ndarray) -> np.ndarray:
-    """Replace every non-body pixel of ``render`` by ``background``; all (240, 320[, 3])."""
+    """Replace every non-body pixel of ``render`` by ``background``; (H, W, 3) uint8, mask (H, W) bool."""
     return np.where(body_mask[..., None], render, background)
 
 
-def synthesize(scene, backgrounds, motor: np.ndarray, rng: np.random.Generator, size=(60, 80)) -> dict:
+# How a 240x320 frame becomes a 60x80 sample (docs/authors_pipeline.md):
+# "kit": composite at 240x320, then area-average (outline pixels mix arm and background);
+# "paper": the authors' nearest-neighbour resize, composite at 60x80 (no mixed pixels).
+PIPELINES = ("kit", "paper")
+
+
+def synthesize(scene, backgrounds, motor: np.ndarray, rng: np.random.Generator, size=(60, 80),
+               pipeline: str = "kit") -> dict:
     """Render one posture and compose it with a background drawn from ``rng``.
 
-    Returns a dict with the full-size ``render``, ``mask``, ``background``, ``composite`` and the
-    downsampled ``image``, ``clean`` (h, w, 3) uint8 and ``coverage`` (h, w) float32.
+    Returns a dict with the full-size ``render``, ``mask``, ``background`` and the downsampled
+    ``image``, ``clean`` (h, w, 3) uint8 and ``coverage`` (h, w) float32 in [0, 1] (0 or 1 for
+    the paper's pipeline).
     """
     render, mask = scene.render(motor)
     background = backgrounds(rng)
-    full = composite(render, mask, background)
-    return {
-        "render": render,
-        "mask": mask,
-        "background": background,
-        "composite": full,
-        "image": area_downsample(full, size),
-        "clean": area_downsample(render, size),
-        "coverage": np.clip(area_downsample(mask.astype(np.float32), size), 0.0, 1.0),
-    }
+    out = {"render": render, "mask": mask, "background": background}
+    if pipeline == "paper":
+        clean, small_mask = nearest_downsample(render, size), nearest_downsample(mask, size)
+        out.update(image=composite(clean, small_mask, nearest_downsample(background, size)), clean=clean,
+                   coverage=small_mask.astype(np.float32))
+    else:
+        out.update(image=area_downsample(composite(render, mask, background), size),
+                   clean=area_downsample(render, size),
+                   coverage=np.clip(area_downsample(mask.astype(np.float32), size), 0.0, 1.0))
+    return out
 
 
 # --- worker processes -------------------------------------------------------------------------
 _WORKER: dict = {}
 
 
-def _init_worker(backgrounds_spec: str, seed: int, size: tuple[int, int]) -> None:
+def _init_worker(backgrounds_spec: str, seed: int, size: tuple[int, int], pipeline: str = "kit") -> None:
     from .backgrounds import make_backgrounds
     from .scene import PepperScene
 
     if mp.current_process().name != "MainProcess":
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
-    _WORKER.update(scene=PepperScene(), backgrounds=make_backgrounds(backgrounds_spec), seed=seed, size=size)
+    _WORKER.update(scene=PepperScene(), backgrounds=make_backgrounds(backgrounds_spec), seed=seed, size=size,
+                   pipeline=pipeline)
 
 
 def _make_sample(index: int):
     rng = sample_rng(_WORKER["seed"], index)
     motor = ARM.sample(rng)
-    s = synthesize(_WORKER["scene"], _WORKER["backgrounds"], motor, rng, _WORKER["size"])
+    s = synthesize(_WORKER["scene"], _WORKER["backgrounds"], motor, rng, _WORKER["size"], _WORKER["pipeline"])
     return index, motor, s["image"], s["clean"], s["coverage"]
 
 
@@ -127,10 +150,17 @@ def generate_arrays(
     size=(60, 80),
     workers: int | None = None,
     progress: bool = True,
+    pipeline: str = "kit",
 ) -> dict:
-    """Synthesize ``n`` samples; returns the arrays of the module docstring plus ``meta`` (a dict)."""
+    """Synthesize ``n`` samples; returns the arrays of the module docstring plus ``meta`` (a dict).
+
+    ``pipeline``: ``kit`` (composite at 240x320, area-average; the default) or ``paper`` (the
+    authors' nearest-neighbour resize and compositing at 60x80); see :data:`PIPELINES`.
+    """
     if int(n) < 1:
         raise SettingError(f"the number of samples n must be at least 1; got {n}", "n")
+    if pipeline not in PIPELINES:
+        raise SettingError(f"pipeline must be one of {', '.join(PIPELINES)}; got {pipeline!r}", "pipeline")
     size = parse_size(size)
     workers = max(1, min(int(workers or os.cpu_count() or 1), n))
     from .backgrounds import make_backgrounds
@@ -155,11 +185,11 @@ def generate_arrays(
     pool = None
     try:
         if workers == 1:
-            _init_worker(backgrounds, seed, size)
+            _init_worker(backgrounds, seed, size, pipeline)
             results = map(_make_sample, range(n))
         else:
             ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-            pool = ctx.Pool(workers, initializer=_init_worker, initargs=(backgrounds, seed, size))
+            pool = ctx.Pool(workers, initializer=_init_worker, initargs=(backgrounds, seed, size, pipeline))
             results = pool.imap_unordered(_make_sample, range(n), chunksize=8)
         for i, motor, image, clean, coverage in results:
             out["motor"][i], out["images"][i], out["clean"][i], out["coverage"][i] = (
