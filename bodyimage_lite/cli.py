@@ -32,8 +32,11 @@ def _cmd_generate(args) -> None:
         backgrounds=args.backgrounds,
         size=parse_size(args.size),
         workers=args.workers,
+        pipeline=args.pipeline,
     )
-    print(f"wrote {path} ({args.n} samples, seed {args.seed}, backgrounds {args.backgrounds})")
+    print(
+        f"wrote {path} ({args.n} samples, seed {args.seed}, backgrounds {args.backgrounds}, {args.pipeline} pipeline)"
+    )
 
 
 def _cmd_figure_data(args) -> None:
@@ -78,7 +81,12 @@ def _cmd_evaluate(args) -> None:
     from .report import results_table
 
     metrics = evaluate(
-        args.run, load_dataset(args.test), load_dataset(args.train), out=args.out, method=args.threshold
+        args.run,
+        load_dataset(args.test),
+        load_dataset(args.train),
+        out=args.out,
+        method=args.threshold,
+        protocol=args.protocol,
     )
     print(results_table(metrics))
     print(f"\nwrote {Path(args.out or Path(metrics['model']).parent) / 'metrics.json'} and figures/")
@@ -99,6 +107,16 @@ def _cmd_reproduce(args) -> None:
     from .report import reproduce
 
     reproduce(args.profile, Path(args.data_dir), Path(args.runs_dir), args.n_train, args.n_test, args.workers)
+
+
+def _cmd_ablate(args) -> None:
+    from .ablation import run_ablation
+
+    results = run_ablation(
+        args.out, args.iterations, args.data_dir, args.n_train, args.n_test, args.workers, only=args.only
+    )
+    print((Path(args.out) / "ablation.md").read_text())
+    print(f"wrote {Path(args.out) / 'ablation.md'} ({len(results['rows'])} variants)")
 
 
 def _add_train_overrides(p) -> None:
@@ -144,6 +162,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--size", default="60x80", help="output HEIGHTxWIDTH (default 60x80, as the paper)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    p.add_argument(
+        "--pipeline",
+        default="kit",
+        choices=("kit", "paper"),
+        help="kit (default): composite at 240x320, area-average; paper: the authors' nearest-neighbour resize",
+    )
     p.set_defaults(func=_cmd_generate)
 
     p = sub.add_parser("figure-data", help="draw a figure like the paper's Fig. 3 from a data set")
@@ -185,6 +209,12 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("auto", "gmm", "gmm-log"),
         help="auto (default): the paper's GMM when it finds a body mode, else gmm-log",
     )
+    p.add_argument(
+        "--protocol",
+        default="kit",
+        choices=("kit", "authors"),
+        help="the headline's ground truth: kit (segmentation, default) or authors (their test_network.py)",
+    )
     p.add_argument("--out", default=None, help="where metrics.json and figures go (default: the run folder)")
     p.set_defaults(func=_cmd_evaluate)
 
@@ -203,6 +233,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--n-test", type=int, default=2000)
     p.add_argument("--workers", type=int, default=None)
     p.set_defaults(func=_cmd_reproduce)
+
+    p = sub.add_parser("ablate", help="each deviation from the authors' pipeline switched alone, same budget")
+    p.add_argument(
+        "--out", default="runs/ablation", help="where runs and the table go (default runs/ablation)"
+    )
+    p.add_argument("--iterations", type=int, default=3000, help="training budget per variant (batch 32)")
+    p.add_argument("--data-dir", default="data/ablation", help="where the variants' data sets go")
+    p.add_argument("--n-train", type=int, default=8000)
+    p.add_argument("--n-test", type=int, default=2000)
+    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--only", nargs="*", default=None, help="variant names to run (default: all)")
+    p.set_defaults(func=_cmd_ablate)
     return ap
 
 

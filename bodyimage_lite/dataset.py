@@ -87,8 +87,9 @@ def composite(render: np.ndarray, body_mask: np.ndarray, background: np.ndarray)
 PIPELINES = ("kit", "paper")
 
 
-def synthesize(scene, backgrounds, motor: np.ndarray, rng: np.random.Generator, size=(60, 80),
-               pipeline: str = "kit") -> dict:
+def synthesize(
+    scene, backgrounds, motor: np.ndarray, rng: np.random.Generator, size=(60, 80), pipeline: str = "kit"
+) -> dict:
     """Render one posture and compose it with a background drawn from ``rng``.
 
     Returns a dict with the full-size ``render``, ``mask``, ``background`` and the downsampled
@@ -100,12 +101,17 @@ def synthesize(scene, backgrounds, motor: np.ndarray, rng: np.random.Generator, 
     out = {"render": render, "mask": mask, "background": background}
     if pipeline == "paper":
         clean, small_mask = nearest_downsample(render, size), nearest_downsample(mask, size)
-        out.update(image=composite(clean, small_mask, nearest_downsample(background, size)), clean=clean,
-                   coverage=small_mask.astype(np.float32))
+        out.update(
+            image=composite(clean, small_mask, nearest_downsample(background, size)),
+            clean=clean,
+            coverage=small_mask.astype(np.float32),
+        )
     else:
-        out.update(image=area_downsample(composite(render, mask, background), size),
-                   clean=area_downsample(render, size),
-                   coverage=np.clip(area_downsample(mask.astype(np.float32), size), 0.0, 1.0))
+        out.update(
+            image=area_downsample(composite(render, mask, background), size),
+            clean=area_downsample(render, size),
+            coverage=np.clip(area_downsample(mask.astype(np.float32), size), 0.0, 1.0),
+        )
     return out
 
 
@@ -119,8 +125,13 @@ def _init_worker(backgrounds_spec: str, seed: int, size: tuple[int, int], pipeli
 
     if mp.current_process().name != "MainProcess":
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
-    _WORKER.update(scene=PepperScene(), backgrounds=make_backgrounds(backgrounds_spec), seed=seed, size=size,
-                   pipeline=pipeline)
+    _WORKER.update(
+        scene=PepperScene(),
+        backgrounds=make_backgrounds(backgrounds_spec),
+        seed=seed,
+        size=size,
+        pipeline=pipeline,
+    )
 
 
 def _make_sample(index: int):
@@ -217,6 +228,7 @@ def generate_arrays(
         "size": [h, w],
         "camera_size": [240, 320],
         "backgrounds": str(backgrounds),
+        "pipeline": pipeline,
         "joint_names": list(ARM.joint_names),
         "joint_ranges": [list(r) for r in ARM.joint_ranges],
         "versions": _versions(),

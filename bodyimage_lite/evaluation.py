@@ -12,19 +12,27 @@ import numpy as np
 
 from .config import PAPER_RESULTS, ModelConfig, ThresholdConfig
 from .inference import predict
-from .metrics import score_predictions, summarise
+from .metrics import PROTOCOLS, score_predictions, summarise
 from .runs import load_model, model_path, save_npz, write_json
 from .threshold import body_mask, threshold_for_model
 
 
 def evaluate(
-    model_name, test_ds, train_ds, out=None, method: str = "auto", figures: bool = True, progress: bool = True
+    model_name,
+    test_ds,
+    train_ds,
+    out=None,
+    method: str = "auto",
+    figures: bool = True,
+    progress: bool = True,
+    protocol: str = "kit",
 ) -> dict:
     """Compute T from ``train_ds`` (both GMMs), metrics on ``test_ds``, figures; write metrics.json.
 
     ``model_name``: ``"pretrained"``, a run folder or a model.pt. ``method`` picks which threshold
-    the headline numbers use (``auto``, ``gmm``, ``gmm-log``); both are reported. Returns the
-    metrics dict.
+    the headline numbers use (``auto``, ``gmm``, ``gmm-log``); both are reported. ``protocol``
+    picks the headline's ground truth (``kit`` or ``authors``, ``metrics.score_predictions``);
+    both are reported, each also at the paper's fixed T = 0.056. Returns the metrics dict.
     """
     from tqdm.auto import tqdm
 
@@ -37,7 +45,10 @@ def evaluate(
     steps = tqdm(total=4, desc="evaluating", disable=not progress)
     choice, errors = threshold_for_model(model, train_ds.motor, ThresholdConfig(), method)
     steps.update(2)
-    s_hat, e_hat = predict(model, test_ds.motor)
+    if protocol not in PROTOCOLS:
+        raise ValueError(f"protocol must be one of {', '.join(PROTOCOLS)}; got {protocol!r}")
+    raw, e_hat = predict(model, test_ds.motor, clip=False)
+    s_hat = np.clip(raw, 0, 1)
     by_method, scores = {}, {}
     for m, fit in choice.fits.items():
         if fit.threshold is None:
@@ -50,11 +61,22 @@ def evaluate(
         }
     steps.update()
     head = scores[choice.method]
+    authors = score_predictions(raw, e_hat, choice.threshold, test_ds, "authors")
+    summaries = {"kit": head.summary(), "authors": authors.summary()}
+    at_paper_t = {
+        "kit": score_predictions(s_hat, e_hat, PAPER_RESULTS["threshold"], test_ds).summary(),
+        "authors": score_predictions(raw, e_hat, PAPER_RESULTS["threshold"], test_ds, "authors").summary(),
+    }
+    if protocol == "authors":
+        head = authors
     metrics = {
         "model": str(mfile),
         "test_set": str(test_ds.path),
         "train_set": str(train_ds.path),
-        **head.summary(),
+        **summaries[protocol],
+        "protocol": protocol,
+        "protocols": summaries,
+        "at_paper_threshold": at_paper_t,
         "threshold_method": choice.method,
         "threshold_reason": choice.reason,
         "by_method": by_method,

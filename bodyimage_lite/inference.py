@@ -10,10 +10,13 @@ import torch
 from .config import ARM, SettingError
 
 
-def predict(model, motor_rad, batch_size: int = 500, device="cpu") -> tuple[np.ndarray, np.ndarray]:
+def predict(
+    model, motor_rad, batch_size: int = 500, device="cpu", clip: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
     """Predicted image and error for motor states (N, 4) radians (paper order, checked against the ranges).
 
-    Returns ``s_hat``, ``e_hat``: (N, h, w, 3) float32, s_hat clipped to [0, 1], e_hat >= 0.
+    Returns ``s_hat``, ``e_hat``: (N, h, w, 3) float32, e_hat >= 0 (final ReLU); s_hat clipped
+    to [0, 1] unless ``clip=False`` (the authors' evaluation uses it unclipped).
     """
     m = ARM.check_motor(motor_rad)
     unit = torch.from_numpy(ARM.normalise(m))
@@ -22,7 +25,8 @@ def predict(model, motor_rad, batch_size: int = 500, device="cpu") -> tuple[np.n
     with torch.inference_mode():
         for i in range(0, len(unit), batch_size):
             s, e = model(unit[i : i + batch_size].to(device))
-            s_out.append(s.float().clamp_(0, 1).permute(0, 2, 3, 1).cpu().numpy())
+            s = s.float().clamp_(0, 1) if clip else s.float()
+            s_out.append(s.permute(0, 2, 3, 1).cpu().numpy())
             e_out.append(e.float().permute(0, 2, 3, 1).cpu().numpy())
     return np.concatenate(s_out), np.concatenate(e_out)
 

@@ -87,12 +87,36 @@ class Scores:
         }
 
 
-def score_predictions(s_hat, e_hat, threshold: float, test_ds) -> Scores:
-    """The paper's two measures for every test sample, from predictions (N, h, w, 3) and T."""
+PROTOCOLS = ("kit", "authors")
+
+
+def authors_ground_truth(test_ds) -> np.ndarray:
+    """The authors' ground truth (``test_network.py``): body = not exactly the wall's green in the
+    clean 60x80 frame, (N, h, w) bool. The wall's colour is read off the background pixels.
+
+    On a ``pipeline="paper"`` data set (nearest-neighbour frames) this is exactly the
+    segmentation; on the kit's area-averaged frames every pixel the arm touches at all counts.
+    """
+    clean = np.asarray(test_ds.clean)
+    wall = clean[test_ds.coverage == 0]
+    if not len(wall):
+        raise ValueError("no background pixel in the test set: the wall's green cannot be read off")
+    colours, counts = np.unique(wall.reshape(-1, 3), axis=0, return_counts=True)
+    return (clean != colours[np.argmax(counts)]).any(-1)
+
+
+def score_predictions(s_hat, e_hat, threshold: float, test_ds, protocol: str = "kit") -> Scores:
+    """The paper's two measures for every test sample, from predictions (N, h, w, 3) and T.
+
+    ``protocol``: ``kit`` (ground truth: pixels at least half covered by the body, from the
+    segmentation) or ``authors`` (:func:`authors_ground_truth`; pass s_hat unclipped, as they did).
+    """
     from .threshold import body_mask
 
+    if protocol not in PROTOCOLS:
+        raise ValueError(f"protocol must be one of {', '.join(PROTOCOLS)}; got {protocol!r}")
     pred = body_mask(e_hat, threshold)
-    true = test_ds.body_mask()
+    true = test_ds.body_mask() if protocol == "kit" else authors_ground_truth(test_ds)
     clean = test_ds.clean.astype(np.float32) / 255.0
     return Scores(
         s_hat,

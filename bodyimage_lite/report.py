@@ -39,6 +39,12 @@ def results_table(metrics: dict) -> str:
         rows.append(
             f"| mask match, arm in view only | | {_pct(visible)} ({visible['n']} of {metrics['n_test']}) |"
         )
+    for name, d in metrics.get("protocols", {}).items():
+        at_t = metrics["at_paper_threshold"][name]
+        rows.append(
+            f"| {name} protocol (docs/metrics.md) | | mask {_pct(d['mask_match'])}, appearance "
+            f"{_pct(d['appearance_match'])}; at the paper's T = {p['threshold']}: mask {_pct(at_t['mask_match'])} |"
+        )
     for m, d in metrics.get("by_method", {}).items():
         rows.append(
             f"| with `{m}` (T = {d['threshold']['threshold']:.3f}) | | mask {_pct(d['mask_match'])}, "

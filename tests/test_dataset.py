@@ -194,3 +194,39 @@ def test_cli_generate_small_set_and_errors(tmp_path):
         text=True,
     )
     assert r.returncode == 2 and ".npz" in r.stderr
+
+
+def test_nearest_downsample_picks_pixels_as_cv2_inter_nearest():
+    """cv2.resize(frame, (80, 60), interpolation=cv2.INTER_NEAREST) takes rows 0, 4, ..., 236 and
+    columns 0, 4, ..., 316 of a 240x320 frame (checked against cv2 once; cv2 is not a dependency)."""
+    from bodyimage_lite.dataset import nearest_downsample
+
+    frame = np.arange(240 * 320).reshape(240, 320)
+    small = nearest_downsample(frame, (60, 80))
+    np.testing.assert_array_equal(small // 320, np.repeat(np.arange(0, 240, 4)[:, None], 80, 1))
+    np.testing.assert_array_equal(small % 320, np.repeat(np.arange(0, 320, 4)[None, :], 60, 0))
+    odd = nearest_downsample(np.arange(10 * 7).reshape(10, 7), (4, 3))  # floor(i * 10 / 4), floor(j * 7 / 3)
+    np.testing.assert_array_equal(odd // 7, [[0] * 3, [2] * 3, [5] * 3, [7] * 3])
+    np.testing.assert_array_equal(odd[0] % 7, [0, 2, 4])
+
+
+def test_paper_pipeline_has_no_mixed_pixel_and_its_mask_is_the_non_green_pixels():
+    kit = generate_arrays(6, seed=3, workers=1, progress=False)
+    paper = generate_arrays(6, seed=3, workers=1, progress=False, pipeline="paper")
+    assert paper["meta"]["pipeline"] == "paper" and kit["meta"]["pipeline"] == "kit"
+    np.testing.assert_array_equal(kit["motor"], paper["motor"])  # the same postures and backgrounds
+    cov, clean = paper["coverage"], paper["clean"]
+    assert set(np.unique(cov)) <= {0.0, 1.0}  # every pixel all arm or all background
+    assert ((kit["coverage"] > 0) & (kit["coverage"] < 1)).any()  # the kit's outline pixels mix
+    wall = clean[cov == 0]
+    assert len(np.unique(wall.reshape(-1, 3), axis=0)) == 1  # the lit wall is one exact green
+    non_green = (clean != wall[0]).any(-1)
+    np.testing.assert_array_equal(non_green, cov == 1)  # body mask == the non-green pixels
+    np.testing.assert_array_equal(paper["images"][cov == 1], clean[cov == 1])  # arm pixels kept as rendered
+
+
+def test_unknown_pipeline_is_refused():
+    from bodyimage_lite.config import SettingError
+
+    with pytest.raises(SettingError, match="pipeline must be one of kit, paper"):
+        generate_arrays(2, pipeline="cv2")

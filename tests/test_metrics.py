@@ -31,3 +31,28 @@ def test_shapes_must_agree_and_summary():
     with pytest.raises(ValueError, match="mask shapes differ"):
         mask_match(np.zeros((2, 4, 4, 3), bool), np.zeros((2, 5, 4), bool))
     assert summarise([0.5, 1.0]) == {"mean": 0.75, "std": 0.25, "n": 2}
+
+
+def test_authors_protocol_on_a_hand_checkable_case():
+    """Two pixels of four: one all arm, one that the arm grazes (25 %): under the authors' rule (not
+    exact green) both are body; under the kit's (at least half covered) only the first."""
+    from types import SimpleNamespace
+
+    from bodyimage_lite.metrics import authors_ground_truth, score_predictions
+
+    green = (0, 153, 0)
+    clean = np.array([[[255, 255, 255], [60, 150, 60]], [green, green]], np.uint8)[None]  # (1, 2, 2, 3)
+    coverage = np.array([[[1.0, 0.25], [0.0, 0.0]]], np.float32)
+    ds = SimpleNamespace(clean=clean, coverage=coverage, body_mask=lambda: coverage >= 0.5)
+    np.testing.assert_array_equal(authors_ground_truth(ds), [[[True, True], [False, False]]])
+    e_hat = np.full((1, 2, 2, 3), 0.5, np.float32)
+    e_hat[0, 0, 0] = 0.01  # only the arm pixel is predicted body, in all three channels
+    s_hat = np.zeros((1, 2, 2, 3), np.float32)
+    s_hat[0, 0, 0] = 1.2  # unclipped, as the authors evaluate it
+    kit = score_predictions(np.clip(s_hat, 0, 1), e_hat, 0.056, ds, "kit")
+    authors = score_predictions(s_hat, e_hat, 0.056, ds, "authors")
+    assert kit.mask_match[0] == 1.0 and authors.mask_match[0] == 0.5  # 3 of 3 components; 3 of 6
+    assert kit.appearance_match[0] == 1.0
+    assert authors.appearance_match[0] == pytest.approx(0.8)  # 1 - |1.2 - 1.0| over the 3 components
+    with pytest.raises(ValueError, match="protocol must be one of"):
+        score_predictions(s_hat, e_hat, 0.056, ds, "paper")
