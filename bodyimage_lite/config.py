@@ -87,6 +87,9 @@ class SceneConfig:
     vfov_deg: float = 43.7
     near: float = 0.01
     far: float = 100.0
+    # "tiny": pybullet's TinyRenderer (CPU, the kit's); "egl": pybullet's OpenGL renderer through
+    # its EGL plugin (Mesa's llvmpipe on a CPU): closer to the authors' GUI session, ~3x the cost.
+    renderer: str = "tiny"
 
 
 @dataclass(frozen=True)

@@ -35,8 +35,15 @@ class PepperScene:
                 "(it shows SoftBank's licence and asks you to accept it)."
             )
         self.pb, self.scene, self.arm = pb, scene, arm
+        if scene.renderer not in ("tiny", "egl"):
+            raise ValueError(f"renderer must be 'tiny' or 'egl'; got {scene.renderer!r}")
         with quiet_stdout_fd():
             self.client = pb.connect(pb.DIRECT)
+            if scene.renderer == "egl":  # before anything is loaded: the plugin only sees later bodies
+                import pkgutil
+
+                plugin = pkgutil.get_loader("eglRenderer").get_filename()
+                pb.loadPlugin(plugin, "_eglRendererPlugin", physicsClientId=self.client)
         self.robot = PepperVirtual()
         quat = pb.getQuaternionFromEuler([0.0, 0.0, scene.base_yaw])
         with contextlib.redirect_stdout(io.StringIO()):
@@ -113,7 +120,7 @@ class PepperScene:
             s.camera_height,
             self._view,
             self._projection,
-            renderer=pb.ER_TINY_RENDERER,
+            renderer=pb.ER_TINY_RENDERER if s.renderer == "tiny" else pb.ER_BULLET_HARDWARE_OPENGL,
             flags=pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX,
             physicsClientId=self.client,
         )
