@@ -33,9 +33,11 @@ def _cmd_generate(args) -> None:
         size=parse_size(args.size),
         workers=args.workers,
         pipeline=args.pipeline,
+        scenario=args.scenario,
     )
     print(
-        f"wrote {path} ({args.n} samples, seed {args.seed}, backgrounds {args.backgrounds}, {args.pipeline} pipeline)"
+        f"wrote {path} ({args.n} samples, seed {args.seed}, backgrounds {args.backgrounds}, "
+        f"{args.pipeline} pipeline, {args.scenario} scenario)"
     )
 
 
@@ -167,6 +169,12 @@ def build_parser() -> argparse.ArgumentParser:
         default="kit",
         choices=("kit", "paper"),
         help="kit (default): composite at 240x320, area-average; paper: the authors' nearest-neighbour resize",
+    )
+    p.add_argument(
+        "--scenario",
+        default="paper",
+        choices=("paper", "tool", "distractor", "lighting"),
+        help="paper (default): the authors' scene; tool, distractor, lighting: see docs/scenarios.md",
     )
     p.set_defaults(func=_cmd_generate)
 

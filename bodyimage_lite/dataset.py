@@ -23,7 +23,7 @@ import platform
 import signal
 import sys
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -85,33 +85,54 @@ def composite(render: np.ndarray, body_mask: np.ndarray, background: np.ndarray)
 # "kit": composite at 240x320, then area-average (outline pixels mix arm and background);
 # "paper": the authors' nearest-neighbour resize, composite at 60x80 (no mixed pixels).
 PIPELINES = ("kit", "paper")
+# The objects a scenario adds to the image (their pixels are foreground, not body).
+_EXTRA_OBJECTS = {"tool": ["tool"], "distractor": ["distractor"]}
 
 
 def synthesize(
-    scene, backgrounds, motor: np.ndarray, rng: np.random.Generator, size=(60, 80), pipeline: str = "kit"
+    scene,
+    backgrounds,
+    motor: np.ndarray,
+    rng: np.random.Generator,
+    size=(60, 80),
+    pipeline: str = "kit",
+    scenario=None,
 ) -> dict:
     """Render one posture and compose it with a background drawn from ``rng``.
 
-    Returns a dict with the full-size ``render``, ``mask``, ``background`` and the downsampled
-    ``image``, ``clean`` (h, w, 3) uint8 and ``coverage`` (h, w) float32 in [0, 1] (0 or 1 for
-    the paper's pipeline).
+    ``scenario``: a :class:`~bodyimage_lite.scenarios.Scenario` already attached to ``scene``
+    (None: the paper's scene); its objects are foreground in the composite, not body.
+    Returns a dict with the full-size ``render``, ``mask`` (the robot), ``background``, and the
+    downsampled ``image``, ``clean`` (h, w, 3) uint8, ``coverage`` (h, w) float32 in [0, 1]
+    (0 or 1 for the paper's pipeline) and ``extra_coverage`` {object name: (h, w) float32}.
     """
-    render, mask = scene.render(motor)
+    scene.set_posture(motor)
     background = backgrounds(rng)
+    light = scenario.arrange(scene, motor, rng) if scenario is not None else None
+    render, seg = scene.render_segmented(light)
+    mask = scene.object_mask(seg, scene.robot_id)
+    extra = {}
+    for name, ids in (scenario.objects if scenario is not None else {}).items():
+        extra[name] = np.logical_or.reduce([scene.object_mask(seg, i) for i in ids])
+    foreground = np.logical_or.reduce([mask, *extra.values()])
     out = {"render": render, "mask": mask, "background": background}
     if pipeline == "paper":
-        clean, small_mask = nearest_downsample(render, size), nearest_downsample(mask, size)
-        out.update(
-            image=composite(clean, small_mask, nearest_downsample(background, size)),
-            clean=clean,
-            coverage=small_mask.astype(np.float32),
-        )
+
+        def cover(m):
+            return nearest_downsample(m, size).astype(np.float32)
+
+        clean, keep = nearest_downsample(render, size), nearest_downsample(foreground, size)
+        image = composite(clean, keep, nearest_downsample(background, size))
     else:
-        out.update(
-            image=area_downsample(composite(render, mask, background), size),
-            clean=area_downsample(render, size),
-            coverage=np.clip(area_downsample(mask.astype(np.float32), size), 0.0, 1.0),
-        )
+
+        def cover(m):
+            return np.clip(area_downsample(m.astype(np.float32), size), 0.0, 1.0)
+
+        image = area_downsample(composite(render, foreground, background), size)
+        clean = area_downsample(render, size)
+    out.update(
+        image=image, clean=clean, coverage=cover(mask), extra_coverage={k: cover(v) for k, v in extra.items()}
+    )
     return out
 
 
@@ -119,26 +140,33 @@ def synthesize(
 _WORKER: dict = {}
 
 
-def _init_worker(backgrounds_spec: str, seed: int, size: tuple[int, int], pipeline: str = "kit") -> None:
+def _init_worker(
+    backgrounds_spec: str, seed: int, size: tuple[int, int], pipeline: str = "kit", scenario: str = "paper"
+) -> None:
     from .backgrounds import make_backgrounds
+    from .scenarios import make_scenario
     from .scene import PepperScene
 
     if mp.current_process().name != "MainProcess":
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+    scene, chosen = PepperScene(), make_scenario(scenario)
+    chosen.attach(scene)
     _WORKER.update(
-        scene=PepperScene(),
+        scene=scene,
         backgrounds=make_backgrounds(backgrounds_spec),
         seed=seed,
         size=size,
         pipeline=pipeline,
+        scenario=chosen,
     )
 
 
 def _make_sample(index: int):
     rng = sample_rng(_WORKER["seed"], index)
     motor = ARM.sample(rng)
-    s = synthesize(_WORKER["scene"], _WORKER["backgrounds"], motor, rng, _WORKER["size"], _WORKER["pipeline"])
-    return index, motor, s["image"], s["clean"], s["coverage"]
+    w = _WORKER
+    s = synthesize(w["scene"], w["backgrounds"], motor, rng, w["size"], w["pipeline"], w["scenario"])
+    return index, motor, s["image"], s["clean"], s["coverage"], s["extra_coverage"]
 
 
 def _versions() -> dict:
@@ -162,12 +190,19 @@ def generate_arrays(
     workers: int | None = None,
     progress: bool = True,
     pipeline: str = "kit",
+    scenario: str = "paper",
 ) -> dict:
     """Synthesize ``n`` samples; returns the arrays of the module docstring plus ``meta`` (a dict).
 
     ``pipeline``: ``kit`` (composite at 240x320, area-average; the default) or ``paper`` (the
     authors' nearest-neighbour resize and compositing at 60x80); see :data:`PIPELINES`.
+    ``scenario``: ``paper`` (default) or one of ``bodyimage_lite.scenarios.SCENARIOS``; a
+    scenario's objects get ``<name>_coverage`` arrays (N, h, w) float32 beside ``coverage``.
     """
+    from .scenarios import make_scenario
+
+    make_scenario(scenario)  # fail early on an unknown name
+    extra_names = _EXTRA_OBJECTS.get(scenario, [])
     if int(n) < 1:
         raise SettingError(f"the number of samples n must be at least 1; got {n}", "n")
     if pipeline not in PIPELINES:
@@ -184,6 +219,7 @@ def generate_arrays(
         "clean": np.empty((n, h, w, 3), np.uint8),
         "coverage": np.empty((n, h, w), np.float32),
     }
+    out.update({f"{name}_coverage": np.empty((n, h, w), np.float32) for name in extra_names})
     from tqdm.auto import tqdm
 
     bar = tqdm(
@@ -196,19 +232,23 @@ def generate_arrays(
     pool = None
     try:
         if workers == 1:
-            _init_worker(backgrounds, seed, size, pipeline)
+            _init_worker(backgrounds, seed, size, pipeline, scenario)
             results = map(_make_sample, range(n))
         else:
             ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-            pool = ctx.Pool(workers, initializer=_init_worker, initargs=(backgrounds, seed, size, pipeline))
+            pool = ctx.Pool(
+                workers, initializer=_init_worker, initargs=(backgrounds, seed, size, pipeline, scenario)
+            )
             results = pool.imap_unordered(_make_sample, range(n), chunksize=8)
-        for i, motor, image, clean, coverage in results:
+        for i, motor, image, clean, coverage, extra in results:
             out["motor"][i], out["images"][i], out["clean"][i], out["coverage"][i] = (
                 motor,
                 image,
                 clean,
                 coverage,
             )
+            for name, cov in extra.items():
+                out[f"{name}_coverage"][i] = cov
             bar.update(1)
     except BaseException:
         if pool is not None:
@@ -229,6 +269,7 @@ def generate_arrays(
         "camera_size": [240, 320],
         "backgrounds": str(backgrounds),
         "pipeline": pipeline,
+        "scenario": scenario,
         "joint_names": list(ARM.joint_names),
         "joint_ranges": [list(r) for r in ARM.joint_ranges],
         "versions": _versions(),
@@ -248,7 +289,7 @@ def save_dataset(arrays: dict, path) -> Path:
         raise ValueError(f"data sets are .npz files; got {path}")
     with atomic_path(path) as tmp:
         with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
-            for key in KEYS:
+            for key in KEYS + tuple(sorted(k for k in arrays if k.endswith("_coverage"))):
                 value = arrays[key]
                 if key == "meta":
                     value = np.array(json.dumps(value, sort_keys=True))
@@ -282,6 +323,7 @@ class Dataset:
     coverage: np.ndarray
     meta: dict
     path: Path | None = None
+    extra_coverage: dict = field(default_factory=dict)  # scenario objects: {"tool": (N, h, w) float32}
 
     def __len__(self) -> int:
         return len(self.motor)
@@ -311,6 +353,7 @@ def load_dataset(path, arm: ArmConfig = ARM) -> Dataset:
             if missing:
                 raise DatasetError(f"{path} is not a bodyimage_lite data set: it lacks {', '.join(missing)}")
             arrays = {k: z[k] for k in KEYS}
+            extra = {k[: -len("_coverage")]: z[k] for k in z.files if k.endswith("_coverage")}
     except DatasetError:
         raise
     except Exception as e:  # zipfile.BadZipFile, EOFError, ValueError from a truncated entry...
@@ -331,6 +374,8 @@ def load_dataset(path, arm: ArmConfig = ARM) -> Dataset:
         "clean": ((n, h, w, 3), np.uint8),
         "coverage": ((n, h, w), np.float32),
     }
+    expected.update({f"{k}_coverage": ((n, h, w), np.float32) for k in extra})
+    arrays.update({f"{k}_coverage": v for k, v in extra.items()})
     for key, (shape, dtype) in expected.items():
         a = arrays[key]
         if a.shape != shape or a.dtype != dtype:
@@ -340,4 +385,4 @@ def load_dataset(path, arm: ArmConfig = ARM) -> Dataset:
     if list(meta.get("joint_names", [])) != list(arm.joint_names):
         raise DatasetError(f"{path}: joints {meta.get('joint_names')} are not {list(arm.joint_names)}")
     arm.check_motor(arrays["motor"]) if n else None
-    return Dataset(arrays["motor"], arrays["images"], arrays["clean"], arrays["coverage"], meta, path)
+    return Dataset(arrays["motor"], arrays["images"], arrays["clean"], arrays["coverage"], meta, path, extra)

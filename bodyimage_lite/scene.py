@@ -108,9 +108,11 @@ class PepperScene:
         for idx, value in zip(self._arm_indices, m[0]):
             self.pb.resetJointState(self.robot_id, idx, float(value), physicsClientId=self.client)
 
-    def render_segmented(self) -> tuple[np.ndarray, np.ndarray]:
+    def render_segmented(self, light: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Render the current posture.
 
+        ``light``: TinyRenderer's lighting keywords (``lightDirection``, ``lightColor``,
+        ``lightAmbientCoeff``, ...) for this frame, or None for pybullet's default light.
         Returns ``rgb`` (240, 320, 3) uint8 and ``seg`` (240, 320) int32: pybullet's
         object-and-link segmentation (objectUid + ((link + 1) << 24), -1 for empty space).
         """
@@ -123,6 +125,7 @@ class PepperScene:
             renderer=pb.ER_TINY_RENDERER if s.renderer == "tiny" else pb.ER_BULLET_HARDWARE_OPENGL,
             flags=pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX,
             physicsClientId=self.client,
+            **(light or {}),
         )
         rgb = np.asarray(rgba, dtype=np.uint8).reshape(s.camera_height, s.camera_width, 4)[..., :3]
         seg = np.asarray(seg, dtype=np.int32).reshape(s.camera_height, s.camera_width)
@@ -133,7 +136,27 @@ class PepperScene:
         if motor is not None:
             self.set_posture(motor)
         rgb, seg = self.render_segmented()
-        return rgb, (seg >= 0) & ((seg & ((1 << 24) - 1)) == self.robot_id)
+        return rgb, self.object_mask(seg, self.robot_id)
+
+    def object_mask(self, seg: np.ndarray, body_id: int) -> np.ndarray:
+        """Pixels of one pybullet body (e.g. a scenario's tool) in a segmentation buffer, bool."""
+        return (seg >= 0) & ((seg & ((1 << 24) - 1)) == body_id)
+
+    def camera_frame(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The camera's position, forward and up unit vectors in world coordinates (metres)."""
+        state = self.pb.getLinkState(
+            self.robot_id, self._camera_parent, computeForwardKinematics=True, physicsClientId=self.client
+        )
+        rot = np.array(self.pb.getMatrixFromQuaternion(state[5])).reshape(3, 3)
+        return np.asarray(state[4]), rot[:, 0], rot[:, 2]
+
+    def link_pose(self, link: str) -> tuple[np.ndarray, np.ndarray]:
+        """World position (3,) and rotation matrix (3, 3) of one of Pepper's links, e.g. ``r_hand``."""
+        index = {name: i for i, name in self.link_names.items()}[link]
+        state = self.pb.getLinkState(
+            self.robot_id, index, computeForwardKinematics=True, physicsClientId=self.client
+        )
+        return np.asarray(state[4]), np.array(self.pb.getMatrixFromQuaternion(state[5])).reshape(3, 3)
 
     def visible_links(self, seg: np.ndarray) -> set[str]:
         """Names of Pepper's links present in a segmentation buffer."""

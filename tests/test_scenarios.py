@@ -1,0 +1,73 @@
+"""Scenarios beyond the paper: the geometry each one promises."""
+
+import numpy as np
+import pytest
+
+from bodyimage_lite.config import ARM, SettingError
+from bodyimage_lite.dataset import generate_arrays, load_dataset, save_dataset, synthesize
+from bodyimage_lite.scenarios import make_scenario
+
+
+@pytest.fixture(scope="module")
+def plain_backgrounds():
+    return lambda rng: np.full((240, 320, 3), 90, np.uint8)
+
+
+def _sample(scene, scenario, motor, seed=0, backgrounds=None):
+    rng = np.random.default_rng(seed)
+    return synthesize(scene, backgrounds, np.asarray(motor), rng, scenario=scenario)
+
+
+def test_the_tool_follows_the_hand(scene, plain_backgrounds):
+    tool = make_scenario("tool")
+    tool.attach(scene)
+    body = tool.objects["tool"][0]
+    for motor in ([0.0, -0.5, 0.5, 0.0], [0.6, -0.2, 0.9, -0.7]):
+        _sample(scene, tool, motor, backgrounds=plain_backgrounds)
+        hand, rot = scene.link_pose("r_hand")
+        pos, _ = scene.pb.getBasePositionAndOrientation(body, physicsClientId=scene.client)
+        in_hand = rot.T @ (np.asarray(pos) - hand)  # the stick's centre in the hand's frame
+        np.testing.assert_allclose(in_hand, [0.04 + 0.125, 0, 0], atol=1e-6)
+    scene.pb.removeBody(body, physicsClientId=scene.client)
+
+
+def test_the_distractor_does_not_depend_on_the_motor_state(scene, plain_backgrounds):
+    distractor = make_scenario("distractor")
+    distractor.attach(scene)
+    poses = []
+    for motor in ([0.0, -0.5, 0.5, 0.0], [0.9, -0.9, 0.1, 0.8]):
+        s = _sample(scene, distractor, motor, seed=3, backgrounds=plain_backgrounds)
+        poses.append(
+            [
+                scene.pb.getBasePositionAndOrientation(b, physicsClientId=scene.client)[0]
+                for b in distractor.objects["distractor"]
+            ]
+        )
+        assert s["extra_coverage"]["distractor"].sum() > 0  # in view
+    np.testing.assert_allclose(poses[0], poses[1])  # same random stream, other posture: same poses
+    for b in distractor.objects["distractor"]:
+        scene.pb.removeBody(b, physicsClientId=scene.client)
+
+
+def test_the_light_changes_the_arm_but_not_its_mask(scene, plain_backgrounds):
+    lighting = make_scenario("lighting")
+    motor = [0.2, -0.6, 0.8, 0.3]
+    a = _sample(scene, lighting, motor, seed=1, backgrounds=plain_backgrounds)
+    b = _sample(scene, lighting, motor, seed=2, backgrounds=plain_backgrounds)
+    np.testing.assert_array_equal(a["mask"], b["mask"])
+    assert a["mask"].sum() > 500
+    arm = a["mask"]
+    assert np.abs(a["render"][arm].astype(int) - b["render"][arm]).mean() > 5
+
+
+def test_scenario_data_sets_store_a_coverage_per_object(tmp_path):
+    arrays = generate_arrays(4, seed=2, workers=1, progress=False, scenario="tool")
+    assert arrays["meta"]["scenario"] == "tool" and arrays["tool_coverage"].shape == (4, 60, 80)
+    paper = generate_arrays(4, seed=2, workers=1, progress=False)
+    np.testing.assert_array_equal(arrays["motor"], paper["motor"])
+    ds = load_dataset(save_dataset(arrays, tmp_path / "tool.npz"))
+    assert set(ds.extra_coverage) == {"tool"}
+    np.testing.assert_array_equal(ds.extra_coverage["tool"], arrays["tool_coverage"])
+    assert ARM.n_joints == ds.motor.shape[1]
+    with pytest.raises(SettingError, match="scenario must be one of"):
+        generate_arrays(2, scenario="juggling")
