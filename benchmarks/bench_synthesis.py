@@ -1,6 +1,6 @@
 """Data-synthesis speed: a whole sample against the bare pybullet render of the same frame.
 
-Run:  .venv/bin/python benchmarks/bench_synthesis.py [--n 300] [--full]
+Run:  .venv/bin/python benchmarks/bench_synthesis.py [--n 300] [--full] [--scenarios]
 Prints ms per sample per worker, total samples/s with all workers, the bare render measured
 in the same run, their ratio (target <= 1.3), and the authors' floor of 0.8 s a sample.
 ``--full`` also times 8000 + 2000 samples with 2 workers (target <= 4 minutes).
@@ -20,6 +20,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--n", type=int, default=300, help="samples per measurement")
     ap.add_argument("--full", action="store_true", help="also time 8000 + 2000 samples with 2 workers")
+    ap.add_argument("--scenarios", action="store_true", help="also time each scenario against the paper's")
     args = ap.parse_args()
 
     _init_worker("mixed", 0, (60, 80))
@@ -71,6 +72,20 @@ def main() -> None:
         f"authors' floor (800 ms a posture, real-time physics): {1 / 0.8:.2f} samples/s -> "
         f"{0.8 / sample_s:.0f}x slower than one worker here"
     )
+    if args.scenarios:
+        # Each scenario's whole sample against the paper scenario's, interleaved, best of three.
+        from bodyimage_lite.scenarios import SCENARIOS
+
+        best = {}
+        for _ in range(3):
+            for name in SCENARIOS:
+                _WORKER.pop("scene").close()
+                _init_worker("mixed", 0, (60, 80), "kit", name)
+                best[name] = min(best.get(name, float("inf")), whole())
+        for name in SCENARIOS:
+            print(
+                f"scenario {name:10s}: {best[name] * 1e3:6.1f} ms a sample, {best[name] / best['paper']:.2f}x the paper's"
+            )
     if args.full:
         t = time.perf_counter()
         generate_arrays(8000, seed=0, workers=2, progress=False)
