@@ -12,13 +12,26 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# Every joint the kit can babble and its sampling range (rad): the paper's four arm joints, and the
+# head joints of the ``head`` scenario, around the paper's fixed head (yaw -0.7, pitch -0.253), in
+# ranges that keep the arm in view about as often as the fixed head does (docs/scenarios.md).
+JOINT_RANGES = {
+    "RShoulderPitch": (-1.0, 1.0),
+    "RShoulderRoll": (-1.0, 0.0),
+    "RElbowRoll": (0.0, 1.0),
+    "RElbowYaw": (-1.0, 1.0),
+    "HeadYaw": (-0.85, -0.55),
+    "HeadPitch": (-0.35, -0.15),
+}
+PAPER_JOINTS = ("RShoulderPitch", "RShoulderRoll", "RElbowRoll", "RElbowYaw")
+
 
 @dataclass(frozen=True)
 class ArmConfig:
-    """Pepper's right arm as the paper babbles it: joint names (paper order) and ranges (rad)."""
+    """The babbled joints: names (the paper's order) and sampling ranges (rad)."""
 
-    joint_names: tuple[str, ...] = ("RShoulderPitch", "RShoulderRoll", "RElbowRoll", "RElbowYaw")
-    joint_ranges: tuple[tuple[float, float], ...] = ((-1.0, 1.0), (-1.0, 0.0), (0.0, 1.0), (-1.0, 1.0))
+    joint_names: tuple[str, ...] = PAPER_JOINTS
+    joint_ranges: tuple[tuple[float, float], ...] = tuple(JOINT_RANGES[j] for j in PAPER_JOINTS)
 
     @property
     def n_joints(self) -> int:
@@ -105,6 +118,12 @@ class ModelConfig:
     filters: int = 32
     n_motor: int = 4
     init: str = "pytorch"
+    joints: tuple[str, ...] = PAPER_JOINTS  # what the motor input means, in order
+
+    def __post_init__(self):
+        object.__setattr__(self, "joints", tuple(self.joints))  # lists come back from saved files
+        if len(self.joints) != self.n_motor:
+            raise ValueError(f"a model of {self.n_motor} motor inputs needs {self.n_motor} joint names")
 
 
 @dataclass(frozen=True)
@@ -179,6 +198,20 @@ class ThresholdConfig:
 
 ARM = ArmConfig()
 SCENE = SceneConfig()
+HEAD_ARM = ArmConfig(
+    PAPER_JOINTS + ("HeadYaw", "HeadPitch"),
+    ARM.joint_ranges + (JOINT_RANGES["HeadYaw"], JOINT_RANGES["HeadPitch"]),
+)
+
+
+def arm_for(joint_names) -> ArmConfig:
+    """The ArmConfig of these babbled joints (names known to :data:`JOINT_RANGES`), in this order."""
+    names = tuple(joint_names)
+    unknown = [j for j in names if j not in JOINT_RANGES]
+    if unknown:
+        raise SettingError(f"unknown joint(s) {unknown}; the kit babbles {', '.join(JOINT_RANGES)}", "joints")
+    return ARM if names == ARM.joint_names else ArmConfig(names, tuple(JOINT_RANGES[j] for j in names))
+
 
 # Paper's reported numbers, for side-by-side tables (these are the paper's, not ours).
 PAPER_RESULTS = {

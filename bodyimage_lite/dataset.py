@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from .config import ARM, ArmConfig, SettingError
+from .config import ARM, ArmConfig, SettingError, arm_for
 
 FORMAT = "bodyimage_lite.dataset/1"
 KEYS = ("motor", "images", "clean", "coverage", "meta")
@@ -149,7 +149,8 @@ def _init_worker(
 
     if mp.current_process().name != "MainProcess":
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
-    scene, chosen = PepperScene(), make_scenario(scenario)
+    chosen = make_scenario(scenario)
+    scene = PepperScene(arm=chosen.arm)
     chosen.attach(scene)
     _WORKER.update(
         scene=scene,
@@ -163,8 +164,8 @@ def _init_worker(
 
 def _make_sample(index: int):
     rng = sample_rng(_WORKER["seed"], index)
-    motor = ARM.sample(rng)
     w = _WORKER
+    motor = w["scenario"].arm.sample(rng)
     s = synthesize(w["scene"], w["backgrounds"], motor, rng, w["size"], w["pipeline"], w["scenario"])
     return index, motor, s["image"], s["clean"], s["coverage"], s["extra_coverage"]
 
@@ -201,7 +202,7 @@ def generate_arrays(
     """
     from .scenarios import make_scenario
 
-    make_scenario(scenario)  # fail early on an unknown name
+    arm = make_scenario(scenario).arm  # fails early on an unknown name
     extra_names = _EXTRA_OBJECTS.get(scenario, [])
     if int(n) < 1:
         raise SettingError(f"the number of samples n must be at least 1; got {n}", "n")
@@ -214,7 +215,7 @@ def generate_arrays(
     make_backgrounds(backgrounds)  # fail early, in this process, on a bad folder
     h, w = size
     out = {
-        "motor": np.empty((n, ARM.n_joints), np.float64),
+        "motor": np.empty((n, arm.n_joints), np.float64),
         "images": np.empty((n, h, w, 3), np.uint8),
         "clean": np.empty((n, h, w, 3), np.uint8),
         "coverage": np.empty((n, h, w), np.float32),
@@ -270,8 +271,8 @@ def generate_arrays(
         "backgrounds": str(backgrounds),
         "pipeline": pipeline,
         "scenario": scenario,
-        "joint_names": list(ARM.joint_names),
-        "joint_ranges": [list(r) for r in ARM.joint_ranges],
+        "joint_names": list(arm.joint_names),
+        "joint_ranges": [list(r) for r in arm.joint_ranges],
         "versions": _versions(),
     }
     return out
@@ -332,6 +333,11 @@ class Dataset:
     def size(self) -> tuple[int, int]:
         return tuple(self.images.shape[1:3])
 
+    @property
+    def arm(self) -> ArmConfig:
+        """The babbled joints (names and ranges) that ``motor``'s columns hold."""
+        return arm_for(self.meta.get("joint_names", ARM.joint_names))
+
     def body_mask(self, min_coverage: float = 0.5) -> np.ndarray:
         """Ground-truth body mask (N, h, w) bool: pixels at least half covered by the body."""
         return self.coverage >= min_coverage
@@ -341,8 +347,11 @@ class DatasetError(ValueError):
     """A file is not a valid bodyimage_lite data set; the message says what is wrong."""
 
 
-def load_dataset(path, arm: ArmConfig = ARM) -> Dataset:
-    """Load and check a data set written by :func:`save_dataset` (``bodyimage generate``)."""
+def load_dataset(path, arm: ArmConfig | None = None) -> Dataset:
+    """Load and check a data set written by :func:`save_dataset` (``bodyimage generate``).
+
+    ``arm``: the joints the motor states must be (default: those the data set names).
+    """
     path = Path(path)
     hint = "make one with dataset.generate_dataset(path, n=8000, seed=0), or `bodyimage generate`"
     if not path.exists():
@@ -368,6 +377,11 @@ def load_dataset(path, arm: ArmConfig = ARM) -> Dataset:
         raise DatasetError(f"{path}: format {meta.get('format')!r} is not {FORMAT!r}")
     n = len(arrays["motor"])
     h, w = meta["size"]
+    if arm is None:
+        try:
+            arm = arm_for(meta.get("joint_names", ARM.joint_names))
+        except SettingError as e:
+            raise DatasetError(f"{path}: {e}") from None
     expected = {
         "motor": ((n, arm.n_joints), np.float64),
         "images": ((n, h, w, 3), np.uint8),

@@ -7,19 +7,21 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .config import ARM, SettingError
+from .config import SettingError, arm_for
 
 
 def predict(
     model, motor_rad, batch_size: int = 500, device="cpu", clip: bool = True
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Predicted image and error for motor states (N, 4) radians (paper order, checked against the ranges).
+    """Predicted image and error for motor states (N, n_joints) radians, in the model's joint order
+    (``model.config.joints``; the paper's four arm joints for the shipped model), checked against the ranges.
 
     Returns ``s_hat``, ``e_hat``: (N, h, w, 3) float32, e_hat >= 0 (final ReLU); s_hat clipped
     to [0, 1] unless ``clip=False`` (the authors' evaluation uses it unclipped).
     """
-    m = ARM.check_motor(motor_rad)
-    unit = torch.from_numpy(ARM.normalise(m))
+    arm = arm_for(model.config.joints)
+    m = arm.check_motor(motor_rad)
+    unit = torch.from_numpy(arm.normalise(m))
     model.eval()
     s_out, e_out = [], []
     with torch.inference_mode():
@@ -46,14 +48,15 @@ def predict_file(model_name, motor_file, out, batch_size: int = 500) -> dict:
         motor = np.load(motor_file, allow_pickle=False)
     except Exception as e:
         raise SettingError(f"{motor_file} is not a readable .npy file: {e}", "motor") from None
-    if motor.ndim != 2 or motor.shape[1] != ARM.n_joints or not np.issubdtype(motor.dtype, np.number):
-        raise SettingError(
-            f"the motor file must hold numbers of shape (N, {ARM.n_joints}), joint angles in radians "
-            f"({', '.join(ARM.joint_names)}); {motor_file} holds {motor.dtype} of shape {motor.shape}",
-            "motor",
-        )
     mfile = model_path(model_name)
     model, _ = load_model(mfile)
+    joints = model.config.joints
+    if motor.ndim != 2 or motor.shape[1] != len(joints) or not np.issubdtype(motor.dtype, np.number):
+        raise SettingError(
+            f"the motor file must hold numbers of shape (N, {len(joints)}), joint angles in radians "
+            f"({', '.join(joints)}); {motor_file} holds {motor.dtype} of shape {motor.shape}",
+            "motor",
+        )
     s_hat, e_hat = predict(model, motor, batch_size=batch_size)
     t = (load_threshold(mfile) or {}).get("threshold")
     arrays = {"motor": motor.astype(np.float64), "s_hat": s_hat, "e_hat": e_hat}

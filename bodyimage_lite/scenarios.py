@@ -7,6 +7,9 @@
   the motor state: in view, but unpredictable from m.
 - ``lighting``: TinyRenderer's light direction, colour and ambient/diffuse/specular coefficients
   drawn at random per sample: the arm's own appearance changes with something m does not predict.
+- ``head``: HeadYaw and HeadPitch babbled too (6 motor dimensions; the camera moves with the
+  head), in ranges around the paper's head that keep the arm in view about as often
+  (``config.JOINT_RANGES``).
 
 A scenario adds bodies to a :class:`~bodyimage_lite.scene.PepperScene` once (:meth:`Scenario.attach`),
 then arranges them for each sample from the sample's random stream (:meth:`Scenario.arrange`),
@@ -18,7 +21,9 @@ from __future__ import annotations
 
 import numpy as np
 
-SCENARIOS = ("paper", "tool", "distractor", "lighting")
+from .config import ARM, HEAD_ARM
+
+SCENARIOS = ("paper", "tool", "distractor", "lighting", "head")
 TOOL_LENGTH, TOOL_RADIUS, TOOL_RGBA = 0.25, 0.012, (1.0, 0.45, 0.0, 1.0)
 
 
@@ -30,6 +35,7 @@ class Scenario:
     """
 
     name = "paper"
+    arm = ARM  # the babbled joints
 
     def __init__(self):
         self.objects: dict[str, list[int]] = {}
@@ -127,9 +133,16 @@ class LightingScenario(Scenario):
         }
 
 
+class HeadScenario(Scenario):
+    """The head joints babbled with the arm: 6 motor dimensions, a moving camera."""
+
+    name = "head"
+    arm = HEAD_ARM
+
+
 def make_scenario(name: str = "paper") -> Scenario:
-    """``paper`` | ``tool`` | ``distractor`` | ``lighting`` -> a fresh Scenario."""
-    kinds = {c.name: c for c in (Scenario, ToolScenario, DistractorScenario, LightingScenario)}
+    """``paper`` | ``tool`` | ``distractor`` | ``lighting`` | ``head`` -> a fresh Scenario."""
+    kinds = {c.name: c for c in (Scenario, ToolScenario, DistractorScenario, LightingScenario, HeadScenario)}
     if name not in kinds:
         from .config import SettingError
 

@@ -83,7 +83,8 @@ class PepperScene:
             farVal=scene.far,
             physicsClientId=self.client,
         )
-        self._view = self._camera_view()  # the head never moves: the view is fixed
+        self._view = self._camera_view()  # fixed unless the head joints are babbled
+        self._head_moves = any(j.startswith("Head") for j in arm.joint_names)
 
     def _reset(self, joint: str, value: float) -> None:
         self.pb.resetJointState(self.robot_id, self._joint_index[joint], value, physicsClientId=self.client)
@@ -101,12 +102,19 @@ class PepperScene:
         )
 
     def set_posture(self, motor) -> None:
-        """Set the right arm to ``motor`` (4,) radians in the paper's joint order, at once."""
+        """Set the babbled joints to ``motor`` (n_joints,) radians in ``arm``'s order, at once.
+
+        When the head joints are babbled too (the ``head`` scenario) the camera moves with them.
+        """
         m = self.arm.check_motor(motor)
         if m.shape[0] != 1:
-            raise ValueError(f"set_posture takes one motor state (4,), got {m.shape[0]} of them")
+            raise ValueError(
+                f"set_posture takes one motor state ({self.arm.n_joints},), got {m.shape[0]} of them"
+            )
         for idx, value in zip(self._arm_indices, m[0]):
             self.pb.resetJointState(self.robot_id, idx, float(value), physicsClientId=self.client)
+        if self._head_moves:
+            self._view = self._camera_view()
 
     def render_segmented(self, light: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Render the current posture.

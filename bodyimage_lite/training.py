@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .config import ARM, ModelConfig, SettingError, ThresholdConfig, TrainConfig, profile
+from .config import ModelConfig, SettingError, ThresholdConfig, TrainConfig, profile
 from .model import BodyImageNet
 from .runs import read_json, save_model, save_torch, write_json, write_losses
 
@@ -117,7 +117,7 @@ class TrainingData:
     """Training tensors kept as uint8 (NHWC) on the device; batches become float [0, 1] NCHW."""
 
     def __init__(self, ds, device: torch.device):
-        self.motor = torch.from_numpy(ARM.normalise(ds.motor)).to(device)
+        self.motor = torch.from_numpy(ds.arm.normalise(ds.motor)).to(device)
         self.images = torch.from_numpy(np.ascontiguousarray(ds.images)).to(device)  # (N, h, w, 3) uint8
         self.n = len(ds)
 
@@ -229,7 +229,10 @@ def train(
     precision = resolve_precision(cfg.precision, device)
     _check_settings(cfg, out, resume)
     h, w = data.size
-    mcfg = ModelConfig(height=h, width=w, filters=cfg.filters, init=cfg.init)
+    arm = data.arm
+    mcfg = ModelConfig(
+        height=h, width=w, filters=cfg.filters, init=cfg.init, n_motor=arm.n_joints, joints=arm.joint_names
+    )
     ckpt_path = out / "checkpoint.pt"
     loss_fn = loss_fn or functools.partial(paper_losses, detach_error_target=cfg.detach_error_target)
 
@@ -378,7 +381,7 @@ def _progress_figure(model, data, index: int, path: Path, it: int, device) -> No
     was_training = model.training
     model.eval()
     with torch.no_grad():
-        m = torch.from_numpy(ARM.normalise(data.motor[index : index + 1])).to(device)
+        m = torch.from_numpy(data.arm.normalise(data.motor[index : index + 1])).to(device)
         s_hat, e_hat = (t.float().cpu().numpy()[0].transpose(1, 2, 0) for t in model(m))
     model.train(was_training)
     with contextlib.redirect_stdout(io.StringIO()):

@@ -71,3 +71,49 @@ def test_scenario_data_sets_store_a_coverage_per_object(tmp_path):
     assert ARM.n_joints == ds.motor.shape[1]
     with pytest.raises(SettingError, match="scenario must be one of"):
         generate_arrays(2, scenario="juggling")
+
+
+def test_the_head_joints_move_the_camera():
+    from bodyimage_lite.config import HEAD_ARM
+    from bodyimage_lite.scene import PepperScene
+
+    scene = PepperScene(arm=HEAD_ARM)
+    try:
+        arm = [0.0, -0.5, 0.5, 0.0]
+        a, _ = scene.render(arm + [-0.7, -0.25])
+        b, _ = scene.render(arm + [-0.6, -0.2])
+        assert np.abs(a.astype(int) - b).mean() > 1  # the view changed with the head alone
+        c, _ = scene.render(arm + [-0.7, -0.25])
+        np.testing.assert_array_equal(a, c)
+    finally:
+        scene.close()
+
+
+def test_six_dimensions_through_train_predict_and_evaluate(tmp_path):
+    """A ``head`` data set has 6 motor dimensions; the model records its joints and predict,
+    evaluate and the figures take the motor dimension from it."""
+    from bodyimage_lite.config import ThresholdConfig, profile
+    from bodyimage_lite.figures import sweep_figure
+    from bodyimage_lite.inference import predict
+    from bodyimage_lite.runs import load_model
+    from bodyimage_lite.threshold import threshold_for_model
+    from bodyimage_lite.training import train
+
+    ds = load_dataset(
+        save_dataset(
+            generate_arrays(16, seed=4, workers=1, progress=False, scenario="head"), tmp_path / "head.npz"
+        )
+    )
+    assert ds.motor.shape == (16, 6) and ds.arm.joint_names[-2:] == ("HeadYaw", "HeadPitch")
+    result = train(ds, tmp_path / "run", profile("ci", iterations=4), progress=False)
+    model, _ = load_model(result.model_file)
+    assert model.config.n_motor == 6 and model.config.joints == ds.arm.joint_names
+    s_hat, e_hat = predict(model, ds.motor[:3])
+    assert s_hat.shape == (3, 60, 80, 3)
+    with pytest.raises(ValueError, match="HeadYaw"):
+        predict(model, ds.motor[:1, :4])  # four angles for a six-joint model: said plainly
+    choice, _ = threshold_for_model(
+        model, ds.motor, ThresholdConfig(require_body_mode=False, max_values=2000)
+    )
+    assert np.isfinite(choice.threshold)
+    assert len(sweep_figure(model, choice.threshold, n_steps=3).axes) == 2 * 6 * 3
