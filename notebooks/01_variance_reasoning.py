@@ -13,53 +13,68 @@
 #
 # **Objectives.** After this lesson you can
 # 1. state the paper's working hypothesis (Eq. 1) and say what "symmetrising the implication" means;
-# 2. estimate the conditional variance $\mathrm{Var}(s_i \mid \mathbf m)$ from data with k nearest neighbours;
-# 3. use it to find the body in a toy world and in Pepper's images;
-# 4. name two things that break the method: a world that does not vary, and too few samples for the motor dimension.
+# 2. estimate the conditional variance $\mathrm{Var}(s_i \mid \mathbf m)$ from data with k nearest neighbours
+#    (Exercise 1.1), and use it on a toy world and on Pepper's images;
+# 3. turn a low variance into a body mask with a threshold (Exercise 1.2);
+# 4. compute how fast the data needed grows with the number of joints (Exercise 1.3);
+# 5. name two things that break the method: a world that does not vary, and too few samples for the motor dimension.
 #
-# **Estimated time:** 25 minutes. No neural network yet: that comes in lesson 3.
+# **Estimated time:** about 25 minutes (3 coding exercises, 4 Think! questions).
+#
+# **Prerequisites:** numpy (broadcasting, `argsort`, `var`), what a variance and a conditional variance are.
+# No neural network yet: that comes in lesson 3.
+#
+# **Paper:** Laflaquière & Hafner (2019), Sec. II-A (Eq. 1) and the conclusion (Sec. V).
 
 # %% [markdown]
 # ## 0. Setup
-# The data sets: the kit's full ones when you made them, else small ones generated once (a minute or two).
+# The lesson's data sets: the kit's full ones when you made them, else small ones generated once (a minute or two).
 
 # %%
 # %matplotlib inline
+# Setup. With the environment variable BODYIMAGE_FAST=1, lesson_data() loads small sets
+# (240 training, 120 test samples) so that the notebook runs in seconds; otherwise the kit's full sets.
 import matplotlib.pyplot as plt
 import numpy as np
 
-from bodyimage_lite import lessons
+from bodyimage_lite import analysis, checks, figures, lessons, metrics, variance
+from bodyimage_lite.config import ARM
 
+plt.rcParams["figure.dpi"] = 90
 train_ds, test_ds = lessons.lesson_data()
-from bodyimage_lite import metrics, variance
 
 # %% [markdown]
-# ## 1. The hypothesis (Eq. 1)
+# ## 1. The hypothesis (Sec. II-A, Eq. 1)
 #
-# A motor state $\mathbf m$ (4 joint angles) and a sensory state $\mathbf s$ (an image, each R, G and B value of each pixel a component $s_i$).
-# If component $s_i$ shows the body, it is a fixed function of $\mathbf m$; if it shows the world, it changes with the world:
+# A motor state $\mathbf m$ (4 joint angles) and a sensory state $\mathbf s$ (an image; each R, G and B value of each
+# pixel is one component $s_i$). If component $s_i$ shows the body, it is a fixed function of $\mathbf m$; if it shows
+# the world, it changes with the world:
 #
 # $$s_i \in \mathcal B_{\mathbf m} \Rightarrow \mathrm{Var}(s_i \mid \mathbf m) \to 0, \qquad s_i \in \overline{\mathcal B_{\mathbf m}} \Rightarrow \mathrm{Var}(s_i \mid \mathbf m) \to \epsilon \gg 0.$$
 #
-# The agent does not know $\mathcal B$. It can only measure variances, so it reads the arrows backwards: *low variance $\Rightarrow$ body*.
+# The agent does not know $\mathcal B$. It can only measure variances, so it reads the arrows backwards
+# ("symmetrising the implication", Sec. II-A): *low variance $\Rightarrow$ body*.
 
 # %% [markdown]
 # ## 2. A toy world
-# Two joints, three body components (a smooth function of m) and three world components (uniform random in [0, 1]).
+# Two joints, three body components (a smooth function of $\mathbf m$) and three world components (uniform random in [0, 1]).
 
 # %%
 toy = variance.toy_world(n=2000, n_motor=2, n_body=3, n_world=3, seed=0)
 print("motor", toy.motor.shape, "sensors", toy.sensors.shape, "body components:", toy.is_body)
 
 # %%
-fig, axes = plt.subplots(1, 2, figsize=(8, 2.8), sharey=True)
+fig, axes = plt.subplots(1, 2, figsize=(8, 2.8), sharey=True, layout="constrained")
 for ax, i, name in zip(axes, (0, 3), ("body component 0", "world component 3")):
     ax.scatter(toy.motor[:, 0], toy.sensors[:, i], s=2, alpha=0.4)
     ax.set_title(name)
     ax.set_xlabel("m_1 (the other joint varies too)")
+axes[0].set_ylabel("s_i")
+plt.show()
 
 # %% [markdown]
-# In a simulation we may revisit **one** motor state many times: that is Eq. 1 measured directly. The world's variance is that of a uniform value, 1/12 ≈ 0.083.
+# In a simulation we may revisit **one** motor state many times: that is Eq. 1 measured directly.
+# The world's variance is that of a uniform value, 1/12 ≈ 0.083.
 
 # %% tags=["nbval-check-output"]
 v_direct = variance.repeated_variance(toy, motor=[0.3, -0.2], n_repeats=1000, seed=0)
@@ -67,117 +82,205 @@ print("Var(s_i | m) at m = (0.3, -0.2):", np.round(v_direct, 3))
 print("1/12 =", round(variance.UNIFORM_VARIANCE, 3))
 
 # %% [markdown]
-# ## 3. Without revisiting: k nearest neighbours
+# ## 3. Without revisiting: k nearest neighbours (Eq. 1 from data)
 #
-# A robot never meets exactly the same $\mathbf m$ twice. Instead: take the $k$ samples whose motor states are nearest (each joint normalised to [-1, 1]) and treat them as "the same m". The variance over them estimates $\mathrm{Var}(s_i \mid \mathbf m)$.
+# A robot never meets exactly the same $\mathbf m$ twice. Instead, for each sample take the $k$ samples whose motor
+# states are nearest (Euclidean distance, each joint normalised to [-1, 1]) and treat them as "the same $\mathbf m$".
+# The variance of a component over them estimates $\mathrm{Var}(s_i \mid \mathbf m)$.
+#
+# ### Exercise 1.1: the kNN conditional variance
+# Write `knn_variance(motor, sensors, k)`: for every sample, find its k nearest samples in motor space (the sample
+# itself is one of them: its distance to itself is 0), and return the sample variance (`ddof=1`) of each sensor
+# component over those k samples. Shapes: motor (N, d), sensors (N, S) → (N, S).
+# Hint: `np.argsort` of a distance matrix, then fancy indexing `sensors[neighbours]` gives (N, k, S).
+
+# %% tags=["solution"]
+# Exercise 1.1: the kNN conditional variance
+import numpy as np
+
+
+def knn_variance(motor, sensors, k):
+    """motor (N, d) float in [-1, 1], sensors (N, S) float, k int -> (N, S) float.
+
+    The sample variance (ddof=1) of each sensor component over the k nearest samples in motor
+    space (Euclidean distance), each sample counting itself as one of its k neighbours.
+    """
+    dist = np.linalg.norm(motor[:, None, :] - motor[None, :, :], axis=-1)  # (N, N)
+    neighbours = np.argsort(dist, axis=1, kind="stable")[:, :k]  # (N, k), each sample first
+    return sensors[neighbours].var(axis=1, ddof=1)  # (N, k, S) -> (N, S)
+
 
 # %% tags=["nbval-check-output"]
-v_knn = variance.knn_conditional_variance(toy.motor, toy.sensors, k=10)
-body, world = variance.body_world_variance(v_knn, toy.is_body)
-print(f"mean kNN variance: body {body:.3f}, world {world:.3f}")
+checks.knn_variance(knn_variance)
+
+# %% [markdown]
+# Your estimate on the toy world, k = 10: one variance per sample and component; here their mean per component.
+
+# %% tags=["nbval-check-output"]
+v_toy = knn_variance(toy.motor, toy.sensors, k=10)
+body, world = variance.body_world_variance(v_toy, toy.is_body)
+print("estimate:", v_toy.shape, f"| mean kNN variance: body {body:.3f}, world {world:.3f}")
 
 # %%
-plt.figure(figsize=(5, 2.5))
-plt.bar(range(6), v_knn.mean(0), color=np.where(toy.is_body, "tab:blue", "tab:orange"))
-plt.xlabel("component (blue: body, orange: world)")
-plt.ylabel("mean kNN variance")
+fig, ax = plt.subplots(figsize=(5, 2.6), layout="constrained")
+ax.bar(range(6), v_toy.mean(0), color=np.where(toy.is_body, "tab:blue", "tab:orange"))
+ax.axhline(variance.UNIFORM_VARIANCE, color="k", ls=":")
+ax.set(xlabel="component (blue: body, orange: world)", ylabel="mean kNN variance", title="k = 10")
 plt.show()
 
 # %% [markdown]
-# ### Exercise 1
-# Before running anything: what happens to the body's and the world's estimated variance when k is 2, 10, 100 and 1000? Then check.
-
-# %% [markdown]
-# <details><summary>Solution</summary>
-#
-# ```python
-# for k in (2, 10, 100, 1000):
-#     v = variance.knn_conditional_variance(toy.motor, toy.sensors, k=k)
-#     print(k, np.round(variance.body_world_variance(v, toy.is_body), 4))
-# ```
-# The world stays near 1/12 (it does not depend on m at all). The body's variance grows with k: far neighbours have other
-# postures, so the body's own motion leaks in. With k = 1000 of 2000 the "neighbourhood" is half the motor space and the body
-# looks almost as variable as the world. Small k (2) is unbiased for the body but noisy for everything.
-#
-# </details>
-
-# %% [markdown]
-# ## 4. On Pepper's images
-# The same estimate, component by component, on the lesson's training images (k = 5).
+# ### 3.1 How many neighbours?
+# The same estimate with k from 2 to 1000 (of 2000 samples), with your function.
 
 # %%
-idx = np.flatnonzero(train_ds.body_mask().any((1, 2)))[:6]  # six samples where the arm is in view
-var_maps = variance.knn_conditional_variance(train_ds.motor, train_ds.images, k=5, query=idx)
+ks = [2, 5, 10, 30, 100, 300, 1000]
+by_k = np.array(
+    [variance.body_world_variance(knn_variance(toy.motor, toy.sensors, k), toy.is_body) for k in ks]
+)
+fig, ax = plt.subplots(figsize=(6, 3), layout="constrained")
+ax.plot(ks, by_k[:, 0], "o-", label="body components")
+ax.plot(ks, by_k[:, 1], "s-", label="world components")
+ax.axhline(variance.UNIFORM_VARIANCE, color="k", ls=":", label="1/12")
+ax.set(xscale="log", xlabel="k (neighbours)", ylabel="mean kNN variance")
+ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1))
+plt.show()
+
+# %% [markdown]
+# **About small k.** The `ddof=1` sample variance is unbiased when its values are independent draws from *one*
+# distribution. The k neighbours are not draws at one motor state: they are k different postures near $\mathbf m$.
+# For a world component that does not matter (the world does not depend on $\mathbf m$). For a body component the
+# estimate also contains how much the body itself changes between those postures: the body's motion between
+# neighbours. k = 2 keeps that motion smallest, but even then the estimate is biased upwards (it is 0 only if the
+# two postures coincide), and from only two values it is very noisy, for the world as much as for the body.
+#
+# > **Think! 1.1** The world's estimate stays near 1/12 for every k, but the body's grows with k, and at k = 1000 it
+# > is above the world's. Why does it grow? What value does it approach when k reaches all 2000 samples, and why can
+# > that be larger than 1/12?
+
+# %% [markdown]
+# ### 3.2 On Pepper's images
+# The same estimate, with your function, for six training images in which the arm covers at least 5 % of the view
+# (k = 5). Each image has 60 × 80 × 3 = 14,400 components. To keep it small, each image's 200 nearest postures are
+# looked up first (`analysis.local_knn_variance`); its 5 nearest among all training samples are among those 200, so
+# your function, run on the 200, gives the same answer as over the whole set.
+
+# %%
+true_all = train_ds.body_mask()
+idx = np.flatnonzero(true_all.mean((1, 2)) > 0.05)[:6]
+var_maps = analysis.local_knn_variance(
+    knn_variance, train_ds.motor, train_ds.images, k=5, query=idx, ranges=ARM.joint_ranges
+)
+true_mask = true_all[idx]
 print("variance maps:", var_maps.shape, "(sample, height, width, RGB), in (image units in [0, 1])^2")
 
 # %%
-fig = lessons.image_grid(
-    [
-        ("image", train_ds.images[idx]),
-        ("kNN Var(s|m)\n(mean RGB)", var_maps.mean(-1)),
-        ("true body", train_ds.body_mask()[idx].astype(float)),
-    ],
-    vmax={"kNN Var(s|m)\n(mean RGB)": 0.08},
-)
+fig = figures.variance_maps_figure(train_ds.images[idx], var_maps, true_mask, vmax=0.08)
 
 # %%
-body, world = variance.body_world_variance(var_maps, train_ds.body_mask()[idx][..., None])
-print(f"mean kNN variance: body {body:.3f}, world {world:.3f} ({len(train_ds)} training samples)")
+body, world = variance.body_world_variance(var_maps, true_mask[..., None])
+print(f"{len(train_ds)} training samples, k = 5: mean kNN variance body {body:.3f}, world {world:.3f}")
 
 # %% [markdown]
-# How many samples you have matters a lot here. With the kit's 8000 training samples the body comes out clearly calmer
-# (measured: body about 0.025, world about 0.065 at k = 5), though far from zero: in 4 dimensions the 5 nearest postures
-# are still not the same posture, so the body's own motion leaks in, most at the arm's edges. With the 240-sample set that
-# CI uses (`BODYIMAGE_FAST=1`) the neighbours are so far apart that body and world hardly differ — section 6b explains why.
-
-# %% [markdown]
-# ## 5. Symmetrising the implication
+# The separation needs many samples. With the kit's 8000 training samples the arm shows up as a calm (dark) region
+# (for these six images: body about 0.04, world about 0.07 at k = 5), though far from zero: in 4 dimensions the
+# 5 nearest postures are still not the same posture, so the body's own motion leaks in. With only a few hundred
+# samples the nearest postures are so far apart that body and world hardly differ. Section 5.2 says why.
 #
-# Eq. 1 says *body ⇒ low variance*. To **find** the body we use *low variance ⇒ body*, i.e. a threshold $T$ on the variance.
-# This is only right if nothing else has a low variance: the world must vary. The paper does exactly this, with the
-# network's predicted error in place of the kNN variance (lessons 3–4).
+# > **Think! 1.2** In the variance maps the arm is calmest inside and brighter along its outline. Give two reasons
+# > why the outline is less predictable than the inside of the arm.
+
+# %% [markdown]
+# ## 4. Symmetrising the implication (Sec. II-A)
+#
+# Eq. 1 says *body ⇒ low variance*. To **find** the body we use *low variance ⇒ body*: a threshold $T$ on the
+# variance. The paper does exactly this, with the network's predicted error in place of the kNN variance (lessons 3–4).
+#
+# ### Exercise 1.2: body from variance
+# Write `body_from_variance(variance, threshold)`: average each component's conditional variance over the N samples
+# and call it body where that mean is at most the threshold. Shapes: (N, S) → (S,) bool.
+
+
+# %% tags=["solution"]
+# Exercise 1.2: body from variance
+def body_from_variance(variance, threshold):
+    """variance (N, S) float, threshold float -> (S,) bool.
+
+    A component is body where its conditional variance, averaged over the N samples, is <= threshold.
+    """
+    return variance.mean(axis=0) <= threshold
+
+
+# %% tags=["nbval-check-output"]
+checks.body_from_variance(body_from_variance)
+
+# %% [markdown]
+# On the toy world the components are the same at every posture, so averaging over all samples is right:
+
+# %% tags=["nbval-check-output"]
+T_toy = 0.02
+print("body by variance:", body_from_variance(v_toy, T_toy))
+print("truly body:      ", toy.is_body)
+
+# %% [markdown]
+# In an image the arm moves: a pixel is body in one posture and world in another. So on images we apply the rule to
+# one posture at a time (N = 1: that posture's variance map), which gives a mask per image like the paper's, and score
+# it against the true body with the mask match (IoU, paper Eq. 5; R, G and B count as separate components).
+
 
 # %%
-T_var = 0.01
-pred = variance.variance_mask(var_maps, T_var)
-iou = metrics.mask_match(pred, train_ds.body_mask()[idx])
-print(f"mask match (IoU) at T = {T_var}:", np.round(iou, 2))
+def masks_at(T):
+    """Your rule on each image's variance map (one posture at a time): (6, 60, 80, 3) bool."""
+    return np.stack([body_from_variance(v.reshape(1, -1), T).reshape(v.shape) for v in var_maps])
+
+
+T_img = 0.02
+iou = metrics.mask_match(masks_at(T_img), true_mask)
+fig = figures.agreement_figure(true_mask, masks_at(T_img), titles=[f"IoU {x:.2f}" for x in iou])
+print(f"T = {T_img}: mean mask match (IoU) {iou.mean():.2f}")
 
 # %% [markdown]
-# ### Exercise 2
-# Which threshold gives the best mean IoU on these six samples? Try a range of values.
+# Which threshold is best on these six images? The mean IoU for a range of T:
+
+# %%
+thresholds = np.linspace(0.002, 0.07, 35)
+mean_iou = [metrics.mask_match(masks_at(t), true_mask).mean() for t in thresholds]
+best = thresholds[int(np.argmax(mean_iou))]
+fig, ax = plt.subplots(figsize=(5.5, 2.8), layout="constrained")
+ax.plot(thresholds, mean_iou, "o-", ms=3)
+ax.axvline(best, color="r", ls=":")
+ax.set(xlabel="threshold T on the kNN variance", ylabel="mean IoU (6 images)")
+plt.show()
+print(f"best T here: {best:.3f}, mean IoU {max(mean_iou):.2f}")
 
 # %% [markdown]
-# <details><summary>Solution</summary>
+# Too small a T keeps only the calmest components; too large a T lets in the parts of the world where the five
+# neighbours' backgrounds happened to agree (smooth backgrounds agree over whole regions). The mask is rough: five
+# neighbours give a noisy variance per component, and this T was chosen by looking at the true body, which the robot
+# cannot do. Lesson 3 replaces the kNN estimate by a network that predicts its own error, and lesson 4 places T
+# between the two modes of that error without any ground truth.
+
+# %% [markdown]
+# ## 5. What breaks it
+# ### 5.1 A world that does not vary (Sec. II-A: "an environment which exhibits a sufficient amount of variability")
 #
-# ```python
-# true = train_ds.body_mask()[idx]
-# for t in (0.002, 0.005, 0.01, 0.02, 0.04):
-#     print(t, metrics.mask_match(variance.variance_mask(var_maps, t), true).mean().round(3))
-# ```
-# Too small a T keeps only the most stable components (the upper arm near the shoulder); too large a T lets in the
-# calm parts of the world (uniform walls in some backgrounds). The best T sits between the two modes — lesson 4 finds it
-# without ground truth, with a Gaussian mixture.
-#
-# </details>
-
-# %% [markdown]
-# ## 6. What breaks it
-# ### 6a. A world that does not vary
-# If the green wall were never replaced, the world would be as predictable as the body.
+# > **Think! 1.3** Before you run the next cell: if the green wall were never replaced (a static world), which
+# > components would your `body_from_variance` call body at T = 0.02? Which half of Eq. 1 still holds, and which
+# > step of the method fails?
 
 # %% tags=["nbval-check-output"]
 flat = variance.toy_world(n=2000, n_motor=2, world="constant", seed=0)
-v_flat = variance.knn_conditional_variance(flat.motor, flat.sensors, k=10)
+v_flat = knn_variance(flat.motor, flat.sensors, k=10)
 body, world = variance.body_world_variance(v_flat, flat.is_body)
-print(f"constant world: body {body:.3f}, world {world:.3f}")
+print(f"static world: mean kNN variance body {body:.3f}, world {world:.3f}")
+print("body by variance:", body_from_variance(v_flat, T_toy))
+print("truly body:      ", flat.is_body)
 
 # %% [markdown]
-# The world now has **zero** variance, less than the body: the symmetrised rule calls the whole world "body". This is why the paper composites varied backgrounds (lesson 2).
-
-# %% [markdown]
-# ### 6b. Too few samples for the motor dimension
-# The neighbourhood standing in for "the same m" grows like $n^{-1/d}$: with n fixed, more joints mean farther neighbours.
+# This is why the paper replaces the green wall by varied backgrounds (lesson 2).
+#
+# ### 5.2 Too few samples for the motor dimension (Sec. V)
+# The neighbourhood that stands in for "the same $\mathbf m$" shrinks like $n^{-1/d}$: with n fixed, more joints mean
+# farther neighbours, and the body's own motion fills its estimate. On the toy world with 2000 samples:
 
 # %% tags=["nbval-check-output"]
 dist = variance.knn_distance_vs_dimension(dims=(1, 2, 4, 8, 16), n=2000, k=10, seed=0)
@@ -187,35 +290,72 @@ print("10th-NN distance   ", np.round(dist["mean_kth_distance"], 2))
 print("body / world var.  ", np.round(sep["ratio"], 2))
 
 # %%
-fig, axes = plt.subplots(1, 2, figsize=(9, 2.8))
+fig, axes = plt.subplots(1, 2, figsize=(9, 2.9), layout="constrained")
 axes[0].plot(dist["dims"], dist["mean_kth_distance"], "o-")
 axes[0].set(xlabel="motor dimension d", ylabel="distance to 10th neighbour", xscale="log")
 axes[1].plot(sep["dims"], sep["ratio"], "o-")
 axes[1].axhline(1, color="k", ls=":")
 axes[1].set(xlabel="motor dimension d", ylabel="body / world variance", xscale="log")
-fig.tight_layout()
+plt.show()
 
 # %% [markdown]
-# ### Exercise 3
-# In 8 dimensions, how many samples do you need for the body/world ratio to fall to what 4 dimensions gave with 2000?
+# ### Exercise 1.3: samples needed
+# In a unit cube the distance to the k-th nearest of n uniform samples scales like $n^{-1/d}$. Write
+# `samples_needed(n_ref, d_ref, d)`: how many samples in d dimensions keep the neighbour distance that n_ref samples
+# give in d_ref dimensions? (Set $n^{-1/d} = n_{ref}^{-1/d_{ref}}$ and solve for n.)
+
+
+# %% tags=["solution"]
+# Exercise 1.3: samples needed
+def samples_needed(n_ref, d_ref, d):
+    """The number of samples (float) that keeps the kNN distance of n_ref samples in d_ref dimensions
+    when there are d dimensions; the kNN distance in a unit cube scales as n ** (-1 / d).
+    """
+    return n_ref ** (d / d_ref)
+
+
+# %% tags=["nbval-check-output"]
+checks.samples_needed(samples_needed)
 
 # %% [markdown]
-# <details><summary>Solution</summary>
-#
-# ```python
-# for n in (2000, 8000, 32000):
-#     print(n, np.round(variance.separability_vs_dimension(dims=(8,), n=n)["ratio"], 2))
-# ```
-# The ratio falls slowly: a 4-fold increase of n shrinks the neighbourhood only by 4^(1/8) ≈ 1.19 in 8 dimensions.
-# This is the paper's "only theoretical limitation" (conclusion): the samples needed to estimate conditional statistics
-# grow fast with the motor dimension. A network that generalises smoothly (lesson 3) needs fewer than a kNN estimate.
-#
-# </details>
+# The paper's arm has 4 joints and 8000 training samples. Add the head's two joints (the conclusion's suggested
+# extension) and you have 6:
+
+# %% tags=["nbval-check-output"]
+print(f"samples needed at 6 motor dimensions to match 8000 at 4: {samples_needed(8000, 4, 6):,.0f}")
+
+# %%
+dims = np.arange(1, 11)
+fig, ax = plt.subplots(figsize=(5.5, 2.9), layout="constrained")
+ax.semilogy(dims, [samples_needed(8000, 4, d) for d in dims], "o-")
+ax.semilogy(6, samples_needed(8000, 4, 6), "r*", ms=14, label="arm + head: 6 joints")
+ax.axhline(8000, color="k", ls=":")
+ax.legend(loc="upper left")
+ax.set(xlabel="motor dimension d", ylabel="samples needed", title="to match 8000 samples at d = 4")
+plt.show()
+
+# %% [markdown]
+# Does it hold? The 10th-neighbour distance with 2000 samples at d = 4, with 2000 at d = 6, and with your
+# `samples_needed(2000, 4, 6)` at d = 6:
+
+# %% tags=["nbval-check-output"]
+n6 = round(samples_needed(2000, 4, 6))
+for d, n in ((4, 2000), (6, 2000), (6, n6)):
+    kth = variance.knn_distance_vs_dimension(dims=(d,), n=n, k=10, seed=0)["mean_kth_distance"][0]
+    print(f"d = {d}, n = {n:6,d}: 10th-NN distance {kth:.2f}")
+
+# %% [markdown]
+# > **Think! 1.4** The paper's conclusion calls the number of samples "the only theoretical limitation" of extending
+# > the method to more joints. Lesson 3's network learns from the same 8000 samples as the kNN estimate. Why may a
+# > network need far fewer samples than kNN for the same number of joints, and what must be true of the body for that
+# > to work?
 
 # %% [markdown]
 # ## Summary
-# - Eq. 1: body components have (near) zero variance given the motor state; world components do not.
-# - Reading it backwards (low variance ⇒ body) finds the body, but only if the world varies.
-# - kNN in normalised motor space estimates Var(s_i | m) without revisiting postures; k trades noise against the body's own motion.
-# - It degrades with the motor dimension for a fixed number of samples.
+# - Eq. 1 (Sec. II-A): body components have (near) zero variance given the motor state; world components do not.
+# - A kNN estimate (your `knn_variance`) measures it without revisiting postures; k trades noise against the body's
+#   own motion between neighbours, which biases the body's estimate upwards for every k.
+# - Reading Eq. 1 backwards (your `body_from_variance`, low variance ⇒ body) finds the body, but only if the world varies.
+# - The samples needed grow as $n_{ref}^{d/d_{ref}}$ (your `samples_needed`): about 716,000 at 6 joints to match
+#   8000 at 4. On real images the separation already needs thousands of samples.
 # - Next: lesson 2 builds the data; lesson 3 replaces kNN by a network that predicts the image and its own error.

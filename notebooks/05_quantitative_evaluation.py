@@ -11,151 +11,256 @@
 # %% [markdown]
 # # Lesson 5 — How good is the body image? Mask match and appearance match
 #
-# **Objectives.** After this lesson you can
-# 1. compute the paper's two measures (IoU of masks; 1 − mean |ŝ − s| inside them) and their edge cases;
-# 2. evaluate the lesson model on the test set and put the numbers beside the paper's;
-# 3. draw the paper's Fig. 6;
-# 4. say where the masks fail (the arm's edge, the hand, small or absent arms) and why.
+# Laflaquière & Hafner (2019), *Self-supervised body image acquisition using a deep neural network for
+# sensorimotor prediction*, Sec. IV (Results), Eqs. 5-6 and Fig. 6.
 #
-# **Estimated time:** 20 minutes.
+# **Objectives.** After this lesson you can
+# 1. write the paper's two measures yourself: *mask match* (Eq. 5, an IoU with R, G and B as separate
+#    components) and *appearance match* (Eq. 6), edge cases included;
+# 2. score the pretrained network on the test set with your functions, check them against the kit's, and put
+#    the numbers beside the paper's;
+# 3. read the per-sample distribution instead of a mean ± std alone;
+# 4. draw the paper's Fig. 6 and say where the masks fail (the arm's edge, the hand, small or absent arms) and why.
+#
+# **Estimated time:** about 20 minutes (2 coding exercises, 3 Think! questions).
+#
+# **Prerequisites.** Lesson 3 (the network predicts an image ŝ and its own error ê from the motor state m) and
+# lesson 4 (the threshold T: a component is body where ê ≤ T). NumPy boolean arrays and broadcasting.
 
 # %% [markdown]
 # ## 0. Setup
+# The data sets and the model, as in the other lessons: the setup cell prints which ones it found.
 
 # %%
 # %matplotlib inline
+# With BODYIMAGE_FAST=1 the lesson runs on small data sets (120 test samples instead of 2000); the model is the same.
 import matplotlib.pyplot as plt
 import numpy as np
-
-from bodyimage_lite import lessons
-
-train_ds, test_ds = lessons.lesson_data()
 from IPython.display import Markdown, display
 
-from bodyimage_lite import figures, metrics
+from bodyimage_lite import analysis, checks, figures, inference, lessons, metrics, report
 
+plt.rcParams.update({"figure.dpi": 90, "font.size": 10})
+train_ds, test_ds = lessons.lesson_data()
 net, T, source = lessons.lesson_model(train_ds)
 
 # %% [markdown]
-# ## 1. The two measures, on a case you can check by hand
-# - *mask match* = #(predicted ∩ true) / #(predicted ∪ true), over components (R, G, B separately); 1 when both are empty.
-# - *appearance match* = 1 − mean |ŝ − s| over the intersection, s being the clean image (arm on green); 1 when the intersection is empty.
+# ## 1. Two measures, component by component (Sec. IV, Eqs. 5-6)
+#
+# The network gives, for a motor state, a predicted image ŝ and a predicted error ê, both $h \times w \times 3$.
+# Its body mask $\hat{\mathcal B}$ holds the **components** (one R, G or B value of one pixel) with ê ≤ T: the
+# paper treats "the R, G, and B channels of each pixel … independently" (Sec. IV). The ground truth $\mathcal B$ is a
+# pixel mask (the body's pixels in the image before composition), repeated over the three channels.
+#
+# $$\text{mask match} = \frac{\#(\hat{\mathcal B} \cap \mathcal B)}{\#(\hat{\mathcal B} \cup \mathcal B)} \quad (5)
+# \qquad\qquad
+# \text{appearance match} = 1 - \frac{1}{N_{\mathcal B}} \sum_{i \in \hat{\mathcal B} \cap \mathcal B} |\hat s_i - s_i| \quad (6)$$
+#
+# $s$ is the *clean* image (the arm over the green wall), and $N_{\mathcal B}$ the number of components in the
+# intersection. Two edge cases, as in the authors' code: an empty union (no arm, none predicted) gives mask match 1;
+# an empty intersection gives appearance match 1.
+#
+# **A case to check by hand.** One 2 x 2 image: the top row is body. The network predicts the whole top row, and
+# also the red component of pixel (1, 0).
+#
+# | pixel | ground truth | predicted (R, G, B) | components in ∩ | in ∪ |
+# |---|---|---|---|---|
+# | (0, 0) | body | ✓ ✓ ✓ | 3 | 3 |
+# | (0, 1) | body | ✓ ✓ ✓ | 3 | 3 |
+# | (1, 0) | world | ✓ · · | 0 | 1 |
+# | (1, 1) | world | · · · | 0 | 0 |
+#
+# Intersection 6, union 7: mask match = 6/7 ≈ 0.857. Counted per pixel it would be 2/3 or 1, depending on whether
+# one predicted component makes a pixel body. The same case, one panel a channel:
+
+# %%
+pred_case = np.zeros((2, 2, 3), bool)
+pred_case[0] = True  # the top row, all three channels
+pred_case[1, 0, 0] = True  # and the R component of pixel (1, 0)
+true_case = np.array([[True, True], [False, False]])
+fig = figures.components_figure(pred_case, true_case)
+
+# %% [markdown]
+# ### Exercise 5.1: mask match (Eq. 5)
+# Write `mask_match(pred_mask, true_mask)`: one IoU per sample, over its R, G and B components. Repeat the true
+# mask over the channels (`true_mask[..., None]` broadcasts), count over axes 1, 2 and 3, and return 1.0 where the
+# union is empty. The check's first case is the one above.
+
+# %% tags=["solution"]
+# Exercise 5.1: mask match, R, G and B as separate components
+import numpy as np
+
+
+def mask_match(pred_mask, true_mask):
+    """pred_mask (N, h, w, 3) bool, true_mask (N, h, w) bool -> (N,) float: the IoU of each sample,
+    R, G and B counted as separate components (the true mask repeated over 3 channels);
+    1.0 where the union is empty.
+    """
+    true3 = np.broadcast_to(true_mask[..., None], pred_mask.shape)
+    inter = (pred_mask & true3).sum(axis=(1, 2, 3))
+    union = (pred_mask | true3).sum(axis=(1, 2, 3))
+    return np.where(union > 0, inter / np.maximum(union, 1), 1.0)
+
 
 # %% tags=["nbval-check-output"]
-true = np.array([[[True, True], [False, False]]])  # 1 sample, 2x2 pixels: the top row is body
-pred = np.zeros((1, 2, 2, 3), bool)
-pred[0, 0] = True
-pred[0, 1, 0] = [True, False, False]  # + one extra R component
-s_true = np.full((1, 2, 2, 3), 0.5)
-s_hat = s_true + 0.1
-print("mask match:", metrics.mask_match(pred, true).round(3), "(6 / 7)")
-print("appearance match:", metrics.appearance_match(s_hat, s_true, pred, true).round(3))
+checks.mask_match(mask_match)
 
 # %% [markdown]
-# ## 2. The test set
-# The threshold comes from training motor states (lesson 4); the measures from test samples the network never saw.
+# ### Exercise 5.2: appearance match (Eq. 6)
+# Write `appearance_match(s_hat, clean, pred_mask, true_mask)`: 1 − the mean of |ŝ − s| over the components that
+# are in **both** masks, one value per sample, 1.0 where the intersection is empty. In the case above, if ŝ is off
+# by 0.1 on each of the 6 intersection components, the appearance match is 0.9, whatever ŝ says on the extra red
+# component.
+
+# %% tags=["solution"]
+# Exercise 5.2: appearance match over the intersection
+import numpy as np
+
+
+def appearance_match(s_hat, clean, pred_mask, true_mask):
+    """s_hat, clean (N, h, w, 3) float in [0, 1]; masks as in mask_match -> (N,) float:
+    1 - mean |s_hat - clean| over the components in both masks (the intersection);
+    1.0 where the intersection is empty.
+    """
+    inter = pred_mask & true_mask[..., None]
+    n = inter.sum(axis=(1, 2, 3))
+    total = np.where(inter, np.abs(s_hat - clean), 0.0).sum(axis=(1, 2, 3))
+    return np.where(n > 0, 1.0 - total / np.maximum(n, 1), 1.0)
+
+
+# %% tags=["nbval-check-output"]
+checks.appearance_match(appearance_match)
+
+# %% [markdown]
+# > **Think! 5.1** The paper counts R, G and B as separate components, for the prediction *and* for the score. Why not
+# > decide body or world per pixel? What does the component view allow the network to do, and what does it cost in
+# > the picture above?
+
+# %% [markdown]
+# ## 2. Scoring the pretrained network on the test set (Sec. IV)
+# The threshold T came from training motor states only (lesson 4); the measures come from test samples the network
+# never saw. First with your two functions: predict, threshold, compare with the ground truth.
 
 # %%
-ev = lessons.evaluate_lesson(net, T, test_ds)
+s_hat, e_hat = inference.predict(net, test_ds.motor)
+pred_mask = e_hat <= T  # the paper's mask, component by component
+true_mask = test_ds.body_mask()  # pixels at least half covered by the arm
+clean = test_ds.clean / 255.0  # the arm over green, in [0, 1]
+my_mask_match = mask_match(pred_mask, true_mask)
+my_appearance_match = appearance_match(s_hat, clean, pred_mask, true_mask)
+print(f"{len(test_ds)} test samples, T = {T:.3f}")
+print(f"mask match       {my_mask_match.mean():.1%} ± {my_mask_match.std():.1%}")
+print(f"appearance match {my_appearance_match.mean():.1%} ± {my_appearance_match.std():.1%}")
+
+# %% [markdown]
+# The kit does the same in one call, `metrics.score_model`. Do the two agree, sample by sample?
+
+# %% tags=["nbval-check-output"]
+scores = metrics.score_model(net, T, test_ds)
+print("mask match agrees on every sample:      ", np.allclose(my_mask_match, scores.mask_match))
+print("appearance match agrees on every sample:", np.allclose(my_appearance_match, scores.appearance_match))
+
+# %% [markdown]
+# Beside the paper (its numbers are over 2000 test samples, Sec. IV):
+
+# %%
+display(Markdown(report.results_table(scores.summary())))
+
+# %% [markdown]
+# The paper trained on 5 million images; the kit's pretrained model saw 640 thousand, an eighth of that
+# (`data/pretrained/README.md`): read its numbers with that in mind. Its T is not the paper's 0.056 either: T is read
+# off this network's own error histogram, and another network has another error scale (lesson 4).
+
+# %% [markdown]
+# ## 3. What mean ± std hides
+# The paper reports 88.8 ± 13.3 %. A mean ± std suggests a bell around the mean. Look at the samples one by one:
+
+# %%
+mm = scores.mask_match
+fig = figures.iou_histogram_figure(mm, scores.arm_visible)
 print(
-    f"{len(test_ds)} test samples, T = {T:.3f}: mask match {ev.mask_match.mean():.1%} ± {ev.mask_match.std():.1%}, "
-    f"appearance match {ev.appearance_match.mean():.1%} ± {ev.appearance_match.std():.1%}"
+    f"median {np.median(mm):.1%}; above 90 %: {(mm > 0.9).mean():.0%} of the samples; below 10 %: {(mm < 0.1).mean():.0%}"
 )
 
+# %% [markdown]
+# The distribution is **bimodal**: most samples sit high (around 0.9, and exactly 1 when no arm is in view and none
+# is predicted), and a small pile sits near 0 (the arm barely in view, or not at all while a few components are
+# predicted body). The mean falls between the two groups, where few samples are, and the large std does not mean the
+# samples scatter around it: it measures the distance between the groups. "Mean − std" here is a value almost no
+# sample has. Report the median and the share of samples above 0.9 (and below 0.1) too.
+#
+# Which samples are in the low pile? Mask match by how much of the image the arm covers:
+
 # %%
-display(Markdown(lessons.comparison_table(ev)))
+fig = figures.arm_size_figure(analysis.mask_match_by_arm_size(scores))
 
 # %% [markdown]
-# The paper trained for 5 M images. The kit's pretrained model is much shorter; a CI-mode model (seconds) is near chance.
-# Read your numbers with the model's source (printed by the setup cell) in mind.
+# A tiny arm is fragile: when it covers a few pixels, a few wrong components are a large share of the union. The
+# "no arm" bar is high by convention (an empty union scores 1) and falls only when something is predicted anyway.
+#
+# > **Think! 5.2** The appearance match stays high even for samples whose mask match is poor, and an arm in view that
+# > the mask misses completely gets an appearance match of exactly 1. Why? What does Eq. 6 leave out that Eq. 5 counts?
 
 # %% [markdown]
-# ## 3. The paper's Fig. 6
-# Rows: true mask, predicted mask, their agreement (white both, red extra, blue missed), the arm in the intersection, predicted, and the difference ×5.
+# ## 4. The paper's Fig. 6
+# Six random test samples with the arm in view. Rows: the true mask, the predicted mask, their agreement (white: both,
+# red: extra, blue: missed), the true arm and the predicted arm inside the intersection, and their difference × 5.
 
 # %%
 rng = np.random.default_rng(0)
-vis = np.flatnonzero(ev.arm_visible)
-idx = rng.choice(vis, min(6, len(vis)), replace=False)
+visible = np.flatnonzero(scores.arm_visible)
+idx = rng.choice(visible, min(6, len(visible)), replace=False)
 fig = figures.evaluation_figure(
     test_ds.clean[idx],
-    ev.true_mask[idx],
-    ev.s_hat[idx],
-    ev.pred_mask[idx],
-    ev.mask_match[idx],
-    ev.appearance_match[idx],
+    scores.true_mask[idx],
+    scores.s_hat[idx],
+    scores.pred_mask[idx],
+    scores.mask_match[idx],
+    scores.appearance_match[idx],
 )
+fig = figures.legible(fig)
 
 # %% [markdown]
-# ## 4. Where it fails
-# Which wrong components lie on the arm's edge (within 1 pixel of the true boundary), inside the body, or out in the world?
+# ## 5. Where the masks fail (Sec. IV)
+# The paper: "most errors happen at the edge of the arm". Where are the wrong components over the whole test set: on
+# the arm's edge (within 1 pixel of the true outline), missed inside the body, or extra out in the world? And which
+# pixels are wrong most often?
 
 # %%
-fails = lessons.where_masks_fail(ev, width=1)
-print(
-    f"wrong components: {fails['edge']:.0%} on the edge band (which is only {fails['edge_area']:.0%} of the image), "
-    f"{fails['body_interior']:.0%} missed inside the body, {fails['world']:.0%} extra in the world"
-)
+fails = analysis.where_masks_fail(scores, width=1)
+fig = figures.where_fail_figure(fails, analysis.error_rate_map(scores), scores.true_mask.mean(0))
+
+# %% [markdown]
+# The five worst samples in which the arm covers at least 5 % of the image (the smaller ones are the low bars above),
+# as agreement maps:
 
 # %%
-fig, axes = plt.subplots(1, 2, figsize=(9, 2.8))
-im = axes[0].imshow(lessons.error_rate_map(ev), cmap="magma", vmin=0, vmax=1)
-axes[0].set_title("how often each pixel's mask is wrong")
-fig.colorbar(im, ax=axes[0], fraction=0.04)
-axes[1].imshow(ev.true_mask.mean(0), cmap="gray")
-axes[1].set_title("how often each pixel is body")
-for row in lessons.mask_match_by_arm_size(ev):
-    print(
-        f"arm covers {row['from']:.0%}-{row['to']:.0%}: n = {row['n']:4d}, mask match {row['mask_match']:.1%}"
-    )
+area = scores.true_mask.mean((1, 2))
+big = np.flatnonzero(area >= 0.05)
+worst = big[np.argsort(scores.mask_match[big])[:5]]
+titles = [f"IoU {scores.mask_match[i]:.0%}, arm {area[i]:.0%}" for i in worst]
+fig = figures.agreement_figure(scores.true_mask[worst], scores.pred_mask[worst], titles)
 
 # %% [markdown]
 # Why there?
 # - **Edges.** A pixel on the arm's outline is part arm, part background after area averaging (lesson 2), so its value
-#   depends on the unpredictable world; and a small change of posture moves the outline across it. Its predicted error is
-#   in between the two modes.
-# - **The hand.** It is farthest from the shoulder: a small change of any joint moves it the most, so its appearance is the
-#   hardest to predict as a function of m (the paper makes the same observation). The upper arm, near the camera, is the most stable.
-# - **Small or absent arms.** IoU of a tiny mask is fragile (a few wrong components are a large share), and with no arm in
-#   view, any predicted body component makes the IoU 0.
-
-# %% [markdown]
-# ### Exercise 1
-# Show Fig. 6 for the four worst test samples in which the arm is visible. What do they have in common?
-
-# %% [markdown]
-# <details><summary>Solution</summary>
+#   depends on the unpredictable world; and a small change of posture moves the outline across it. Its predicted error
+#   lies between the two modes of lesson 4's histogram.
+# - **The hand.** It is farthest from the shoulder: a small change of any joint moves it the most, so its appearance is
+#   the hardest to predict from m (the paper makes the same observation for Fig. 4). The upper arm, near the camera, is
+#   the most stable.
+# - **Small or absent arms.** The IoU of a tiny mask is fragile, and with no arm in view any predicted body component
+#   makes the IoU 0.
 #
-# ```python
-# worst = vis[np.argsort(ev.mask_match[vis])[:4]]
-# fig = figures.evaluation_figure(test_ds.clean[worst], ev.true_mask[worst], ev.s_hat[worst], ev.pred_mask[worst],
-#                                 ev.mask_match[worst], ev.appearance_match[worst])
-# print("arm area:", ev.true_mask[worst].mean((1, 2)).round(3))
-# ```
-# Usually small arms (a hand or forearm entering at the image border) or postures where the prediction is blurred.
-#
-# </details>
-
-# %% [markdown]
-# ### Exercise 2
-# Is the GMM's T the best threshold for mask match on the test set? Try 0.6 T to 1.6 T. (Careful: choosing T on the test set is cheating for a reported number.)
-
-# %% [markdown]
-# <details><summary>Solution</summary>
-#
-# ```python
-# from bodyimage_lite.inference import body_mask
-# for f in (0.6, 0.8, 1.0, 1.2, 1.6):
-#     pm = body_mask(ev.e_hat, f * T)
-#     print(f"{f:.1f} T = {f * T:.3f}: mask match {metrics.mask_match(pm, ev.true_mask).mean():.1%}")
-# ```
-# The GMM's T is chosen without labels; the best fixed T (with labels) is often a little different. The developers measured
-# a 9-point gap on an early model (60 % vs 69 %). The paper's T needs no ground truth at all — that is the point.
-#
-# </details>
+# > **Think! 5.3** Is the GMM's T also the threshold that gives the best mask match on the test set? How would you find
+# > out, and why may the best-on-test number not be reported as the model's score?
 
 # %% [markdown]
 # ## Summary
-# - Mask match is an IoU over components; appearance match is 1 − mean |ŝ − s| inside the matched mask.
-# - The paper reached 88.8 ± 13.3 % and 98.3 ± 0.7 % after 5 M training images; compare your model knowing how long it trained.
-# - Errors concentrate on the edges and the hand, where the image changes fastest with the posture, and on small arms.
+# - Mask match (Eq. 5) is an IoU over components, R, G and B separately; appearance match (Eq. 6) is 1 − mean |ŝ − s|
+#   inside the intersection of the two masks. Empty union or intersection: 1.
+# - Your functions and the kit's `metrics.score_model` give the same score for every test sample;
+#   `report.results_table` puts them beside the paper's 88.8 ± 13.3 % and 98.3 ± 0.7 %.
+# - The per-sample mask match is bimodal: report the median and the share above 0.9 with the mean ± std.
+# - Errors concentrate on the arm's edge and hand, where the image changes fastest with the posture, and on arms that
+#   cover only a few pixels.
