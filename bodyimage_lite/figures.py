@@ -827,8 +827,8 @@ def dispersion_figure(
     images = np.asarray(images)
     images = images if images.dtype == np.uint8 else np.clip(images, 0, 1)
     n = len(images)
-    fig = plt.figure(figsize=(1.45 * n + 5.6, 4.9))
-    gs = GridSpec(4, n + 2, figure=fig, width_ratios=[1] * n + [0.12, 3.3], wspace=0.06, hspace=0.08)
+    fig = plt.figure(figsize=(1.45 * n + 6.2, 4.9))
+    gs = GridSpec(4, n + 3, figure=fig, width_ratios=[1] * n + [0.12, 0.75, 3.3], wspace=0.06, hspace=0.08)
     labels = ("image", "kNN mean\n|s − median|", "network's ê", "true body")
     for c in range(n):
         panels = (
@@ -847,7 +847,7 @@ def dispersion_figure(
             if c == 0:
                 ax.set_ylabel(labels[r], fontsize=10)
     fig.colorbar(bar, cax=fig.add_subplot(gs[1:3, n]), label="image units")
-    ax = fig.add_subplot(gs[:, n + 1])
+    ax = fig.add_subplot(gs[:, n + 2])  # column n + 1: room for the colour bar's labels
     rng = np.random.default_rng(seed)
     body = np.broadcast_to(np.asarray(true_mask, bool)[..., None], np.shape(e_hat)).ravel()
     x, y = np.asarray(knn_dev).ravel(), np.asarray(e_hat).ravel()

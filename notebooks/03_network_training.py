@@ -12,157 +12,299 @@
 # # Lesson 3 — The network: predicting the image and its own error
 #
 # **Objectives.** After this lesson you can
-# 1. trace a motor state through every layer of the two-branch network and account for its 162,918 parameters;
-# 2. write the two losses and explain why the weight α starts at 0;
-# 3. plot the learning-rate and α schedules;
-# 4. run a short training yourself and load the lesson's trained model.
+# 1. trace a motor state through every layer of the two-branch network (the paper's Fig. 2) and account for its
+#    162,918 parameters;
+# 2. write the paper's two losses (Eqs. 2-4) and say what the gradient of $L_{err}$ does to the predicted image;
+# 3. write the learning-rate and α schedules, and say why α starts at 0;
+# 4. train the network with **your** loss, watch the predicted errors change, and read the pretrained model's
+#    loss curves.
 #
-# **Estimated time:** 30 minutes (the live training takes seconds in CI mode, under a minute otherwise).
+# **Estimated time:** 30 minutes (the training run in section 4 takes one to two minutes).
+#
+# **Prerequisites.** Lesson 1 (Eq. 1: the body is the predictable part) and lesson 2 (the images $\mathbf s$, in
+# [0, 1], and the motor states $\mathbf m$). PyTorch tensors and `.abs()`, `.mean()`, autograd.
+#
+# The paper: Laflaquière & Hafner (2019), Sec. II-B (the network, Eqs. 2-4, the training schedule) and Sec. III-B
+# (why the predicted error $\hat{\mathbf e}$ matters: it is what the body mask is made from, lesson 4).
 
 # %% [markdown]
 # ## 0. Setup
 
 # %%
 # %matplotlib inline
-import matplotlib.pyplot as plt
-import numpy as np
-
-from bodyimage_lite import lessons
-
-train_ds, test_ds = lessons.lesson_data()
+# Setup. With BODYIMAGE_FAST=1 set, the lesson uses small data sets (240 training samples) and a
+# training run of seconds (the kit's "ci" profile); otherwise the kit's data sets and a run of about a minute.
+# The pretrained model is used either way.
 import tempfile
 from pathlib import Path
 
+import matplotlib.pyplot as plt
+import numpy as np
 import torch
 
-from bodyimage_lite import figures, inference, training
+from bodyimage_lite import analysis, checks, figures, inference, lessons, runs, threshold, training
 from bodyimage_lite.config import ModelConfig, profile
-from bodyimage_lite.model import BodyImageNet, count_parameters
+from bodyimage_lite.model import BodyImageNet, count_parameters, format_layer_table, layer_table
+
+train_ds, test_ds = lessons.lesson_data()
+net, T, source = lessons.lesson_model(train_ds)
+plt.rcParams["figure.dpi"] = 90
 
 # %% [markdown]
-# ## 1. The architecture
-# A dense trunk (4 → 192 → 576, SELU) reshaped to 3×12×16, then two branches with separate weights, one for the image ŝ and
-# one for the error ê. Each branch: three "deconvolutions" (nearest upsampling, then a 3×3 valid convolution) and three
-# convolutions; SELU everywhere except the last layer, a ReLU so that both outputs are ≥ 0. Shapes are (channels, height, width).
-
-# %% tags=["nbval-check-output"]
-print(lessons.format_layer_table(lessons.layer_table()))
-
-# %% tags=["nbval-check-output"]
-print("trainable parameters:", count_parameters(BodyImageNet(ModelConfig())))
-
-# %% [markdown]
-# ### Exercise 1
-# Why does the first upsampling go to 17×22 and not 15×20? And where do the 9,248 parameters of a 32→32 convolution come from?
-
-# %% [markdown]
-# <details><summary>Solution</summary>
+# ## 1. The architecture (Sec. II-B, Fig. 2)
 #
-# A 3×3 convolution without padding ("valid") eats one pixel on each side: 17×22 becomes 15×20 (= 60/4 × 80/4).
-# The same for 32×42 → 30×40 and 68×88 → 66×86; the three final convolutions take 66×86 → 60×80.
+# The motor state (4 joint angles, each scaled to [-1, 1]) goes through two fully connected layers (FC, 4 → 192 →
+# 576), is reshaped (R) into a tiny 3-channel image of 12 × 16, and then feeds **two branches with separate
+# weights**: one predicts the image $\hat{\mathbf s}$, the other the absolute prediction error $\hat{\mathbf e}$.
+# Each branch has three "deconvolutions" (D: nearest-neighbour upsampling, then a 3 × 3 convolution; the paper
+# follows Odena et al. here) and three convolutions (C) that bring 32 channels down to 3 (R, G, B). Every layer uses
+# SELU except the last of each branch, a ReLU, so that both outputs are ≥ 0. The convolutions use no padding.
 #
-# A 3×3 convolution from 32 to 32 channels has 3·3·32·32 weights plus 32 biases:
-# ```python
-# print(3 * 3 * 32 * 32 + 32)
-# ```
-#
-# </details>
-
-# %% [markdown]
-# ## 2. The two losses
-# $$L_{rec} = \mathrm{mean}\,|\hat s - s|, \qquad L_{err} = \mathrm{mean}\,\big|\hat e - |\hat s - s|\big|, \qquad L = L_{rec} + \alpha L_{err}.$$
-# The error branch learns to predict how wrong the image branch is. In the authors' code the target $|\hat s - s|$ is not
-# detached, so $L_{err}$'s gradient also reaches the image branch (`detach_error_target=False`, the kit's default).
+# The diagram below is drawn from the model itself (a forward pass records every layer's shapes).
 
 # %%
 torch.manual_seed(0)
-net0 = BodyImageNet(ModelConfig())
-data = training.TrainingData(train_ds, torch.device("cpu"))
-m, x = data.batch(torch.arange(8))
-total, l_rec, l_err = training.losses(net0, m, x, alpha=0.5)
-print(f"untrained network on 8 samples: L_rec {l_rec:.3f}, L_err {l_err:.3f}, L (alpha 0.5) {total:.3f}")
+net0 = BodyImageNet(ModelConfig())  # untrained, the paper's size: 60 x 80 images, 32 filters
+fig = figures.architecture_figure(net0)
 
 # %% [markdown]
-# ## 3. Schedules
-# Adam, the learning rate falling linearly from 1e-3 to 1e-5; α rising linearly from 0 to 1 over the first half. The paper's values:
+# The same, as a table. Shapes are (channels, height, width) for one motor state.
+
+# %% tags=["nbval-check-output"]
+print(format_layer_table(layer_table(net0)))
+
+# %% tags=["nbval-check-output"]
+print(f"trainable parameters: {count_parameters(net0):,}")
+
+# %% [markdown]
+# > **Think! 3.1** The first upsampling goes to 17 × 22, not to 15 × 20 = (60/4) × (80/4). Why? Where do the
+# > 9,248 parameters of D2 come from? Which single layer holds about two thirds of all the parameters?
+
+# %% [markdown]
+# ## 2. The two losses (Sec. II-B, Eqs. 2-4)
+#
+# For a batch of $N$ images with $N_s = 3 \cdot 60 \cdot 80$ components each (R, G and B of each pixel):
+#
+# $$L_{rec} = \frac{1}{N N_s}\sum_{k,i} \lvert \hat s_{i,k} - s_{i,k}\rvert, \qquad
+# L_{err} = \frac{1}{N N_s}\sum_{k,i} \big\lvert \hat e_{i,k} - \lvert \hat s_{i,k} - s_{i,k}\rvert \big\rvert, \qquad
+# L = L_{rec} + \alpha\, L_{err}.$$
+#
+# The image branch learns $\hat s$; the error branch learns to predict how wrong the image branch is. Both are
+# absolute (L1) errors, not squared ones. In Eq. 3, and in the authors' code, the target $\lvert \hat s - s\rvert$ is
+# an ordinary tensor, **not detached**: the gradient of $L_{err}$ flows into $\hat s$ as well.
+
+# %% [markdown]
+# ### Exercise 3.1: the paper's two losses
+# Write `paper_losses(s_hat, e_hat, s)` returning the pair `(L_rec, L_err)` as scalar torch tensors. Stay with torch
+# operations (no `.item()`, no numpy, no `.detach()`) so that both losses carry their gradients.
+
+# %% tags=["solution"]
+# Exercise 3.1: the paper's two losses
+import torch
+
+
+def paper_losses(s_hat, e_hat, s):
+    """s_hat, e_hat, s: torch tensors (B, 3, h, w) -> (L_rec, L_err), two scalar tensors.
+
+    L_rec = mean |s_hat - s|;  L_err = mean |e_hat - |s_hat - s||, with the target |s_hat - s|
+    not detached (the gradient of L_err reaches s_hat too).
+    """
+    error = (s_hat - s).abs()
+    return error.mean(), (e_hat - error).abs().mean()
+
+
+# %%
+checks.paper_losses(paper_losses)
+
+# %% [markdown]
+# **What the gradient of $L_{err}$ does to $\hat s$.** Take one component, $d = \hat s - s$. The part of
+# $\partial L / \partial \hat s$ that comes from $L_{err}$ is $-\alpha\,\mathrm{sign}(\hat e - \lvert d\rvert)\,
+# \mathrm{sign}(d)$: a gradient step moves $\hat s$ so that $\lvert \hat s - s\rvert$ goes **towards $\hat e$**.
+# When the error is smaller than predicted, it pushes $\hat s$ away from $s$; when it is larger, towards $s$.
+# Your function, on one pixel with $s = 0.5$ and $\hat s = 0.6$ (so $\lvert d\rvert = 0.1$):
+
+# %% tags=["nbval-check-output"]
+s = torch.full((1, 3, 1, 1), 0.5)
+for e in (0.3, 0.02):
+    s_hat = torch.full((1, 3, 1, 1), 0.6, requires_grad=True)
+    _, l_err = paper_losses(s_hat, torch.full((1, 3, 1, 1), e), s)
+    (grad,) = torch.autograd.grad(l_err, s_hat)
+    way = "up: |s_hat - s| grows" if grad.sum() < 0 else "down: |s_hat - s| shrinks"
+    print(
+        f"e_hat = {e}: dL_err/ds_hat = {grad.sum().item():+.2f} (the 3 components summed); a step moves s_hat {way}"
+    )
+
+# %% [markdown]
+# At α = 1 (the whole second half of training) this part is as large as $L_{rec}$'s own pull towards $s$: components
+# that are already closer than predicted stop pulling on $\hat s$, and the others pull twice as hard
+# (docs/losses.md works it out). Your losses on the untrained network, for 8 training images:
+
+# %%
+data = training.TrainingData(train_ds, torch.device("cpu"))
+m, s = data.batch(torch.arange(8))
+with torch.no_grad():
+    l_rec, l_err = paper_losses(*net0(m), s)
+print(f"untrained network: L_rec {l_rec:.3f}, L_err {l_err:.3f} (mean absolute errors, in image units)")
+
+# %% [markdown]
+# > **Think! 3.2** The check above fails a version that detaches the target, `(e_hat - error.detach())`. Why does
+# > that matter for reproducing the paper? What would detaching change in what $\hat s$ and $\hat e$ learn, and
+# > would the body still be found?
+
+# %% [markdown]
+# ## 3. The schedules (Sec. II-B)
+#
+# The paper minimises $L$ with Adam for 50,000 iterations of 100 images, the learning rate falling **linearly** from
+# $10^{-3}$ to $10^{-5}$, and α rising **linearly** from 0 to 1 over the first 25,000 iterations, then staying at 1.
+# The kit counts iterations from 0: the LR is `lr_start` at `it = 0` and `lr_end` at the last iteration,
+# `it = iterations - 1`; α reaches 1 at `it = fraction * iterations` (fraction 0.5 in the paper).
+
+# %% [markdown]
+# ### Exercise 3.2: the learning-rate and α schedules
+# Write both functions; one check tests them together.
+
+
+# %% tags=["solution"]
+# Exercise 3.2: the learning-rate and alpha schedules
+def lr_schedule(it, iterations, lr_start, lr_end):
+    """The LR at iteration it (0-based): linear from lr_start at it = 0 to lr_end at it = iterations - 1."""
+    return lr_start + (lr_end - lr_start) * it / (iterations - 1)
+
+
+def alpha_schedule(it, iterations, fraction):
+    """The weight alpha of L_err at iteration it: linear from 0 at it = 0 to 1 at
+    it = fraction * iterations, then 1.
+    """
+    return min(1.0, it / (fraction * iterations))
+
+
+# %%
+checks.schedules(lr_schedule, alpha_schedule)
 
 # %% tags=["nbval-check-output"]
 cfg = profile("paper")
 for it in (0, 12_500, 25_000, 49_999):
-    print(f"iteration {it:6d}: lr {training.lr_at(cfg, it):.2e}, alpha {training.alpha_at(cfg, it):.2f}")
-
-# %%
-fig, axes = plt.subplots(1, 2, figsize=(9, 2.6))
-for name in ("paper", "quick"):
-    c = lessons.schedule_curves(profile(name))
-    axes[0].plot(c["iteration"], c["lr"], label=name)
-    axes[1].plot(c["iteration"], c["alpha"], label=name)
-axes[0].set(xlabel="iteration", ylabel="learning rate", yscale="log")
-axes[1].set(xlabel="iteration", ylabel="alpha")
-axes[1].legend()
-fig.tight_layout()
+    lr = lr_schedule(it, cfg.iterations, cfg.lr_start, cfg.lr_end)
+    alpha = alpha_schedule(it, cfg.iterations, cfg.alpha_fraction)
+    print(f"paper, iteration {it:6,d}: lr {lr:.2e}, alpha {alpha:.2f}")
 
 # %% [markdown]
-# Why start α at 0? Early on ŝ is poor, so |ŝ − s| is a moving, meaningless target for the error branch.
-# First the image branch learns; then the error branch learns to predict the image branch's (now stable) errors.
-
-# %% [markdown]
-# ## 4. A short live training run
-# The `ci` profile under `BODYIMAGE_FAST=1` (30 iterations, 8 filters: seconds), else 200 iterations of 16 at the paper's size.
+# The kit's profiles keep both shapes and change the length, the batch and the LR peak (`config.PROFILES`):
+#
+# | profile | iterations × batch | images | LR peak | on this kit's CPU |
+# |---|---|---|---|---|
+# | `paper` | 50,000 × 100 | 5 M | 1e-3 | about 3.5 h at the measured ~400 images/s (README, "Speed": 398 images/s at batch 100) |
+# | `quick` (`make reproduce`) | 11,000 × 32 | 352 k | 2e-3 | 16.8 min measured; 82.4 % mask match |
+# | the pretrained model | 20,000 × 32 | 640 k | 2e-3 | 63 min measured on one thread; 83.2 % mask match |
 
 # %%
-cfg_live = (
-    profile("ci")
-    if lessons.is_fast()
-    else profile("quick", iterations=200, batch_size=16, checkpoint_every=100)
+pretrained_cfg = profile("paper", **runs.read_json(runs.PRETRAINED / "config.json")["train"])
+fig = figures.schedules_figure(
+    {"paper": profile("paper"), "quick": profile("quick"), "pretrained": pretrained_cfg}
 )
+
+# %% [markdown]
+# > **Think! 3.3** Why does α start at 0 and rise slowly, instead of being 1 from the first iteration?
+# >
+# > **Think! 3.4** The quick profile uses an LR peak of 2e-3, twice the paper's. Why might a run with 14 times fewer
+# > images want a higher peak, and what can go wrong if it is too high? (The README's "Choosing the quick profile"
+# > has the measurements.)
+
+# %% [markdown]
+# ## 4. Train it yourself, with your loss (Sec. II-B)
+#
+# `training.train(data, folder, cfg, loss_fn=paper_losses)` runs the kit's training loop (Adam, the LR and α
+# schedules you wrote, batches drawn with replacement) with **your** `paper_losses` in place of the kit's. The run
+# here is short: the quick profile's settings for a few hundred iterations. It is stopped twice on the way
+# (`until=`, which writes a checkpoint) and resumed, and each time we look at the predicted errors $\hat{\mathbf e}$
+# of the same 100 training motor states that lesson 4 uses.
+
+# %%
+cfg_live = profile("ci") if lessons.is_fast() else profile("quick", iterations=600, checkpoint_every=200)
+stops = [cfg_live.iterations // 3, 2 * cfg_live.iterations // 3, cfg_live.iterations]
 run_dir = Path(tempfile.mkdtemp(prefix="lesson03_")) / "run"
-model_file = training.train(train_ds, run_dir, cfg_live)
-print("wrote", model_file.name, "in a temporary folder")
+states = threshold.threshold_states(train_ds.motor, n_states=100, seed=0)
+errors_at = {}
+for stop in stops:
+    result = training.train(
+        train_ds, run_dir, cfg_live, resume=stop != stops[0], until=stop, progress=False, loss_fn=paper_losses
+    )
+    errors_at[f"your run, iteration {result.iteration:,}"] = analysis.run_errors(run_dir, states)
+    last = np.loadtxt(run_dir / "losses.csv", delimiter=",", skiprows=1, ndmin=2)[-1]
+    print(f"iteration {result.iteration:5,d}: L_rec {last[2]:.3f}, L_err {last[3]:.3f}, alpha {last[5]:.2f}")
+print(f"{result.iteration * cfg_live.batch_size:,} images seen; finished: {result.finished}")
 
 # %%
 history = np.loadtxt(run_dir / "losses.csv", delimiter=",", skiprows=1, ndmin=2)
-fig = figures.loss_figure(history, cfg_live)
+fig = figures.losses_figure(
+    history, title=f"your run: {cfg_live.iterations:,} iterations of {cfg_live.batch_size}", window=10
+)
 
 # %% [markdown]
-# A few dozen iterations do not make a body image: the prediction is a blur. The paper trained 50,000 iterations of 100 images (≈ 8 CPU hours).
-
-# %% [markdown]
-# ## 5. The lesson's trained model
-# The pretrained model when the kit ships one; otherwise a small model trained once for the lessons and cached.
+# **The body mode appearing.** Below, the histogram of all $100 \times 60 \times 80 \times 3$ predicted errors at
+# each stop of your run, and, on the right, the pretrained model's after 20,000 iterations (its intermediate
+# checkpoints are not shipped, so only its end point is shown). The y axis is logarithmic so that a small mode shows.
+# In a few hundred iterations the errors form one broad lump: the world's. A low-error tail, the body, starts to
+# grow on the left; after 20,000 iterations it is a mode of its own. Lesson 4 puts the threshold between the two.
 
 # %%
-net, T, source = lessons.lesson_model(train_ds)
+_, pretrained_errors = inference.predict(net, states)
+fig = figures.error_histograms_figure({**errors_at, "pretrained, iteration 20,000": pretrained_errors})
+
+# %% [markdown]
+# And what the two models predict for four training samples (the paper's Fig. 4 layout, without the mask): your
+# short run's image is a blur of the average scene, with at most a ghost of the arm; the pretrained model has the
+# arm, and a low predicted error (dark) on it.
 
 # %%
-idx = np.flatnonzero(train_ds.body_mask().any((1, 2)))[:6]
-s_hat, e_hat = inference.predict(net, train_ds.motor[idx])
-fig = figures.results_figure(train_ds.images[idx], s_hat, e_hat, T)
+your_net, _ = runs.load_model(result.model_file)
+idx = np.flatnonzero(train_ds.body_mask().mean((1, 2)) > 0.05)[:4]
+yours_s, yours_e = inference.predict(your_net, train_ds.motor[idx])
+pre_s, pre_e = inference.predict(net, train_ds.motor[idx])
+fig = figures.legible(
+    figures.image_grid(
+        [
+            ("ground truth s", train_ds.images[idx]),
+            ("your ŝ", yours_s),
+            ("your ê (0-0.3)", yours_e.mean(-1) / 0.3),
+            ("pretrained ŝ", pre_s),
+            ("pretrained ê\n(0-0.3)", pre_e.mean(-1) / 0.3),
+        ],
+        vmax={"your ê (0-0.3)": 1.0, "pretrained ê\n(0-0.3)": 1.0},
+        cell=(1.8, 1.4),
+    )
+)
 
 # %% [markdown]
-# ### Exercise 2
-# Train the live profile again with `detach_error_target=True`. Does L_rec change at the end? Why would it?
+# ## 5. The pretrained model (what lessons 4-6 use)
+#
+# `data/pretrained/` holds a model the kit trained with the paper's network and losses (target not detached),
+# Adam, the LR falling linearly from 2e-3 to 1e-5 over 20,000 iterations of 32 images (640 k images, an eighth of
+# the paper's 5 M) and α rising over the first 10,000. On the 2000 test samples it reaches 83.2 % mask match (the
+# paper: 88.8 %). Its loss curves, from `data/pretrained/losses.csv`:
+
+# %%
+pre_history = np.loadtxt(runs.PRETRAINED / "losses.csv", delimiter=",", skiprows=1, ndmin=2)
+fig = figures.losses_figure(pre_history, title="the pretrained model: 20,000 iterations of 32", window=50)
 
 # %% [markdown]
-# <details><summary>Solution</summary>
+# The losses fall in the first few thousand iterations and then hardly move: $L_{rec}$ averaged 0.187 over
+# iterations 7,500-10,000 and 0.186 over the last 2,500. Most components are background, whose error no posture can
+# explain, so they dominate the mean; the body is a small share of the image. Yet the mask match still grew with
+# training (82.4 % at 352 k images, the quick profile; 83.2 % at 640 k).
 #
-# ```python
-# cfg_d = profile("ci", detach_error_target=True) if lessons.is_fast() else \
-#     profile("quick", iterations=200, batch_size=16, checkpoint_every=100, detach_error_target=True)
-# d_dir = Path(tempfile.mkdtemp(prefix="lesson03_detach_")) / "run"
-# training.train(train_ds, d_dir, cfg_d)
-# h_d = np.loadtxt(d_dir / "losses.csv", delimiter=",", skiprows=1, ndmin=2)
-# print("L_rec at the end: attached", history[-1, 2].round(4), "detached", h_d[-1, 2].round(4))
-# ```
-# With the target attached, L_err also pushes ŝ so that |ŝ − s| becomes easier to predict; detached, only L_rec trains
-# the image branch. Early in training (α small) the two runs hardly differ; over a long run the authors' choice slightly
-# couples the branches.
-#
-# </details>
+# > **Think! 3.5** If the loss hardly moves, how could you tell, during training and without ground truth, that the
+# > network is still improving its body image?
 
 # %% [markdown]
 # ## Summary
-# - 4 → 192 → 576 → 3×12×16, then two branches of upsample+conv (×3) and conv (×3): 162,918 parameters at 60×80, 32 filters.
-# - L = L_rec + α L_err; α ramps from 0 so the error branch learns a stable target.
-# - LR falls linearly 1e-3 → 1e-5; the kit's `quick` profile compresses this into 6,000 iterations.
-# - `lessons.lesson_model()` gives you a trained model for lessons 4–6.
+# - The network (Fig. 2): 4 → 192 → 576 → 3 × 12 × 16, then two branches of upsample + 3 × 3 convolution (× 3) and
+#   3 × 3 convolutions (× 3): 162,918 parameters at 60 × 80 with 32 filters; SELU everywhere, a ReLU at each output.
+# - Eqs. 2-4: $L = L_{rec} + \alpha L_{err}$, both mean absolute errors; the target $\lvert \hat s - s\rvert$ is not
+#   detached, so $L_{err}$'s gradient pulls $\lvert \hat s - s\rvert$ towards $\hat e$.
+# - Adam; the LR falls linearly to 1e-5; α rises linearly from 0 over the first half, so the image branch learns
+#   first and the error branch gets a meaningful target.
+# - The paper's 5 M images would take about 3.5 h on this CPU; the quick profile is 11,000 × 32 at an LR peak of
+#   2e-3, the pretrained model 20,000 × 32.
+# - A short run predicts a blur and one lump of errors; the body's low-error mode grows with training.
+# - Next, lesson 4: the histogram of $\hat{\mathbf e}$, a 2-component Gaussian mixture, and the threshold T.
