@@ -268,3 +268,24 @@ def knn_abs_deviation(motor, sensors, k: int, query=None, ranges=None, chunk_byt
         block = flat[idx[start : start + rows]].astype(np.float32) * scale  # (rows, k, C)
         out[start : start + rows] = np.abs(block - np.median(block, axis=1, keepdims=True)).mean(1)
     return out.reshape((len(idx),) + sensors.shape[1:])
+
+
+def object_in_mask(pred_mask: np.ndarray, object_coverage: np.ndarray, min_coverage: float = 0.5) -> dict:
+    """How much of a scenario's object (a held tool, a distractor) the body mask takes.
+
+    pred_mask (N, h, w, 3) bool (e_hat <= T); object_coverage (N, h, w) float in [0, 1], the
+    object's share of each pixel (``Dataset.extra_coverage[name]``). Components count separately,
+    as in the mask match. Returns {"share": the fraction of all the object's components predicted
+    body, "per_sample": (N,) that fraction per sample (NaN where the object is not in view),
+    "n_components": how many object components there were}.
+    """
+    obj = np.broadcast_to((np.asarray(object_coverage) >= min_coverage)[..., None], pred_mask.shape)
+    inside = (obj & pred_mask).sum((1, 2, 3))
+    total = obj.sum((1, 2, 3))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        per_sample = np.where(total > 0, inside / np.maximum(total, 1), np.nan)
+    return {
+        "share": float(inside.sum() / max(int(total.sum()), 1)),
+        "per_sample": per_sample,
+        "n_components": int(total.sum()),
+    }

@@ -83,6 +83,8 @@ def evaluate(
         "paper": PAPER_RESULTS,
         "training": extra,
     }
+    if test_ds.extra_coverage:  # a scenario's objects: how much of each the body mask takes
+        metrics["objects"] = _object_metrics(head, test_ds)
     write_json(out / "metrics.json", metrics)
     save_npz(
         out / "per_sample_metrics.npz", mask_match=head.mask_match, appearance_match=head.appearance_match
@@ -92,6 +94,27 @@ def evaluate(
     steps.update()
     steps.close()
     return metrics
+
+
+def _object_metrics(head, test_ds) -> dict:
+    """Per scenario object: its share inside the body mask; the arm's mask match where it touches the arm."""
+    from scipy import ndimage
+
+    from .analysis import object_in_mask
+
+    out = {}
+    arm_near = ndimage.binary_dilation(test_ds.coverage > 0, np.ones((1, 5, 5), bool))
+    for name, cov in test_ds.extra_coverage.items():
+        touching = ((cov > 0) & arm_near).any((1, 2))
+        out[name] = {
+            "share_in_body_mask": object_in_mask(head.pred_mask, cov)["share"],
+            "in_view": int((cov >= 0.5).any((1, 2)).sum()),
+            "mask_match_where_it_touches_the_arm": summarise(head.mask_match[touching])
+            if touching.any()
+            else None,
+            "mask_match_elsewhere": summarise(head.mask_match[~touching]) if (~touching).any() else None,
+        }
+    return out
 
 
 def _evaluation_figures(model, train_ds, test_ds, errors, fit, head, folder: Path) -> None:

@@ -45,6 +45,10 @@ def results_table(metrics: dict) -> str:
             f"| {name} protocol (docs/metrics.md) | | mask {_pct(d['mask_match'])}, appearance "
             f"{_pct(d['appearance_match'])}; at the paper's T = {p['threshold']}: mask {_pct(at_t['mask_match'])} |"
         )
+    for name, d in metrics.get("objects", {}).items():
+        rows.append(
+            f"| {name}: share of its components in the body mask | | {100 * d['share_in_body_mask']:.1f} % |"
+        )
     for m, d in metrics.get("by_method", {}).items():
         rows.append(
             f"| with `{m}` (T = {d['threshold']['threshold']:.3f}) | | mask {_pct(d['mask_match'])}, "

@@ -117,3 +117,31 @@ def test_six_dimensions_through_train_predict_and_evaluate(tmp_path):
     )
     assert np.isfinite(choice.threshold)
     assert len(sweep_figure(model, choice.threshold, n_steps=3).axes) == 2 * 6 * 3
+
+
+def test_object_in_mask_counts_the_objects_components():
+    from bodyimage_lite.analysis import object_in_mask
+
+    cov = np.zeros((2, 4, 4), np.float32)
+    cov[0, 0, :2] = 1.0  # two object pixels in sample 0, none in sample 1
+    pred = np.zeros((2, 4, 4, 3), bool)
+    pred[0, 0, 0] = True  # one pixel fully taken, the other in one channel only
+    pred[0, 0, 1, 0] = True
+    r = object_in_mask(pred, cov)
+    assert r["n_components"] == 6 and r["share"] == pytest.approx(4 / 6)
+    assert r["per_sample"][0] == pytest.approx(4 / 6) and np.isnan(r["per_sample"][1])
+
+
+def test_evaluate_reports_how_much_of_the_tool_the_mask_takes(tmp_path):
+    from bodyimage_lite.evaluation import evaluate
+    from bodyimage_lite.report import results_table
+
+    ds = load_dataset(
+        save_dataset(
+            generate_arrays(24, seed=8, workers=1, progress=False, scenario="tool"), tmp_path / "tool.npz"
+        )
+    )
+    metrics = evaluate("pretrained", ds, ds, out=tmp_path / "eval", figures=False, progress=False)
+    tool = metrics["objects"]["tool"]
+    assert 0 <= tool["share_in_body_mask"] <= 1 and tool["in_view"] > 0
+    assert "tool: share of its components in the body mask" in results_table(metrics)
