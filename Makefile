@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: setup pepper reproduce test lint lab bench pretrained notebooks notebooks-executed student
+.PHONY: setup pepper reproduce test lint lab bench pretrained notebooks notebooks-executed student explorer
 
 $(STAMP): environment.txt pyproject.toml
 	@$(PYTHON) -c 'import sys; assert sys.version_info[:2] == (3, 11)' 2>/dev/null || { \
@@ -45,6 +45,13 @@ student: $(STAMP)
 
 lab: setup
 	$(BIN)/jupyter lab notebooks/
+
+# The explorer as a web page (Voila, no code shown): http://127.0.0.1:8866 (PORT=... to change).
+# Without Pepper's meshes (licence declined) it still runs: the truth panels use the test set.
+PORT ?= 8866
+explorer: $(STAMP)
+	-@$(BIN)/bodyimage setup-pepper
+	$(BIN)/python -m bodyimage_lite.explorer.app --port $(PORT)
 
 bench: setup
 	$(BIN)/python benchmarks/bench_synthesis.py

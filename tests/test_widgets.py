@@ -1,12 +1,31 @@
-"""The motor-space explorer: what a student sees changes when a slider moves; bad values are refused."""
+"""The motor-space explorer (bodyimage_lite.explorer, re-exported by bodyimage_lite.widgets), from Python.
+
+What a student sees changes when a slider moves; bad values are refused; the truth panels are the
+simulator's render made into ground truth as the data set makes it (or, without Pepper's meshes,
+the nearest test sample, saying so); the scores are the paper's; the stick figure's kinematics
+are pybullet's; the map, the sweep player and the worst-sample button go where they say.
+The same app in a real browser: tests/test_browser.py.
+"""
+
+import importlib.util
+import json
+import re
 
 import numpy as np
 import pytest
 import torch
 
+from bodyimage_lite import runs
+from bodyimage_lite.analysis import pixel_agreement, sweep_against_truth
 from bodyimage_lite.config import ARM, ModelConfig
+from bodyimage_lite.dataset import generate_arrays, synthesize
+from bodyimage_lite.explorer import app, draw, kinematics, truth
+from bodyimage_lite.explorer.ui import PANELS
+from bodyimage_lite.metrics import appearance_match, mask_match
 from bodyimage_lite.model import BodyImageNet
 from bodyimage_lite.widgets import MotorExplorer, sweep_views
+
+REFERENCE = [0.0, -0.5, 0.5, 0.0]
 
 
 @pytest.fixture(scope="module")
@@ -18,9 +37,32 @@ def net():
 
 @pytest.fixture
 def explorer(net):
-    return MotorExplorer(net, threshold=0.1)
+    return MotorExplorer(net, threshold=0.1, truth=None)
 
 
+@pytest.fixture
+def with_truth(net, scene):
+    """An explorer whose truth is the simulator (the session's scene), with its widget built."""
+    ex = MotorExplorer(net, threshold=0.1, truth=scene)
+    ex.widget()
+    return ex
+
+
+@pytest.fixture(scope="module")
+def pretrained():
+    path = runs.PRETRAINED / "model.pt"
+    record = runs.load_threshold(path) if path.exists() else None
+    if not record or record.get("threshold") is None:
+        pytest.skip("no pretrained model with a threshold in data/pretrained/")
+    model, _ = runs.load_model(path)
+    return model, record["threshold"]
+
+
+def _black(rng):
+    return np.zeros((240, 320, 3), np.uint8)
+
+
+# --- the network's views ---------------------------------------------------------------------------
 def test_views_have_the_shapes_and_meaning_the_lesson_shows(explorer):
     v = explorer.views()
     assert set(v) == {"image", "error", "mask", "masked"}
@@ -32,7 +74,7 @@ def test_views_have_the_shapes_and_meaning_the_lesson_shows(explorer):
 
 
 def test_start_posture_is_the_middle_of_every_range(explorer):
-    assert np.allclose(explorer.motor, [0.0, -0.5, 0.5, 0.0])
+    assert np.allclose(explorer.motor, REFERENCE)
 
 
 def test_sliders_cover_exactly_the_babbling_ranges(explorer):
@@ -55,14 +97,18 @@ def test_moving_shoulder_pitch_slider_changes_what_the_student_sees(explorer):
     assert "RShoulderPitch = +0.90" in explorer.label.value and explorer.label.value != before_caption
 
 
-def test_threshold_slider_redraws_the_mask(explorer):
+def test_threshold_slider_redraws_the_mask_and_the_marker_on_the_colour_bar(explorer):
     explorer.widget()
     explorer.t_slider.value = 0.0
     none = explorer.views()["mask"].mean()
-    png = explorer.image.value
-    explorer.t_slider.value = 0.5
+    png, bar = explorer.ui.panels["mask"].value, explorer.ui.colour_bar.value
+    explorer.t_slider.value = 0.15
+    assert explorer.threshold == pytest.approx(0.15)
     assert explorer.views()["mask"].mean() > none
-    assert explorer.image.value != png
+    assert explorer.ui.panels["mask"].value != png
+    bar2 = explorer.ui.colour_bar.value
+    assert bar2 != bar and "T = 0.150" in bar2
+    assert "bottom:50.0%" in bar2  # T = 0.15 is half-way up the 0..0.3 colour bar
 
 
 def test_set_joint_moves_the_slider_too(explorer):
@@ -80,7 +126,9 @@ def test_out_of_range_values_are_refused_naming_joint_and_range(explorer):
         explorer.set_motor({"RShoulderPitch": float("nan")})
     with pytest.raises(ValueError, match="no joint 'LShoulderPitch'"):
         explorer.set_joint("LShoulderPitch", 0.0)
-    assert np.allclose(explorer.motor, [0.0, -0.5, 0.5, 0.0])  # a refused value changes nothing
+    with pytest.raises(ValueError, match="a number >= 0"):
+        explorer.set_threshold(-0.1)
+    assert np.allclose(explorer.motor, REFERENCE)  # a refused value changes nothing
 
 
 def test_sweep_views_cross_one_joint_from_end_to_end(net):
@@ -90,15 +138,251 @@ def test_sweep_views_cross_one_joint_from_end_to_end(net):
     assert s_hat.shape == e_hat.shape == (5, 60, 80, 3)
 
 
-def test_with_the_pretrained_model_the_arm_mask_follows_the_shoulder():
-    from bodyimage_lite.runs import PRETRAINED, load_model, load_threshold
+def test_one_slider_change_is_one_redraw_of_every_panel(with_truth):
+    ui = with_truth.ui
+    before = {name: img.value for name, img in ui.panels.items()}
+    count = ui.count
+    with_truth.sliders["RShoulderPitch"].value = 0.3
+    assert ui.count == count + 1
+    assert re.search(rf"data-count='{count + 1}'", ui.status.value) and "ms in the kernel" in ui.status.value
+    changed = {name for name in PANELS if ui.panels[name].value != before[name]}
+    assert {"image", "error", "render", "posture"} <= changed, changed
+    # a change from code (set_joint) moves the slider without a second redraw
+    with_truth.set_joint("RElbowYaw", 0.4)
+    assert ui.count == count + 2 and with_truth.sliders["RElbowYaw"].value == pytest.approx(0.4)
 
-    path = PRETRAINED / "model.pt"
-    record = load_threshold(path) if path.exists() else None
-    if not record or record.get("threshold") is None:
-        pytest.skip("no pretrained model with a threshold in data/pretrained/")
-    model, _ = load_model(path)
-    ex = MotorExplorer(model, record["threshold"])
+
+def test_a_browser_snapping_a_value_to_the_step_is_not_a_change(with_truth):
+    ui = with_truth.ui
+    with_truth.set_motor([0.1234, -0.5, 0.5, 0.0])  # a test sample's angle, off the 0.01 grid
+    count = ui.count
+    with_truth.sliders["RShoulderPitch"].value = 0.12  # what the browser's slider sends back
+    assert ui.count == count and with_truth.motor[0] == pytest.approx(0.1234)
+
+
+def test_error_map_is_the_mean_error_through_the_colour_map(explorer):
+    e = explorer.views()["error"].mean(axis=2)
+    expected = draw.colourise(e, explorer.error_vmax)
+    assert np.array_equal(explorer.error_map(), expected)
+    table = draw.colour_table()
+    assert np.array_equal(draw.colourise(np.array([[0.0, 0.3, 5.0]]), 0.3)[0], table[[0, -1, -1]])
+
+
+# --- the truth -------------------------------------------------------------------------------------
+def test_truth_is_the_render_made_into_ground_truth_as_the_data_set_makes_it(with_truth, scene):
+    with_truth.set_motor([0.2, -0.4, 0.6, 0.1])
+    tr = with_truth.truth()
+    s = synthesize(scene, _black, with_truth.motor, np.random.default_rng(0))
+    assert tr.image.shape == (240, 320, 3) and np.array_equal(tr.image, s["render"])
+    assert np.array_equal(tr.mask, s["coverage"] >= 0.5)
+    assert np.array_equal(tr.clean, s["clean"])
+    assert with_truth.truth_note() == ""
+
+
+def test_one_render_per_change_of_posture(net, scene):
+    calls = []
+
+    class Counting:
+        def render(self, motor):
+            calls.append(np.array(motor))
+            return scene.render(motor)
+
+    ex = MotorExplorer(net, 0.1, truth=Counting())
+    ex.widget()
+    n = len(calls)
+    ex.t_slider.value = 0.2  # T alone: no new render
+    ex.scores(), ex.agreement(), ex.truth()
+    assert len(calls) == n
+    ex.sliders["RElbowRoll"].value = 0.8
+    assert len(calls) == n + 1
+
+
+def test_scores_and_agreement_are_the_papers_measures_against_the_truth(with_truth):
+    with_truth.set_motor([0.0, -0.6, 0.4, 0.3])
+    v, tr, sc = with_truth.views(), with_truth.truth(), with_truth.scores()
+    clean = tr.clean[None].astype(np.float32) / 255
+    assert sc["mask_match"] == pytest.approx(mask_match(v["mask"][None], tr.mask[None])[0])
+    assert sc["appearance_match"] == pytest.approx(
+        appearance_match(v["image"][None], clean, v["mask"][None], tr.mask[None])[0]
+    )
+    assert sc["true_fraction"] == pytest.approx(tr.mask.mean())
+    code = with_truth.agreement()
+    assert np.array_equal(code, pixel_agreement(tr.mask[None], v["mask"][None])[0])
+    picture, colours = draw.agreement_image(code), draw.agreement_colours()
+    assert np.array_equal(picture, colours[code]) and np.array_equal(
+        colours[2], [0x2F, 0x6F, 0xD6]
+    )  # missed: blue
+    ui = with_truth.ui
+    assert f"{100 * sc['mask_match']:.1f} %" in ui.readouts["mask_match"].value
+    assert f"{100 * sc['appearance_match']:.1f} %" in ui.readouts["appearance_match"].value
+
+
+def test_the_sweep_against_truth_of_lesson_06_agrees_with_the_explorer(with_truth, net, scene):
+    motors = np.array([[0.0, -0.5, 0.5, 0.0], [0.4, -0.3, 0.2, -0.6]])
+    r = sweep_against_truth(net, 0.1, scene, motors)
+    for m, iou in zip(motors, r["iou"]):
+        with_truth.set_motor(m)
+        assert with_truth.scores()["mask_match"] == pytest.approx(iou)
+
+
+def test_without_meshes_the_truth_is_the_nearest_test_sample_and_says_so(net, small_dataset, monkeypatch):
+    import bodyimage_lite.pepper as pepper
+
+    monkeypatch.setattr(pepper, "meshes_installed", lambda: False)
+    ex = MotorExplorer(net, 0.1, test_set=small_dataset)
+    ex.widget()
+    assert ex.truth_source.kind == "nearest sample"
+    ex.set_motor(
+        small_dataset.motor[5] + np.array([0.001, 0.0, 0.0, 0.0]) * np.sign(-small_dataset.motor[5, 0])
+    )
+    tr = ex.truth()
+    assert np.array_equal(tr.mask, small_dataset.coverage[5] >= 0.5)
+    assert np.array_equal(tr.clean, small_dataset.clean[5])
+    note = ex.ui.readouts["truth_note"].value
+    assert "meshes are not installed" in note and "sample #5" in note and "0.001 rad" in note
+    assert ex.scores() is not None  # scored against the stand-in
+    assert ex.ui.map_quantity.options == ("body fraction",)  # no rendered mask-match map
+
+
+def test_without_meshes_or_test_set_there_are_no_truth_panels_and_it_says_how_to_get_them(net, monkeypatch):
+    import bodyimage_lite.pepper as pepper
+
+    monkeypatch.setattr(pepper, "meshes_installed", lambda: False)
+    ex = MotorExplorer(net, 0.1, test_set=None)
+    ex.widget()
+    assert ex.truth() is None and ex.scores() is None and ex.agreement() is None
+    note = ex.ui.readouts["truth_note"].value
+    assert "bodyimage setup-pepper" in note and "bodyimage generate" in note
+    assert "(no truth)" in ex.ui.readouts["mask_match"].value
+    assert ex.ui.panels["render"].value  # a blank picture, not a broken image
+
+
+# --- the posture and the training set --------------------------------------------------------------
+def test_stick_figure_kinematics_are_pybullets(scene):
+    pb = scene.pb
+    links = {name: j.getIndex() for name, j in scene.robot.link_dict.items()}
+
+    def frame(name):
+        st = pb.getLinkState(
+            scene.robot_id, links[name], computeForwardKinematics=True, physicsClientId=scene.client
+        )
+        return np.array(st[4]), np.array(pb.getMatrixFromQuaternion(st[5])).reshape(3, 3)
+
+    rng = np.random.default_rng(3)
+    for motor in [np.array(REFERENCE), *ARM.sample(rng, 3)]:
+        scene.set_posture(motor)
+        origin, rot = frame("torso")
+        points = kinematics.arm_points(motor)
+        for link, point in (("RShoulder", "shoulder"), ("RElbow", "elbow"), ("r_wrist", "wrist")):
+            assert np.allclose(rot.T @ (frame(link)[0] - origin), points[point], atol=1e-5), (link, motor)
+    cam, forward = kinematics.camera_pose()
+    pos, r = frame("CameraBottom_frame")
+    assert np.allclose(rot.T @ (pos - origin), cam, atol=1e-5)
+    assert np.allclose(rot.T @ r[:, 0], forward, atol=1e-5)
+
+
+def test_posture_picture_follows_the_joints(explorer):
+    a = explorer.posture_image()
+    assert a.shape == (150, 450, 3) and a.dtype == np.uint8
+    explorer.set_joint("RShoulderPitch", -0.9)
+    assert np.abs(explorer.posture_image().astype(int) - a).sum() > 0
+
+
+def test_kit_postures_are_regenerated_exactly_without_the_data_file(small_dataset):
+    assert np.array_equal(truth.dataset_postures(7, 48), small_dataset.motor)  # conftest: seed 7, 48 samples
+    train = runs.REPO_ROOT / "data" / "pepper_train.npz"
+    if train.exists():
+        with np.load(train) as z:
+            assert np.array_equal(truth.pretrained_training_postures(), z["motor"])
+    else:
+        assert np.array_equal(
+            truth.dataset_postures(0, 5), generate_arrays(5, seed=0, workers=1, progress=False)["motor"]
+        )
+
+
+def test_nearest_training_posture_in_radians(net):
+    training = np.array([[0.0, -0.5, 0.5, 0.0], [0.5, -0.5, 0.5, 0.0], [-0.5, -0.2, 0.1, 0.9]])
+    ex = MotorExplorer(net, 0.1, truth=None, training=training)
+    ex.widget()
+    assert ex.nearest_training() == (pytest.approx(0.0), 0)
+    ex.set_motor([0.4, -0.5, 0.5, 0.3])
+    d, i = ex.nearest_training()
+    assert i == 1 and d == pytest.approx(np.hypot(0.1, 0.3))
+    assert "0.316 rad" in ex.ui.readouts["nearest"].value and "#1 of 3" in ex.ui.readouts["nearest"].value
+    assert MotorExplorer(net, 0.1, truth=None).nearest_training() is None  # "auto": not the shipped model
+
+
+# --- the map, the player, the worst samples --------------------------------------------------------
+def test_two_joint_map_is_the_body_fraction_over_the_grid(with_truth, net):
+    jm = with_truth.compute_map("RShoulderPitch", "RElbowRoll", steps=4)
+    assert jm.values.shape == (4, 4) and np.allclose(jm.x_values, np.linspace(-1, 1, 4))
+    assert np.allclose(jm.y_values, np.linspace(0, 1, 4))
+    from bodyimage_lite.inference import predict
+
+    _, e = predict(net, jm.motors[2, 1][None])
+    assert jm.values[2, 1] == pytest.approx((e <= 0.1).mean(), abs=1e-6)
+    assert np.allclose(jm.motors[..., [1, 3]], with_truth.motor[[1, 3]])  # the others held
+    with_truth.set_threshold(0.0)
+    assert (
+        jm.values.max()
+        <= with_truth.compute_map("RShoulderPitch", "RElbowRoll", steps=4).values.max() + 1e-12
+    )
+    with pytest.raises(ValueError, match="two different joints"):
+        with_truth.compute_map("RElbowRoll", "RElbowRoll")
+
+
+def test_mask_match_map_renders_each_cell(with_truth, net, scene):
+    jm = with_truth.compute_map("RShoulderPitch", "RShoulderRoll", steps=3, quantity="mask match")
+    r = sweep_against_truth(net, 0.1, scene, jm.motors[1])
+    assert np.allclose(jm.values[1], r["iou"])
+
+
+def test_clicking_a_map_cell_sets_the_sliders_there(with_truth):
+    ui = with_truth.ui
+    n = ui.map_steps
+    jm = with_truth.joint_map
+    assert (jm.x_joint, jm.y_joint) == ("RShoulderPitch", "RShoulderRoll")
+    ui.cells[0][n - 1].click()  # top right: the highest RShoulderRoll, the highest RShoulderPitch
+    assert with_truth.sliders["RShoulderPitch"].value == pytest.approx(1.0)
+    assert with_truth.sliders["RShoulderRoll"].value == pytest.approx(0.0)
+    assert ui.marked_cells() == [(0, n - 1)]
+    assert "held joints have moved" not in ui.readouts["map_note"].value
+    with_truth.sliders["RElbowYaw"].value = 0.5  # a held joint moves: the map says it is stale
+    assert "held joints have moved" in ui.readouts["map_note"].value
+    ui.map_button.click()
+    assert "held joints have moved" not in ui.readouts["map_note"].value
+    assert ui.cells[3][4].style.button_color.startswith("#") and "RShoulderPitch" in ui.cells[3][4].tooltip
+
+
+def test_play_sweeps_the_chosen_joint(with_truth):
+    ui = with_truth.ui
+    ui.play_joint.value = "RElbowRoll"
+    for k in (3, 5, ui.sweep_steps - 1):
+        ui.play.value = k
+        assert with_truth.joints["RElbowRoll"] == pytest.approx(k / (ui.sweep_steps - 1))
+    ui.play_joint.value = "RShoulderPitch"
+    assert ui.play.value == 0 and with_truth.joints["RElbowRoll"] == pytest.approx(
+        1.0
+    )  # choosing does not move
+
+
+def test_worst_button_goes_to_the_lowest_mask_match_first(net):
+    motors = ARM.sample(np.random.default_rng(0), 5)
+    values = np.array([0.9, 0.2, 0.5, 0.1, 0.8])
+    ex = MotorExplorer(net, 0.1, truth=None, test_scores=(motors, values))
+    ex.widget()
+    ex.ui.worst_button.click()
+    assert np.allclose(ex.motor, motors[3]) and "#3, the worst of 5" in ex.ui.readouts["worst"].value
+    ex.ui.worst_button.click()
+    assert np.allclose(ex.motor, motors[1]) and "number 2 from the worst" in ex.ui.readouts["worst"].value
+    plain = MotorExplorer(net, 0.1, truth=None)
+    plain.widget()
+    assert plain.ui.worst_button.disabled  # "auto" for a model that is not the shipped one: no scores
+
+
+def test_with_the_pretrained_model_the_arm_mask_follows_the_shoulder(pretrained):
+    model, T = pretrained
+    ex = MotorExplorer(model, T, truth=None)
     ex.widget()
     start = ex.views()["mask"].copy()  # the reference posture: the arm is in view
     assert start.mean() > 0.01, "at the reference posture the pretrained model predicts no body at all"
@@ -106,3 +390,44 @@ def test_with_the_pretrained_model_the_arm_mask_follows_the_shoulder():
         ex.sliders["RShoulderPitch"].value = pitch
         changed = (ex.views()["mask"] != start).mean()
         assert changed > 0.02, f"RShoulderPitch = {pitch} changed only {changed:.2%} of the mask"
+
+
+def test_pretrained_worst_test_samples_score_live_as_they_did_in_the_evaluation(pretrained, scene):
+    """The shipped per-sample mask match and the regenerated test postures belong together: at each of
+    the worst test postures the live mask match against the render is the stored one."""
+    model, T = pretrained
+    ex = MotorExplorer(model, T, truth=scene)
+    assert ex.is_pretrained()
+    motors, values = ex.test_scores
+    assert motors.shape == (2000, 4) and values.shape == (2000,)
+    for rank in (0, 1, 50, 1999):
+        i, motor, stored = ex.worst_test(rank)
+        ex.set_motor(motor)
+        assert ex.scores()["mask_match"] == pytest.approx(stored, abs=1e-6), (rank, i)
+    d, i = ex.nearest_training()
+    assert 0 <= d < 1 and 0 <= i < 8000
+    assert not MotorExplorer(BodyImageNet(ModelConfig(filters=8)), T).is_pretrained()
+
+
+# --- the app -------------------------------------------------------------------------------------------
+def test_the_app_notebook_builds_the_explorer_and_is_not_a_lesson():
+    nb = json.loads(app.APP_NOTEBOOK.read_text())
+    code = [c for c in nb["cells"] if c["cell_type"] == "code"]
+    assert len(code) == 1 and "app.build()" in "".join(code[0]["source"])
+    assert all(not c.get("outputs") for c in code)
+    spec = importlib.util.spec_from_file_location("nb_conftest", runs.REPO_ROOT / "notebooks" / "conftest.py")
+    conftest = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(conftest)
+    assert conftest.pytest_ignore_collect(app.APP_NOTEBOOK, None) is True  # nbval never runs it
+    argv = app.voila_argv(8866)
+    assert "--port=8866" in argv and "--Voila.ip=127.0.0.1" in argv and "--no-browser" in argv
+    assert "--VoilaConfiguration.strip_sources=True" in argv
+
+
+def test_app_build_serves_the_shipped_model_with_its_data(pretrained):
+    ex = app.make_explorer()
+    assert ex.threshold == pytest.approx(pretrained[1])
+    assert ex.nearest_posture is not None and len(ex.nearest_posture.postures) == 8000
+    assert ex.test_scores is not None
+    w = app.build()
+    assert "bi-explorer" in w._dom_classes and "explorer built in" in w.explorer.ui.status.value
