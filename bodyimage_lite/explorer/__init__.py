@@ -1,0 +1,36 @@
+"""The motor-space explorer: move Pepper's four joints and see what the network predicts, beside the truth.
+
+- :mod:`.core`: :class:`MotorExplorer`, the logic (posture, predictions, truth, scores, the
+  nearest training posture, the two-joint map, sweeps, the worst test samples);
+- :mod:`.ui`: its ipywidgets (:meth:`MotorExplorer.widget`);
+- :mod:`.truth`: the truth sources (the simulator, or the nearest test sample) and the kit's postures;
+- :mod:`.draw`, :mod:`.kinematics`: the pictures and the stick figure's forward kinematics;
+- :mod:`.app`: the standalone web app (``make explorer``, Voila);
+- :mod:`.browser`: driving the app and JupyterLab in headless Chromium (tests and benchmark).
+
+``bodyimage_lite.widgets`` re-exports :class:`MotorExplorer` and :func:`sweep_views`.
+"""
+
+from .core import (
+    MAP_QUANTITIES,
+    VIEW_NAMES,
+    VIEW_TITLES,
+    JointMap,
+    MotorExplorer,
+    joint_index,
+    single_thread,
+    sweep_values,
+    sweep_views,
+)
+
+__all__ = [
+    "MAP_QUANTITIES",
+    "VIEW_NAMES",
+    "VIEW_TITLES",
+    "JointMap",
+    "MotorExplorer",
+    "joint_index",
+    "single_thread",
+    "sweep_values",
+    "sweep_views",
+]

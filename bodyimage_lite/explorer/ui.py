@@ -1,0 +1,536 @@
+"""The explorer's ipywidgets: sliders, panels, readouts, the two-joint map, the sweep player.
+
+:class:`ExplorerUI` only lays out and wires widgets; what each panel shows comes from
+:class:`bodyimage_lite.explorer.core.MotorExplorer`. One change of a slider makes one
+:meth:`ExplorerUI.refresh`: one prediction, one render (the truth), a few small PNGs, then the
+widget updates, the status line last (its update count lets a browser tell when a change is on
+screen).
+
+Every widget a test or a reader may look for carries a CSS class: ``bi-explorer`` (the whole),
+``bi-joint-<name>`` and ``bi-threshold`` (sliders), ``bi-panel-<name>`` (images, names in
+:data:`PANELS`), ``bi-readout-<name>`` (readouts), ``bi-map``, ``bi-play``, ``bi-worst``, ``bi-status``.
+"""
+
+from __future__ import annotations
+
+import html
+import time
+
+import numpy as np
+
+from ..analysis import AGREEMENT
+from ..config import ARM
+from . import draw
+from .core import MAP_QUANTITIES, VIEW_TITLES, sweep_values
+
+# name: title. The network's panels, then the truth's, then the posture.
+PANELS = {
+    "image": VIEW_TITLES["image"],
+    "error": "predicted error ê (RGB mean)",
+    "mask": VIEW_TITLES["mask"],
+    "masked": VIEW_TITLES["masked"],
+    "render": "true render (simulator)",
+    "true_mask": "true mask",
+    "agreement": "agreement of the masks",
+    "posture": "the posture (forward kinematics; green: nearest training posture)",
+}
+TRUTH_PANELS = ("render", "true_mask", "agreement")
+PIXELATED = ("image", "error", "mask", "masked", "true_mask", "agreement")
+READOUTS = ("mask_match", "appearance_match", "body", "nearest", "truth_note", "worst", "map_note")
+SLIDER_STYLE = {"description_width": "120px"}
+PANEL_W, PANEL_H = 240, 180
+# A cell's text: ipywidgets' button keeps its old text when given an empty description, so the
+# unmarked cells hold a space.
+MARK, NO_MARK = "●", " "
+POSTURE_SIZE = 180  # each of the stick figure's three views, pixels
+
+CSS = """
+<style>
+.bi-explorer { font-size: 13px; }
+.bi-explorer .bi-pixelated { image-rendering: pixelated; }
+.bi-explorer .bi-panel { object-fit: contain; background: #f4f4f4; outline: 1px solid #ddd; }
+.bi-explorer .bi-title { font-size: 12px; text-align: center; color: #333; }
+.bi-explorer .bi-section { font-weight: bold; font-size: 13px; margin: 6px 0 2px 0; }
+.bi-explorer .bi-cell { padding: 0 !important; margin: 0 !important; min-width: 0 !important;
+  font-size: 10px; line-height: 10px; border: 0; }
+.bi-explorer .bi-swatch { display: inline-block; width: 12px; height: 12px; margin: 0 4px 0 10px;
+  vertical-align: middle; border: 1px solid #666; }
+.bi-explorer .bi-note { color: #8a4b00; }
+</style>
+"""
+
+
+def _blank(h: int = 60, w: int = 80) -> np.ndarray:
+    return np.full((h, w, 3), 235, np.uint8)
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.1f} %"
+
+
+class ExplorerUI:
+    """The widgets of one :class:`~bodyimage_lite.explorer.core.MotorExplorer`.
+
+    ``threshold_slider``: show the T slider; ``map_steps``: cells per side of the two-joint map;
+    ``sweep_steps``: postures of one Play sweep; ``map_joints``: the map's two joints at start.
+    """
+
+    def __init__(
+        self,
+        explorer,
+        threshold_slider: bool = True,
+        map_steps: int = 13,
+        sweep_steps: int = 21,
+        map_joints=("RShoulderPitch", "RShoulderRoll"),
+    ):
+        import ipywidgets as W
+
+        self.W, self.ex = W, explorer
+        self.count = 0
+        self._quiet = False  # True while the kernel moves sliders itself (no second refresh)
+        self.map_steps, self.sweep_steps = int(map_steps), int(sweep_steps)
+        self._marker = None
+
+        # --- controls ---
+        self.sliders = {}
+        for name, (lo, hi), value in zip(ARM.joint_names, ARM.joint_ranges, explorer.motor):
+            s = W.FloatSlider(
+                value=float(value),
+                min=lo,
+                max=hi,
+                step=0.01,
+                description=name,
+                readout_format=".2f",
+                continuous_update=True,
+                style=SLIDER_STYLE,
+                layout=W.Layout(width="420px"),
+            )
+            s.add_class("bi-joint").add_class(f"bi-joint-{name}")
+            s.observe(self._on_joint, names="value")
+            self.sliders[name] = s
+        self.t_slider = W.FloatSlider(
+            value=explorer.threshold,
+            min=0.0,
+            max=max(0.5, 2 * explorer.threshold),
+            step=0.001,
+            description="threshold T",
+            readout_format=".3f",
+            continuous_update=True,
+            style=SLIDER_STYLE,
+            layout=W.Layout(width="420px", display=None if threshold_slider else "none"),
+        )
+        self.t_slider.add_class("bi-threshold")
+        self.t_slider.observe(self._on_threshold, names="value")
+
+        # --- panels and readouts ---
+        self.panels = {}
+        for name in PANELS:
+            w, h = (3 * POSTURE_SIZE, POSTURE_SIZE) if name == "posture" else (PANEL_W, PANEL_H)
+            img = W.Image(format="png", layout=W.Layout(width=f"{w}px", height=f"{h}px"))
+            img.add_class("bi-panel").add_class(f"bi-panel-{name}")
+            if name in PIXELATED:
+                img.add_class("bi-pixelated")
+            self.panels[name] = img
+        self.readouts = {}
+        for name in READOUTS:
+            r = W.HTML("")
+            r.add_class("bi-readout").add_class(f"bi-readout-{name}")
+            self.readouts[name] = r
+        self.colour_bar = W.HTML("")
+        self.colour_bar.add_class("bi-colour-bar")
+        self.caption = W.Label("")
+        self.caption.add_class("bi-caption")
+        self.status = W.HTML("")
+        self.status.add_class("bi-status")
+
+        # --- sweep player and worst samples ---
+        self.play_joint = W.Dropdown(
+            options=list(ARM.joint_names),
+            value=ARM.joint_names[0],
+            description="sweep",
+            style={"description_width": "50px"},
+            layout=W.Layout(width="220px"),
+        )
+        self.play = W.Play(value=0, min=0, max=self.sweep_steps - 1, step=1, interval=300, description="play")
+        self.play.add_class("bi-play")
+        self.play.observe(self._on_play, names="value")
+        self.play_joint.observe(self._on_play_joint, names="value")
+        self.worst_button = W.Button(description="worst test sample", layout=W.Layout(width="180px"))
+        self.worst_button.add_class("bi-worst")
+        self.worst_button.on_click(self._on_worst)
+
+        # --- the two-joint map ---
+        joints = list(ARM.joint_names)
+        small = {"description_width": "50px"}
+        self.map_x = W.Dropdown(
+            options=joints, value=map_joints[0], description="x", style=small, layout=W.Layout(width="200px")
+        )
+        self.map_y = W.Dropdown(
+            options=joints, value=map_joints[1], description="y", style=small, layout=W.Layout(width="200px")
+        )
+        quantities = list(MAP_QUANTITIES) if explorer.truth_source.kind == "scene" else [MAP_QUANTITIES[0]]
+        self.map_quantity = W.Dropdown(
+            options=quantities,
+            value=quantities[0],
+            description="colour",
+            style=small,
+            layout=W.Layout(width="220px"),
+        )
+        self.map_button = W.Button(description="update map", layout=W.Layout(width="120px"))
+        self.map_button.on_click(lambda _: self.compute_map())
+        for d in (self.map_x, self.map_y, self.map_quantity):
+            d.observe(lambda _: self.compute_map(), names="value")
+        n = self.map_steps
+        self.cells = [
+            [self._cell(r, c) for c in range(n)] for r in range(n)
+        ]  # r: row on screen, 0 at the top
+        self.grid = W.GridBox(
+            [b for row in self.cells for b in row],
+            layout=W.Layout(grid_template_columns=f"repeat({n}, 18px)", grid_gap="1px", width=f"{19 * n}px"),
+        )
+        self.grid.add_class("bi-map")
+        self.map_axes = W.HTML("")
+        self.map_legend = W.HTML("")
+
+        self.root = self._layout()
+        self.root.add_class("bi-explorer")
+        if explorer.test_scores is None:
+            self.worst_button.disabled = True
+            self.worst_button.tooltip = "no per-sample test scores for this model"
+            self.readouts["worst"].value = "(no per-sample test scores for this model)"
+        else:
+            n_test = len(explorer.test_scores[1])
+            self.readouts[
+                "worst"
+            ].value = f"jumps to the test postures of lowest mask match, worst first ({n_test} test samples)"
+        self.refresh()
+        self.compute_map()
+
+    # --- layout --------------------------------------------------------------------------------
+    def _titled(self, name):
+        W = self.W
+        title = W.HTML(
+            f"<div class='bi-title'>{html.escape(PANELS[name])}</div>",
+            layout=W.Layout(width=self.panels[name].layout.width),
+        )
+        return W.VBox([title, self.panels[name]])
+
+    def _layout(self):
+        W = self.W
+
+        def section(text):
+            return W.HTML(f"<div class='bi-section'>{html.escape(text)}</div>")
+
+        legend = "".join(
+            f"<span class='bi-swatch' style='background:{c}'></span>{html.escape(name)}"
+            for c, name in zip(draw.agreement_colours_hex(), AGREEMENT)
+        )
+        controls = W.VBox(
+            [
+                *self.sliders.values(),
+                self.t_slider,
+                self.readouts["nearest"],
+                W.HBox([self.play_joint, self.play]),
+                W.HBox([self.worst_button]),
+                self.readouts["worst"],
+            ],
+            layout=W.Layout(width="460px"),
+        )
+        top = W.HBox([controls, self._titled("posture")])
+        network = W.HBox(
+            [
+                self._titled("image"),
+                W.HBox([self._titled("error"), self.colour_bar]),
+                self._titled("mask"),
+                self._titled("masked"),
+            ]
+        )
+        scores = W.VBox(
+            [self.readouts["mask_match"], self.readouts["appearance_match"], self.readouts["body"]],
+            layout=W.Layout(margin="24px 0 0 12px"),
+        )
+        truth = W.HBox([self._titled("render"), self._titled("true_mask"), self._titled("agreement"), scores])
+        joint_map = W.VBox(
+            [
+                W.HBox([self.map_x, self.map_y, self.map_quantity, self.map_button]),
+                W.HBox(
+                    [
+                        self.grid,
+                        W.VBox(
+                            [self.map_legend, self.map_axes, self.readouts["map_note"]],
+                            layout=W.Layout(margin="0 0 0 12px", width="520px"),
+                        ),
+                    ]
+                ),
+            ]
+        )
+        return W.VBox(
+            [
+                W.HTML(CSS),
+                section("the posture (radians; each joint within its babbling range)"),
+                top,
+                section("what the network predicts from the motor state alone"),
+                network,
+                section("the truth: the simulator's render of the same posture"),
+                self.readouts["truth_note"],
+                truth,
+                W.HTML(f"<div>{legend}</div>"),
+                section("two joints at once: click a cell to go there"),
+                joint_map,
+                self.caption,
+                self.status,
+            ]
+        )
+
+    def _cell(self, r: int, c: int):
+        W = self.W
+        b = W.Button(
+            description=NO_MARK, layout=W.Layout(width="18px", height="18px", padding="0px", margin="0px")
+        )
+        b.add_class("bi-cell")
+        b.add_class(f"bi-cell-{r}-{c}")
+        b.on_click(lambda _, r=r, c=c: self._on_cell(r, c))
+        return b
+
+    # --- drawing -------------------------------------------------------------------------------
+    def refresh(self) -> None:
+        """Redraw every panel and readout for the explorer's posture and T."""
+        t0, wall0 = time.perf_counter(), time.time()
+        ex = self.ex
+        ex.timings.pop("predict", None)
+        ex.timings.pop("truth", None)
+        try:
+            v = ex.views()
+            images = {"image": v["image"], "error": ex.error_map(), "mask": v["mask"], "masked": v["masked"]}
+            tr, sc = ex.truth(), ex.scores()
+            if tr is not None:
+                images.update(
+                    render=tr.image, true_mask=tr.mask, agreement=draw.agreement_image(ex.agreement())
+                )
+            images["posture"] = ex.posture_image(POSTURE_SIZE)
+            pngs = {name: draw.png(a) for name, a in images.items()}
+            if tr is None:
+                blank = draw.png(_blank())
+                pngs.update({name: blank for name in TRUTH_PANELS})
+            texts = self._readout_texts(tr, sc)
+            bar = self._colour_bar_html()
+            caption = ex.caption()
+            error = None
+        except Exception as e:  # shown in the status line: a callback's traceback would go unseen
+            error = f"{type(e).__name__}: {e}"
+        compute = time.perf_counter() - t0
+        if error is not None:
+            self.status.value = f"<span class='bi-note'>update failed: {html.escape(error)}</span>"
+            return
+        for name, data in pngs.items():
+            self.panels[name].value = data
+        for name, text in texts.items():
+            self.readouts[name].value = text
+        self.colour_bar.value = bar
+        self.caption.value = caption
+        self._draw_marker()
+        self.count += 1
+        parts = [f"{1000 * ex.timings[k]:.0f} ms {k}" for k in ("predict", "truth") if k in ex.timings]
+        ex.timings["refresh"] = compute
+        self.status.value = (
+            f"<span class='bi-update' data-count='{self.count}' data-kernel-start='{1000 * wall0:.1f}' "
+            f"data-kernel-end='{1000 * time.time():.1f}'>update {self.count}</span>: "
+            f"{1000 * compute:.0f} ms in the kernel" + (f" ({', '.join(parts)})" if parts else "")
+        )
+
+    def _readout_texts(self, tr, sc) -> dict:
+        ex = self.ex
+        out = {}
+        if sc is not None:
+            out["mask_match"] = (
+                f"<b>mask match</b> (IoU) <span class='bi-value'>{_pct(sc['mask_match'])}</span>"
+            )
+            out["appearance_match"] = (
+                f"<b>appearance match</b> <span class='bi-value'>{_pct(sc['appearance_match'])}</span>"
+            )
+            out["body"] = (
+                f"body: {_pct(sc['true_fraction'])} of the image is arm, {_pct(sc['pred_fraction'])} of components predicted"
+            )
+        else:
+            out["mask_match"] = "<b>mask match</b> <span class='bi-value'>(no truth)</span>"
+            out["appearance_match"] = "<b>appearance match</b> <span class='bi-value'>(no truth)</span>"
+            out["body"] = f"body: {_pct(ex.body_fraction())} of components predicted"
+        note = ex.truth_note()
+        out["truth_note"] = f"<span class='bi-note'>{html.escape(note)}</span>" if note else ""
+        nearest = ex.nearest_training()
+        if nearest is None:
+            out["nearest"] = "nearest training posture: (training postures not known for this model)"
+        else:
+            d, i = nearest
+            np_ = ex.nearest_posture
+            out["nearest"] = (
+                f"nearest training posture: <b class='bi-value'>{d:.3f} rad</b> away (#{i} of {len(np_.postures)}; "
+                f"a random posture's is typically {np_.typical:.3f} rad, lesson 01)"
+            )
+        return out
+
+    def _colour_bar_html(self) -> str:
+        vmax, t = self.ex.error_vmax, self.ex.threshold
+        ticks = "".join(
+            f"<div style='position:absolute;left:22px;bottom:{100 * v / vmax:.1f}%;transform:translateY(50%);font-size:10px'>{v:g}</div>"
+            for v in np.linspace(0, vmax, 4)
+        )
+        pos = min(t / vmax, 1.0) * 100
+        label = f"T = {t:.3f}" + (" ↑" if t > vmax else "")
+        marker = (
+            f"<div class='bi-t-marker' style='position:absolute;left:-3px;width:22px;bottom:{pos:.1f}%;height:0;"
+            f"border-top:2px solid #d63a2f'></div>"
+            f"<div style='position:absolute;left:22px;bottom:{pos:.1f}%;transform:translateY(50%);font-size:10px;"
+            f"color:#d63a2f;font-weight:bold;background:white;white-space:nowrap'>{label}</div>"
+        )
+        return (
+            f"<div style='margin:18px 8px 0 4px;position:relative;width:70px;height:{PANEL_H}px'>"
+            f"<div style='position:absolute;left:0;top:0;width:16px;height:100%;background:{draw.gradient_css()};"
+            f"border:1px solid #888'></div>{ticks}{marker}</div>"
+        )
+
+    # --- the map -------------------------------------------------------------------------------
+    def compute_map(self) -> None:
+        """Recompute the two-joint map at the current posture (its two joints from the dropdowns)."""
+        x, y, q = self.map_x.value, self.map_y.value, self.map_quantity.value
+        if x == y:
+            self.readouts["map_note"].value = "<span class='bi-note'>choose two different joints</span>"
+            return
+        self.readouts["map_note"].value = "computing the map…"
+        t = time.perf_counter()
+        try:
+            self.ex.compute_map(x, y, self.map_steps, q)
+        except ValueError as e:
+            self.readouts["map_note"].value = f"<span class='bi-note'>{html.escape(str(e))}</span>"
+            return
+        self._map_seconds = time.perf_counter() - t
+        self.draw_map()
+
+    def draw_map(self) -> None:
+        jm = self.ex.joint_map
+        if jm is None:
+            return
+        vmax = 1.0 if jm.quantity == "mask match" else max(float(jm.values.max()), 1e-6)
+        n_rows = len(jm.y_values)
+        colours = draw.colourise(jm.values, vmax)
+        for row in range(n_rows):
+            for col in range(len(jm.x_values)):
+                b = self.cells[n_rows - 1 - row][col]
+                rgb = colours[row, col]
+                with b.hold_sync():
+                    b.style.button_color = draw.hex_colour(rgb)
+                    b.style.text_color = "black" if rgb @ (0.299, 0.587, 0.114) > 140 else "white"
+                    b.tooltip = (
+                        f"{jm.x_joint} = {jm.x_values[col]:+.2f}, {jm.y_joint} = {jm.y_values[row]:+.2f} rad: "
+                        f"{jm.quantity} {_pct(jm.values[row, col])}"
+                    )
+        self.map_legend.value = (
+            f"<div>colour: {html.escape(jm.quantity)} at T = {jm.threshold:.3f}, "
+            f"<span style='display:inline-block;width:120px;height:10px;vertical-align:middle;"
+            f"background:{draw.gradient_css(direction='to right')}'></span> 0 to {_pct(vmax)}</div>"
+        )
+        held = ", ".join(
+            f"{n} = {jm.held[j]:+.2f}"
+            for j, n in enumerate(ARM.joint_names)
+            if n not in (jm.x_joint, jm.y_joint)
+        )
+        (xl, xh), (yl, yh) = (ARM.joint_ranges[ARM.joint_names.index(n)] for n in (jm.x_joint, jm.y_joint))
+        self.map_axes.value = (
+            f"<div>x: {jm.x_joint} from {xl:+.2f} (left) to {xh:+.2f} rad (right)<br>"
+            f"y: {jm.y_joint} from {yl:+.2f} (bottom) to {yh:+.2f} rad (top)<br>"
+            f"held: {held} rad; ● the current posture</div>"
+        )
+        self._draw_marker()
+
+    def _draw_marker(self) -> None:
+        jm = self.ex.joint_map
+        if jm is None:
+            return
+        row, col = jm.cell_of(self.ex.motor)
+        cell = (len(jm.y_values) - 1 - row, col)
+        if cell != self._marker:
+            if self._marker is not None:
+                self.cells[self._marker[0]][self._marker[1]].description = NO_MARK
+            self.cells[cell[0]][cell[1]].description = MARK
+            self._marker = cell
+        stale = not jm.is_for(self.ex.motor)
+        note = (
+            "<span class='bi-note'>the held joints have moved since this map was made: press “update map”</span>"
+            if stale
+            else f"map of {len(jm.x_values)} x {len(jm.y_values)} postures"
+        )
+        if self.readouts["map_note"].value != note:
+            self.readouts["map_note"].value = note
+
+    def marked_cells(self) -> list[tuple[int, int]]:
+        """(row on screen, column) of the map cells that show the current-posture marker."""
+        return [
+            (r, c) for r, row in enumerate(self.cells) for c, b in enumerate(row) if b.description == MARK
+        ]
+
+    # --- events --------------------------------------------------------------------------------
+    def sync(self) -> None:
+        """After the explorer's posture was set from code: move the sliders (quietly), redraw once."""
+        self._quiet = True
+        try:
+            for name, value in self.ex.joints.items():
+                s = self.sliders[name]
+                if abs(s.value - value) > 1e-12:
+                    s.value = value
+        finally:
+            self._quiet = False
+        self.refresh()
+
+    def sync_threshold(self) -> None:
+        self._quiet = True
+        try:
+            if abs(self.t_slider.value - self.ex.threshold) > 1e-12:
+                self.t_slider.value = self.ex.threshold
+        finally:
+            self._quiet = False
+        self.refresh()
+        self.draw_map()
+
+    def _on_joint(self, change) -> None:
+        # Within half a step of the posture: the browser snapping a value set from code (a test
+        # sample's angle) to the slider's step, not a student's change.
+        if (
+            self._quiet
+            or abs(change["new"] - self.ex.joints[change["owner"].description]) <= 0.5 * change["owner"].step
+        ):
+            return
+        motor = self.ex.motor.copy()
+        motor[ARM.joint_names.index(change["owner"].description)] = change["new"]
+        self.ex.motor = ARM.check_motor(motor)[0].copy()
+        self.refresh()
+
+    def _on_threshold(self, change) -> None:
+        if self._quiet or abs(change["new"] - self.ex.threshold) <= 0.5 * self.t_slider.step:
+            return
+        self.ex.set_threshold(change["new"])
+
+    def _on_play(self, change) -> None:
+        if self._quiet:
+            return
+        joint = self.play_joint.value
+        self.ex.set_joint(joint, float(sweep_values(joint, self.sweep_steps)[change["new"]]))
+
+    def _on_play_joint(self, change) -> None:
+        self._quiet = True
+        try:
+            self.play.playing = False
+            self.play.value = 0
+        finally:
+            self._quiet = False
+
+    def _on_worst(self, _button=None) -> None:
+        i, value = self.ex.go_to_worst()
+        rank, n = self.ex.worst_rank, len(self.ex.test_scores[1])
+        nth = "the worst" if rank == 0 else f"number {rank + 1} from the worst"
+        self.readouts[
+            "worst"
+        ].value = f"test sample #{i}, {nth} of {n}: mask match {_pct(value)} on the test set. Click again for the next."
+
+    def _on_cell(self, r: int, c: int) -> None:
+        jm = self.ex.joint_map
+        self.ex.go_to_cell(len(jm.y_values) - 1 - r, c)
