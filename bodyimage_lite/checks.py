@@ -713,25 +713,18 @@ def _check_losses(ex: _Exercise, student, case: str, s_hat, e_hat, s) -> None:
     diff = s_hat - s
     err = diff.abs()
     squared = "use absolute errors, not squared ones."
-    ex.compare(
-        out[0].detach().item(),
-        l_rec,
-        case,
-        "L_rec",
-        rtol=1e-5,
-        atol=1e-7,
-        mistakes=[
-            (float((diff**2).mean()), squared),
-            (float(err.sum()), "average the errors (.mean()), do not sum them."),
-        ],
-    )
+    tol = {"rtol": 1e-5, "atol": 1e-7}
+    rec_mistakes = [
+        (float((diff**2).mean()), squared),
+        (float(err.sum()), "average the errors (.mean()), do not sum them."),
+    ]
+    ex.compare(out[0].detach().item(), l_rec, case, "L_rec", mistakes=rec_mistakes, **tol)
     ex.compare(
         out[1].detach().item(),
         l_err,
         case,
         "L_err",
-        rtol=1e-5,
-        atol=1e-7,
+        **tol,
         mistakes=[
             (float((e_hat - s).abs().mean()), "L_err must compare e_hat with |s_hat - s|, not with s."),
             (float(((e_hat - err) ** 2).mean()), squared),
@@ -1084,16 +1077,11 @@ def mask_match(student) -> None:
             ),
         ]
         shape_hints = {(): "return one IoU per sample, shape (N,), summing over axes 1, 2 and 3 only."}
-        ex.compare(
-            got,
-            expected,
-            case,
-            "the IoU",
-            mistakes=mistakes,
-            dtype="float",
-            shape_hints=shape_hints,
-            dtype_hint="divide the intersection's count by the union's: that gives floats.",
-        )
+        hints = {
+            "shape_hints": shape_hints,
+            "dtype_hint": "divide the intersection's count by the union's: floats.",
+        }
+        ex.compare(got, expected, case, "the IoU", mistakes=mistakes, dtype="float", **hints)
     _correct("mask_match gives each sample's IoU over its R, G and B components, and 1 for an empty union.")
 
 

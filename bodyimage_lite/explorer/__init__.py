@@ -11,26 +11,5 @@
 ``bodyimage_lite.widgets`` re-exports :class:`MotorExplorer` and :func:`sweep_views`.
 """
 
-from .core import (
-    MAP_QUANTITIES,
-    VIEW_NAMES,
-    VIEW_TITLES,
-    JointMap,
-    MotorExplorer,
-    joint_index,
-    single_thread,
-    sweep_values,
-    sweep_views,
-)
-
-__all__ = [
-    "MAP_QUANTITIES",
-    "VIEW_NAMES",
-    "VIEW_TITLES",
-    "JointMap",
-    "MotorExplorer",
-    "joint_index",
-    "single_thread",
-    "sweep_values",
-    "sweep_views",
-]
+from .core import *  # noqa: F403 (the names core.__all__ lists)
+from .core import __all__  # noqa: F401
