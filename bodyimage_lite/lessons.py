@@ -1,7 +1,7 @@
-"""Helpers the lesson notebooks (``notebooks/``) call: data, a model and small analyses.
+"""What the lesson notebooks (``notebooks/``) need to find data and a model.
 
-Every notebook's setup cell calls :func:`lesson_data` and, from lesson 03 on, :func:`lesson_model`.
-Both print one line that says what they found or made:
+Every setup cell calls :func:`lesson_data` and, from lesson 03 on, :func:`lesson_model` (lesson 07:
+:func:`scenario_lesson`). Each prints one line that says what it found or made:
 
 - data: ``data/pepper_train.npz`` / ``data/pepper_test.npz`` when they exist (``bodyimage
   generate``); else small sets generated once into ``data/lesson_cache/`` and reused. With
@@ -9,9 +9,6 @@ Both print one line that says what they found or made:
 - model: the shipped ``data/pretrained/model.pt`` and its ``threshold.json`` when present; else a
   small model trained once into ``runs/lesson_cache/`` (the ``ci`` profile under FAST: seconds, and
   it has barely learnt anything; otherwise a few-minute run) and reused.
-
-Only finding data and a model lives here; what the lessons compute lives in the module of its
-idea (``variance``, ``dataset``, ``model``, ``training``, ``threshold``, ``metrics``, ``analysis``).
 """
 
 from __future__ import annotations
@@ -39,8 +36,8 @@ SMALL_PROFILE = dict(iterations=1200, batch_size=32, lr_start=2e-3, checkpoint_e
 
 def _show(path: Path) -> str:
     """A path relative to the repository when it is inside it (for messages)."""
-    path = Path(path)
-    return str(path.relative_to(runs.REPO_ROOT)) if path.is_relative_to(runs.REPO_ROOT) else str(path)
+    p, root = Path(path), runs.REPO_ROOT
+    return str(p.relative_to(root)) if p.is_relative_to(root) else str(p)
 
 
 def is_fast() -> bool:
@@ -48,27 +45,43 @@ def is_fast() -> bool:
     return os.environ.get("BODYIMAGE_FAST") == "1"
 
 
-def _cached_set(path: Path, n: int, seed: int, backgrounds: str, workers: int, progress: bool):
+def _cached_set(
+    path: Path, n: int, seed: int, backgrounds: str, workers: int, progress: bool, scenario="paper"
+):
     """Load ``path`` if it holds ``n`` samples of ``seed``; else (re)generate it. Returns (Dataset, made?)."""
     from .dataset import DatasetError, generate_dataset, load_dataset
 
+    want = {"seed": seed, "backgrounds": backgrounds, "scenario": scenario}
     if path.exists():
         try:
             ds = load_dataset(path)
-            if len(ds) == n and ds.meta.get("seed") == seed and ds.meta.get("backgrounds") == backgrounds:
+            if len(ds) == n and all(ds.meta.get(k, "paper") == v for k, v in want.items()):
                 return ds, False
         except DatasetError:
             pass  # a stale or broken cache file: make it again
-    generate_dataset(path, n=n, seed=seed, backgrounds=backgrounds, workers=workers, progress=progress)
+    opts = {"backgrounds": backgrounds, "workers": workers, "progress": progress, "scenario": scenario}
+    generate_dataset(path, n, seed, **opts)
     return load_dataset(path), True
 
 
-def lesson_data(fast: bool | None = None, cache_dir=None, progress: bool = True, verbose: bool = True):
-    """(train_ds, test_ds) for the lessons; see the module docstring for which ones.
+def scenario_lesson(name: str, fast: bool | None = None, cache_dir=None, progress: bool = True):
+    """(model, T, test_ds) for lesson 07: the shipped model of a scenario (``data/pretrained/
+    scenarios/NAME/``) and test samples of that scenario (seed 1), generated once and reused."""
+    folder = runs.PRETRAINED / "scenarios" / name
+    model, _ = runs.load_model(runs.model_path(folder))
+    t, how, _ = _threshold_of(model, folder / "model.pt", None)
+    n = FAST_SIZES[1] if (is_fast() if fast is None else fast) else 600
+    path = Path(cache_dir or DATA_CACHE) / f"{name}_test_n{n}_seed{TEST_SEED}.npz"
+    test, made = _cached_set(path, n, TEST_SEED, "mixed", 1, progress, scenario=name)
+    print(
+        f"{name}: the shipped model {_show(folder)}, {how}; {n} test samples, {'made' if made else 'reused'}"
+    )
+    return model, t, test
 
-    ``fast`` defaults to ``BODYIMAGE_FAST=1``; ``cache_dir`` to ``data/lesson_cache/``.
-    Generated sets are named ``train_n{n}_seed{seed}.npz`` / ``test_...`` and reused when present.
-    """
+
+def lesson_data(fast: bool | None = None, cache_dir=None, progress: bool = True, verbose: bool = True):
+    """(train_ds, test_ds) for the lessons (the module docstring says which). ``fast`` defaults to
+    ``BODYIMAGE_FAST=1``; ``cache_dir`` to ``data/lesson_cache/`` (``train_n{n}_seed{seed}.npz``, ...)."""
     from .dataset import load_dataset
 
     fast = is_fast() if fast is None else fast
@@ -76,20 +89,18 @@ def lesson_data(fast: bool | None = None, cache_dir=None, progress: bool = True,
     if not fast and all(p.exists() for p in real):
         train, test = (load_dataset(p) for p in real)
         if verbose:
-            print(
-                f"lesson data: the kit's data sets {real[0].name} ({len(train)}) and {real[1].name} ({len(test)})"
-            )
+            a, b = real[0].name, real[1].name
+            print(f"lesson data: the kit's data sets {a} ({len(train)}) and {b} ({len(test)})")
         return train, test
     cache = Path(cache_dir) if cache_dir is not None else DATA_CACHE
     n_train, n_test = FAST_SIZES if fast else SMALL_SIZES
     # One worker under FAST: no process pool inside a notebook kernel, and a few seconds anyway.
     workers = 1 if fast else min(2, os.cpu_count() or 1)
-    train, made_train = _cached_set(
-        cache / f"train_n{n_train}_seed{TRAIN_SEED}.npz", n_train, TRAIN_SEED, "mixed", workers, progress
-    )
-    test, made_test = _cached_set(
-        cache / f"test_n{n_test}_seed{TEST_SEED}.npz", n_test, TEST_SEED, "mixed", workers, progress
-    )
+    sets = [
+        _cached_set(cache / f"{split}_n{n}_seed{seed}.npz", n, seed, "mixed", workers, progress)
+        for split, n, seed in (("train", n_train, TRAIN_SEED), ("test", n_test, TEST_SEED))
+    ]
+    (train, made_train), (test, made_test) = sets
     if verbose:
         how = "generated now" if (made_train or made_test) else "reused"
         why = "BODYIMAGE_FAST=1" if fast else "data/pepper_*.npz not found"
@@ -129,15 +140,9 @@ def _threshold_of(model, model_file: Path, train_motor) -> tuple[float, str, dic
     return float(record["threshold"]), how, record
 
 
-def lesson_model(
-    train_ds=None,
-    fast: bool | None = None,
-    run_dir=None,
-    prefer_pretrained: bool = True,
-    progress: bool = True,
-    verbose: bool = True,
-) -> LessonModel:
-    """(model, T, source) for the lessons: the pretrained model, or a small one trained once and cached.
+def lesson_model(train_ds=None, fast=None, run_dir=None, prefer_pretrained=True, progress=True, verbose=True):
+    """(model, T, source) for the lessons (a :class:`LessonModel`): the pretrained model, or a small
+    one trained once and cached.
 
     ``train_ds``: the training set a model would be trained on and T fitted from (default:
     :func:`lesson_data`'s). ``run_dir`` defaults to ``runs/lesson_cache/<ci|small>_n<N>``.
@@ -174,11 +179,9 @@ def lesson_model(
     )
     if verbose:
         why = (
-            f"no pretrained model ({_show(pretrained)} missing)"
-            if not pretrained.exists()
-            else "pretrained model not used (prefer_pretrained=False)"
+            "not used (prefer_pretrained=False)" if pretrained.exists() else f"missing ({_show(pretrained)})"
         )
-        print(f"lesson model: {why}; {source}; {how}")
+        print(f"lesson model: the pretrained model is {why}; {source}; {how}")
     return LessonModel(model, t, source, run / "model.pt", record)
 
 
