@@ -58,6 +58,8 @@ EXERCISES: dict[str, tuple[str, str]] = {
     "5.2": ("appearance_match", "1 - mean |s_hat - clean| over the intersection of the two masks"),
     "6.1": ("sweep_postures", "one joint swept over its whole sampling range, the others held"),
     "6.2": ("worst_posture", "the posture with the lowest IoU"),
+    "7.1": ("object_share", "the share of an object's components that the body mask takes"),
+    "7.2": ("touching_samples", "the samples where an object touches the arm"),
 }
 
 SIGNATURES: dict[str, str] = {
@@ -155,6 +157,16 @@ def alpha_schedule(it, iterations, fraction):
 ''',
     "6.2": '''def worst_posture(motors, ious):
     """motors (n, 4), ious (n,) -> (index, motor row) of the posture with the lowest IoU."""
+    raise NotImplementedError
+''',
+    "7.1": '''def object_share(pred_mask, object_coverage):
+    """pred_mask (N, h, w, 3) bool, object_coverage (N, h, w) float in [0, 1] -> float: the share of
+    the object's components (pixels at least half covered, x 3 channels) that pred_mask calls body."""
+    raise NotImplementedError
+''',
+    "7.2": '''def touching_samples(arm_coverage, object_coverage):
+    """(N, h, w) float each -> (N,) bool: samples where some object pixel (coverage > 0) is an arm
+    pixel (coverage > 0) or one of its 4 neighbours (up, down, left, right)."""
     raise NotImplementedError
 ''',
 }
@@ -1236,3 +1248,71 @@ def worst_posture(student) -> None:
             shape_hints={motors.shape: "return only the worst posture's row, motors[index]."},
         )
     _correct("worst_posture finds the posture with the lowest IoU.")
+
+
+def object_share(student) -> None:
+    """Check exercise 7.1: ``object_share(pred_mask, object_coverage)`` -> float in [0, 1]."""
+    ex = _Exercise("7.1")
+    cov = np.zeros((2, 4, 4), np.float32)
+    cov[0, 0, :2] = 1.0
+    cov[1, 3, 3] = 0.4  # under half covered: not an object pixel
+    pred = np.zeros((2, 4, 4, 3), bool)
+    pred[0, 0, 0] = True
+    pred[0, 0, 1, 0] = True
+    pred[1, 3, 3] = True
+    rng = np.random.default_rng(71)
+    big_cov = rng.uniform(0, 1, (6, 10, 12)).astype(np.float32) * (rng.uniform(size=(6, 10, 12)) < 0.3)
+    big_pred = rng.uniform(size=(6, 10, 12, 3)) < 0.4
+    cases = [
+        ("two object pixels, one taken in all channels and one in one channel", pred, cov, 4 / 6),
+        ("a random case", big_pred, big_cov, None),
+    ]
+    for case, p, c, known in cases:
+        obj = np.broadcast_to((c >= 0.5)[..., None], p.shape)
+        expected = known if known is not None else float((obj & p).sum() / obj.sum())
+        got = ex.call(student, (p, c), case)
+        pixels = (c >= 0.5) & p.any(-1)
+        mistakes = [
+            (
+                float(pixels.sum() / max((c >= 0.5).sum(), 1)),
+                "count R, G and B as separate components, not pixels.",
+            ),
+            (
+                float(((c > 0)[..., None] & p).sum() / max(3 * (c > 0).sum(), 1)),
+                "an object pixel is one at least half covered (coverage >= 0.5), not any coverage.",
+            ),
+            (float((obj & p).sum() / max(p.sum(), 1)), "divide by the object's components, not the mask's."),
+        ]
+        ex.compare(got, expected, case, "the share", mistakes=mistakes, rtol=1e-9)
+    _correct("object_share counts the object's components inside the body mask.")
+
+
+def touching_samples(student) -> None:
+    """Check exercise 7.2: ``touching_samples(arm_coverage, object_coverage)`` -> (N,) bool."""
+    from scipy import ndimage
+
+    ex = _Exercise("7.2")
+    arm = np.zeros((3, 5, 5), np.float32)
+    arm[:, 2, 2] = 0.3
+    obj = np.zeros((3, 5, 5), np.float32)
+    obj[0, 2, 3] = 1.0  # beside the arm
+    obj[1, 3, 3] = 1.0  # diagonal: not a 4-neighbour
+    obj[2, 0, 0] = 1.0  # far away
+    rng = np.random.default_rng(72)
+    big_arm = (rng.uniform(size=(8, 9, 9)) < 0.1).astype(np.float32)
+    big_obj = (rng.uniform(size=(8, 9, 9)) < 0.05).astype(np.float32)
+    four = ndimage.generate_binary_structure(2, 1)[None]
+    for case, a, o in (
+        ("an object beside, diagonal to and far from one arm pixel", arm, obj),
+        ("random arms and objects", big_arm, big_obj),
+    ):
+        expected = ((o > 0) & ndimage.binary_dilation(a > 0, four)).any((1, 2))
+        got = ex.call(student, (a, o), case)
+        eight = ((o > 0) & ndimage.binary_dilation(a > 0, np.ones((1, 3, 3), bool))).any((1, 2))
+        overlap = ((o > 0) & (a > 0)).any((1, 2))
+        mistakes = [
+            (eight, "diagonal pixels are not 4-neighbours: grow the arm up, down, left and right only."),
+            (overlap, "an object beside the arm touches it too: grow the arm by one pixel first."),
+        ]
+        ex.compare(got, expected, case, "the touching samples", mistakes=mistakes, dtype="bool")
+    _correct("touching_samples finds the samples where the object touches the arm.")

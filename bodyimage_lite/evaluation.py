@@ -43,7 +43,11 @@ def evaluate(
         raise ValueError(f"the training data are {train_ds.size}, the test data {test_ds.size}: use one size")
     out = Path(out) if out else mfile.parent
     steps = tqdm(total=4, desc="evaluating", disable=not progress)
-    choice, errors = threshold_for_model(model, train_ds.motor, ThresholdConfig(), method)
+    try:
+        choice, errors = threshold_for_model(model, train_ds.motor, ThresholdConfig(), method)
+    except Exception:
+        steps.close()  # the error's message, not a stalled bar, is the last line the user sees
+        raise
     steps.update(2)
     if protocol not in PROTOCOLS:
         raise ValueError(f"protocol must be one of {', '.join(PROTOCOLS)}; got {protocol!r}")

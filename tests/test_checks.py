@@ -118,6 +118,25 @@ def worst_posture(motors, ious):
     return i, motors[i]
 
 
+def object_share(pred_mask, object_coverage):
+    obj = np.broadcast_to((object_coverage >= 0.5)[..., None], pred_mask.shape)
+    return float((obj & pred_mask).sum() / obj.sum())
+
+
+def touching_samples(arm_coverage, object_coverage):
+    from scipy import ndimage
+
+    four = ndimage.generate_binary_structure(2, 1)[None]
+    return ((object_coverage > 0) & ndimage.binary_dilation(arm_coverage > 0, four)).any((1, 2))
+
+
+def _touching_eight(arm_coverage, object_coverage):
+    from scipy import ndimage
+
+    grown = ndimage.binary_dilation(arm_coverage > 0, np.ones((1, 3, 3), bool))
+    return ((object_coverage > 0) & grown).any((1, 2))
+
+
 RIGHT = {
     "knn_variance": knn_variance,
     "body_from_variance": body_from_variance,
@@ -133,6 +152,8 @@ RIGHT = {
     "appearance_match": appearance_match,
     "sweep_postures": sweep_postures,
     "worst_posture": worst_posture,
+    "object_share": object_share,
+    "touching_samples": touching_samples,
 }
 
 
@@ -254,6 +275,18 @@ WRONG = [
     ("sweep_postures", _sweep_full_range, "own range"),
     ("worst_posture", lambda m, i: (int(np.argmax(i)), m[int(np.argmax(i))]), "argmin"),
     ("worst_posture", lambda m, i: int(np.argmin(i)), "pair (index, motor row)"),
+    (
+        "object_share",
+        lambda p, c: float(((c >= 0.5) & p.any(-1)).sum() / (c >= 0.5).sum()),
+        "separate components",
+    ),
+    (
+        "object_share",
+        lambda p, c: float(((c > 0)[..., None] & p).sum() / (3 * (c > 0).sum())),
+        "at least half",
+    ),
+    ("touching_samples", _touching_eight, "4-neighbours"),
+    ("touching_samples", lambda a, o: ((o > 0) & (a > 0)).any((1, 2)), "grow the arm"),
 ]
 
 
