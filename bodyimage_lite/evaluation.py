@@ -110,14 +110,11 @@ def _object_metrics(head, test_ds) -> dict:
     arm_near = ndimage.binary_dilation(test_ds.coverage > 0, np.ones((1, 5, 5), bool))
     for name, cov in test_ds.extra_coverage.items():
         touching = ((cov > 0) & arm_near).any((1, 2))
-        out[name] = {
-            "share_in_body_mask": object_in_mask(head.pred_mask, cov)["share"],
-            "in_view": int((cov >= 0.5).any((1, 2)).sum()),
-            "mask_match_where_it_touches_the_arm": summarise(head.mask_match[touching])
-            if touching.any()
-            else None,
-            "mask_match_elsewhere": summarise(head.mask_match[~touching]) if (~touching).any() else None,
-        }
+        apart = ~touching & head.arm_visible  # arm in view, object away from it: the fair comparison
+        out[name] = {"share_in_body_mask": object_in_mask(head.pred_mask, cov)["share"]}
+        out[name]["in_view"] = int((cov >= 0.5).any((1, 2)).sum())
+        for key, sel in (("where_it_touches_the_arm", touching), ("arm_in_view_not_touching", apart)):
+            out[name][f"mask_match_{key}"] = summarise(head.mask_match[sel]) if sel.any() else None
     return out
 
 
