@@ -145,3 +145,17 @@ def test_evaluate_reports_how_much_of_the_tool_the_mask_takes(tmp_path):
     tool = metrics["objects"]["tool"]
     assert 0 <= tool["share_in_body_mask"] <= 1 and tool["in_view"] > 0
     assert "tool: share of its components in the body mask" in results_table(metrics)
+
+
+@pytest.mark.parametrize("name", ["tool", "distractor"])
+def test_the_shipped_scenario_models_load_with_their_threshold_and_metrics(name):
+    import json
+
+    from bodyimage_lite.runs import PRETRAINED, load_model, load_threshold
+
+    folder = PRETRAINED / "scenarios" / name
+    model, _ = load_model(folder / "model.pt")
+    assert model.config.joints == ARM.joint_names
+    assert 0 < load_threshold(folder / "model.pt")["threshold"] < 0.3
+    metrics = json.loads((folder / "metrics.json").read_text())
+    assert metrics["n_test"] == 2000 and 0 <= metrics["objects"][name]["share_in_body_mask"] <= 1
