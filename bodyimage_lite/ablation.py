@@ -125,7 +125,10 @@ def ablation_table(results: dict) -> str:
         "| variant | what changes | T | mask match (kit) | appearance (kit) | mask match (authors) | train min |",
         "|---|---|---|---|---|---|---|",
     ]
-    for name, r in rows.items():
+    order = [v.name for v in VARIANTS if v.name in rows] + [
+        n for n in rows if n not in {v.name for v in VARIANTS}
+    ]
+    for name, r in ((n, rows[n]) for n in order):
         if "failed" in r:
             lines.append(f"| {name} | {r['what']} | no body mode found at this budget | | | | |")
             continue
