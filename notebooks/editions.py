@@ -175,6 +175,15 @@ def dumps(nb) -> str:
     return nbformat.writes(nb) + "\n"
 
 
+def _write(nb, target: Path, written: list, log) -> None:
+    """Write ``nb`` to ``target`` unless it holds these bytes already; say which, and list it if written."""
+    if write_if_changed(nb, target):
+        written.append(target)
+        log(f"wrote {target}")
+    else:
+        log(f"{target} is up to date")
+
+
 def write_if_changed(nb, path: Path | str) -> bool:
     """Write ``nb`` to ``path`` unless it holds these bytes already; True if it wrote."""
     path = Path(path)
@@ -242,11 +251,7 @@ def build_instructor(sources, *, run: bool = False, timeout: int = DEFAULT_TIMEO
             log(f"executing {source.name} (no BODYIMAGE_FAST) ...")
             execute(nb, cwd=source.parent, fast=False, timeout=timeout)
             normalise(nb, _id_prefix(source))
-        if write_if_changed(nb, target):
-            written.append(target)
-            log(f"wrote {target}")
-        else:
-            log(f"{target} is up to date")
+        _write(nb, target, written, log)
     return written
 
 
@@ -422,11 +427,7 @@ def build_student(sources, out_dir: Path | str = STUDENT_DIR, log=print) -> list
     for source in map(Path, sources):
         nb = student_notebook(read_source(source), name=source.name)
         target = out_dir / f"{source.stem}.ipynb"
-        if write_if_changed(nb, target):
-            written.append(target)
-            log(f"wrote {target}")
-        else:
-            log(f"{target} is up to date")
+        _write(nb, target, written, log)
     return written
 
 

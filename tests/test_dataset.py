@@ -135,64 +135,34 @@ def test_cli_generate_and_interrupt_leave_no_partial_file(tmp_path):
     assert not out.exists()
 
 
+def _generate(*args: str) -> subprocess.CompletedProcess:
+    """``bodyimage generate ARGS`` as a user runs it."""
+    cmd = [sys.executable, "-m", "bodyimage_lite.cli", "generate", *args]
+    return subprocess.run(cmd, capture_output=True, text=True)
+
+
 def test_cli_generate_small_set_and_errors(tmp_path):
     out = tmp_path / "s.npz"
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "bodyimage_lite.cli",
-            "generate",
-            "--n",
-            "4",
-            "--seed",
-            "2",
-            "--out",
-            str(out),
-            "--size",
-            "30x40",
-            "--backgrounds",
-            "rooms",
-            "--workers",
-            "1",
-        ],
-        capture_output=True,
-        text=True,
+    r = _generate(
+        "--n",
+        "4",
+        "--seed",
+        "2",
+        "--out",
+        str(out),
+        "--size",
+        "30x40",
+        "--backgrounds",
+        "rooms",
+        "--workers",
+        "1",
     )
     assert r.returncode == 0, r.stderr
     ds = load_dataset(out)
     assert ds.size == (30, 40) and ds.meta["backgrounds"] == "rooms"
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "bodyimage_lite.cli",
-            "generate",
-            "--n",
-            "4",
-            "--out",
-            str(out),
-            "--backgrounds",
-            str(tmp_path / "nope"),
-        ],
-        capture_output=True,
-        text=True,
-    )
+    r = _generate("--n", "4", "--out", str(out), "--backgrounds", str(tmp_path / "nope"))
     assert r.returncode == 2 and "does not exist" in r.stderr and "Traceback" not in r.stderr
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "bodyimage_lite.cli",
-            "generate",
-            "--n",
-            "4",
-            "--out",
-            str(tmp_path / "x.npy"),
-        ],
-        capture_output=True,
-        text=True,
-    )
+    r = _generate("--n", "4", "--out", str(tmp_path / "x.npy"))
     assert r.returncode == 2 and ".npz" in r.stderr
 
 

@@ -39,8 +39,8 @@ ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
 NO_EXERCISES = "lesson has no exercises yet (no cell tagged 'solution')"
 
 
-def test_the_six_lessons_have_sources():
-    assert [p.stem[:2] for p in SOURCES] == ["01", "02", "03", "04", "05", "06"], SOURCES
+def test_the_seven_lessons_have_sources():
+    assert [p.stem[:2] for p in SOURCES] == ["01", "02", "03", "04", "05", "06", "07"], SOURCES
 
 
 def _cells(nb):
@@ -175,25 +175,26 @@ def _assert_stops_at_first_exercise(student, cwd):
         )
 
 
-@pytest.mark.student
-@LESSONS
-def test_student_edition_runs_with_solutions(source):
+def _editions(source):
+    """(instructor, student) editions of a lesson; skips a lesson without exercises."""
     instructor = editions.read_source(source)
     if not editions.solution_cells(instructor):
         pytest.skip(NO_EXERCISES)
-    student = editions.student_notebook(instructor, name=source.name)
-    editions.execute(
-        editions.inject_solutions(student, instructor), cwd=NOTEBOOKS, fast=True, timeout=RUN_TIMEOUT
-    )
+    return instructor, editions.student_notebook(instructor, name=source.name)
+
+
+@pytest.mark.student
+@LESSONS
+def test_student_edition_runs_with_solutions(source):
+    instructor, student = _editions(source)
+    injected = editions.inject_solutions(student, instructor)
+    editions.execute(injected, cwd=NOTEBOOKS, fast=True, timeout=RUN_TIMEOUT)
 
 
 @pytest.mark.student
 @LESSONS
 def test_student_edition_stops_at_first_exercise(source):
-    instructor = editions.read_source(source)
-    if not editions.solution_cells(instructor):
-        pytest.skip(NO_EXERCISES)
-    _assert_stops_at_first_exercise(editions.student_notebook(instructor, name=source.name), NOTEBOOKS)
+    _assert_stops_at_first_exercise(_editions(source)[1], NOTEBOOKS)
 
 
 # ------------------------------------------------------------------------------------------------
