@@ -40,26 +40,28 @@ import math
 
 import numpy as np
 
+# One line an exercise: its number, the check's name, what the student writes.
+_EXERCISE_TABLE = """
+1.1 knn_variance: the variance of each sensor component over the k nearest motor states (Eq. 1)
+1.2 body_from_variance: a component is body where its mean conditional variance is <= a threshold
+1.3 samples_needed: how many samples keep the neighbour distance when the motor space grows
+2.1 composite: the arm's pixels from the render, the background everywhere else
+2.2 area_downsample: shrink an image by averaging each factor x factor block
+2.3 ground_truth_mask: a low-resolution body mask: blocks at least half covered by the body
+3.1 paper_losses: L_rec and L_err of Eq. 2-3, the gradient of L_err reaching s_hat too
+3.2 schedules: the LR falling linearly to lr_end, alpha rising linearly to 1 and staying there
+4.1 equal_posterior_threshold: where two weighted Gaussians are equal, between their means
+4.2 gmm_threshold: the paper's threshold: a 2-component GMM on predicted errors
+5.1 mask_match: IoU per sample, R, G and B counted as separate components
+5.2 appearance_match: 1 - mean |s_hat - clean| over the intersection of the two masks
+6.1 sweep_postures: one joint swept over its whole sampling range, the others held
+6.2 worst_posture: the posture with the lowest IoU
+7.1 object_share: the share of an object's components that the body mask takes
+7.2 touching_samples: the samples where an object touches the arm
+"""
 EXERCISES: dict[str, tuple[str, str]] = {
-    "1.1": ("knn_variance", "the variance of each sensor component over the k nearest motor states (Eq. 1)"),
-    "1.2": (
-        "body_from_variance",
-        "a component is body where its mean conditional variance is <= a threshold",
-    ),
-    "1.3": ("samples_needed", "how many samples keep the neighbour distance when the motor space grows"),
-    "2.1": ("composite", "the arm's pixels from the render, the background everywhere else"),
-    "2.2": ("area_downsample", "shrink an image by averaging each factor x factor block"),
-    "2.3": ("ground_truth_mask", "a low-resolution body mask: blocks at least half covered by the body"),
-    "3.1": ("paper_losses", "L_rec and L_err of Eq. 2-3, the gradient of L_err reaching s_hat too"),
-    "3.2": ("schedules", "the LR falling linearly to lr_end, alpha rising linearly to 1 and staying there"),
-    "4.1": ("equal_posterior_threshold", "where two weighted Gaussians are equal, between their means"),
-    "4.2": ("gmm_threshold", "the paper's threshold: a 2-component GMM on predicted errors"),
-    "5.1": ("mask_match", "IoU per sample, R, G and B counted as separate components"),
-    "5.2": ("appearance_match", "1 - mean |s_hat - clean| over the intersection of the two masks"),
-    "6.1": ("sweep_postures", "one joint swept over its whole sampling range, the others held"),
-    "6.2": ("worst_posture", "the posture with the lowest IoU"),
-    "7.1": ("object_share", "the share of an object's components that the body mask takes"),
-    "7.2": ("touching_samples", "the samples where an object touches the arm"),
+    line.split(" ", 1)[0]: tuple(line.split(" ", 1)[1].split(": ", 1))
+    for line in _EXERCISE_TABLE.strip().splitlines()
 }
 
 SIGNATURES: dict[str, str] = {
