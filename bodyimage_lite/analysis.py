@@ -108,7 +108,7 @@ def sweep_against_truth(model, threshold: float, scene, motors, size=(60, 80)) -
       [0, 1], "clean" (n, h, w, 3) uint8 (the render area-averaged to ``size``).
     """
     from .config import ARM
-    from .dataset import area_downsample
+    from .dataset import area_coverage, area_downsample
     from .inference import predict
     from .metrics import mask_match
     from .threshold import body_mask
@@ -122,8 +122,7 @@ def sweep_against_truth(model, threshold: float, scene, motors, size=(60, 80)) -
     true, clean = [], []
     for m in motor:
         render, mask = scene.render(m)
-        coverage = np.clip(area_downsample(mask.astype(np.float32), size), 0.0, 1.0)
-        true.append(coverage >= 0.5)
+        true.append(area_coverage(mask, size) >= 0.5)
         clean.append(area_downsample(render, size))
     true_mask, pred_mask = np.stack(true), body_mask(e_hat, threshold)
     return {

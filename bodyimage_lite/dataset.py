@@ -76,6 +76,14 @@ def nearest_downsample(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     return image[rows][:, cols]
 
 
+def area_coverage(mask: np.ndarray, size=(60, 80)) -> np.ndarray:
+    """The share of each output pixel a full-size (H, W) bool mask covers: (h, w) float32 in [0, 1].
+
+    The kit's ground truth is body where this is >= 0.5 (:meth:`Dataset.body_mask`).
+    """
+    return np.clip(area_downsample(mask.astype(np.float32), size), 0.0, 1.0)
+
+
 def composite(render: np.ndarray, body_mask: np.ndarray, background: np.ndarray) -> np.ndarray:
     """Replace every non-body pixel of ``render`` by ``background``; (H, W, 3) uint8, mask (H, W) bool."""
     return np.where(body_mask[..., None], render, background)
@@ -126,7 +134,7 @@ def synthesize(
     else:
 
         def cover(m):
-            return np.clip(area_downsample(m.astype(np.float32), size), 0.0, 1.0)
+            return area_coverage(m, size)
 
         image = area_downsample(composite(render, foreground, background), size)
         clean = area_downsample(render, size)

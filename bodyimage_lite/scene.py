@@ -90,15 +90,9 @@ class PepperScene:
         self.pb.resetJointState(self.robot_id, self._joint_index[joint], value, physicsClientId=self.client)
 
     def _camera_view(self):
-        pb = self.pb
-        state = pb.getLinkState(
-            self.robot_id, self._camera_parent, computeForwardKinematics=True, physicsClientId=self.client
-        )
-        pos, quat = state[4], state[5]
-        rot = np.array(pb.getMatrixFromQuaternion(quat)).reshape(3, 3)
-        forward, up = rot[:, 0], rot[:, 2]
-        return pb.computeViewMatrix(
-            pos, (np.asarray(pos) + 10 * forward).tolist(), up.tolist(), physicsClientId=self.client
+        pos, forward, up = self.camera_frame()
+        return self.pb.computeViewMatrix(
+            pos.tolist(), (pos + 10 * forward).tolist(), up.tolist(), physicsClientId=self.client
         )
 
     def set_posture(self, motor) -> None:

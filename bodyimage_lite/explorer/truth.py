@@ -56,11 +56,11 @@ class SceneTruth:
         self.scene, self.size = scene, tuple(size)
 
     def __call__(self, motor) -> Truth:
-        from ..dataset import area_downsample
+        from ..dataset import area_coverage, area_downsample
 
         render, body = self.scene.render(motor)
-        coverage = np.clip(area_downsample(body.astype(np.float32), self.size), 0.0, 1.0)
-        return Truth(image=render, clean=area_downsample(render, self.size), mask=coverage >= 0.5)
+        mask = area_coverage(body, self.size) >= 0.5
+        return Truth(image=render, clean=area_downsample(render, self.size), mask=mask)
 
 
 class NearestSampleTruth:
