@@ -1,16 +1,24 @@
 """Data-synthesis speed: a whole sample against the bare pybullet render of the same frame.
 
-Run:  .venv/bin/python benchmarks/bench_synthesis.py [--n 300] [--full] [--scenarios]
+Run:  .venv/bin/python benchmarks/bench_synthesis.py [--n 300] [--full] [--scenarios] [--command]
 Prints ms per sample per worker, total samples/s with all workers, the bare render measured
 in the same run, their ratio (target <= 1.3), and the authors' floor of 0.8 s a sample.
 ``--full`` also times 8000 + 2000 samples with 2 workers (target <= 4 minutes).
+``--command`` also times the ``bodyimage generate`` command end to end as a user runs it, one
+worker, paper scenario and each other scenario: its marginal cost a sample, (time for N samples
+- time for 50) / (N - 50), so that start-up cancels, against the bare render (target <= 1.2).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import shutil
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 from bodyimage_lite.config import ARM
 from bodyimage_lite.dataset import _WORKER, _init_worker, _make_sample, generate_arrays, sample_rng
@@ -21,6 +29,7 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=300, help="samples per measurement")
     ap.add_argument("--full", action="store_true", help="also time 8000 + 2000 samples with 2 workers")
     ap.add_argument("--scenarios", action="store_true", help="also time each scenario against the paper's")
+    ap.add_argument("--command", action="store_true", help="also time `bodyimage generate` end to end")
     args = ap.parse_args()
 
     _init_worker("mixed", 0, (60, 80))
@@ -86,11 +95,53 @@ def main() -> None:
             print(
                 f"scenario {name:10s}: {best[name] * 1e3:6.1f} ms a sample, {best[name] / best['paper']:.2f}x the paper's"
             )
+    if args.command:
+        command_costs(args.n, bare)
     if args.full:
         t = time.perf_counter()
         generate_arrays(8000, seed=0, workers=2, progress=False)
         generate_arrays(2000, seed=1, workers=2, progress=False)
         print(f"8000 + 2000 samples with 2 workers: {(time.perf_counter() - t) / 60:.2f} min  (target <= 4)")
+
+
+def command_costs(n: int, bare, scenarios=("paper", "tool", "distractor", "lighting", "head")) -> None:
+    """`bodyimage generate --workers 1` timed from outside: marginal seconds a sample against the
+    bare render, each measured three times interleaved, best of three."""
+    exe = Path(sys.executable).with_name("bodyimage")
+    tmp = Path(tempfile.mkdtemp())
+
+    def run(count: int, scenario: str) -> float:
+        out = tmp / f"{scenario}_{count}.npz"
+        cmd = [
+            str(exe),
+            "generate",
+            "--n",
+            str(count),
+            "--workers",
+            "1",
+            "--scenario",
+            scenario,
+            "--out",
+            str(out),
+        ]
+        t = time.perf_counter()
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        out.unlink()
+        return time.perf_counter() - t
+
+    try:
+        for scenario in scenarios:
+            marginal, render = [], []
+            for _ in range(3):
+                render.append(bare())
+                marginal.append((run(n + 50, scenario) - run(50, scenario)) / n)
+            m, r = min(marginal), min(render)
+            print(
+                f"`bodyimage generate --scenario {scenario}`: {m * 1e3:6.1f} ms a sample (marginal), "
+                f"{m / r:.2f}x the bare render  (target <= 1.20)"
+            )
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 if __name__ == "__main__":

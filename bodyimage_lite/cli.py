@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from .config import PROFILES, SettingError, TrainConfig
+from .scenarios import SCENARIOS
 
 
 def _cmd_setup_pepper(args) -> None:
@@ -71,9 +72,9 @@ def _cmd_train(args) -> None:
     from .training import run_training
 
     overrides = {f.name: getattr(args, f.name) for f in dataclasses.fields(TrainConfig)}
-    result = run_training(
-        load_dataset(args.data), args.out, profile(args.profile, **overrides), resume=args.resume
-    )
+    ds = load_dataset(args.data)
+    ds = ds.subset(args.samples) if args.samples else ds
+    result = run_training(ds, args.out, profile(args.profile, **overrides), resume=args.resume)
     print(f"wrote {result.model_file}")
 
 
@@ -119,6 +120,30 @@ def _cmd_ablate(args) -> None:
     )
     print((Path(args.out) / "ablation.md").read_text())
     print(f"wrote {Path(args.out) / 'ablation.md'} ({len(results['rows'])} variants)")
+
+
+def _cmd_babbling(args) -> None:
+    from .babbling import run_sample_efficiency
+
+    run_sample_efficiency(
+        args.out, args.sizes, args.dims, args.iterations, args.k, args.n_test, args.data_dir, args.workers
+    )
+    print((Path(args.out) / "babbling.md").read_text())
+    print(f"wrote {Path(args.out) / 'babbling.md'} and {Path(args.out) / 'sample_efficiency.png'}")
+
+
+def _cmd_time_to_quality(args) -> None:
+    from .dataset import generate_dataset, load_dataset
+    from .time_to_quality import SCHEDULES, run_time_to_quality
+
+    if not Path(args.val).exists():
+        print(f"{args.val} is missing: generating the validation set (500 samples, seed 2)")
+        generate_dataset(args.val, n=500, seed=2, workers=args.workers)
+    only = [s for s in SCHEDULES if s.key in args.only] if args.only else SCHEDULES
+    run_time_to_quality(
+        load_dataset(args.data), load_dataset(args.val), args.out, args.images, args.points, only
+    )
+    print(f"wrote {Path(args.out) / 'time_to_quality.json'} and {Path(args.out) / 'time_to_quality.png'}")
 
 
 def _add_train_overrides(p) -> None:
@@ -173,8 +198,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--scenario",
         default="paper",
-        choices=("paper", "tool", "distractor", "lighting"),
-        help="paper (default): the authors' scene; tool, distractor, lighting: see docs/scenarios.md",
+        choices=SCENARIOS,
+        help="paper (default): the authors' scene; tool, distractor, lighting, head: see docs/scenarios.md",
     )
     p.set_defaults(func=_cmd_generate)
 
@@ -204,6 +229,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="paper (50k x 100), quick (a class's CPU, default) or ci (seconds)",
     )
     p.add_argument("--resume", action="store_true", help="continue a stopped run exactly where it stopped")
+    p.add_argument(
+        "--samples", type=int, default=None, help="train on the first N samples only (default all)"
+    )
     _add_train_overrides(p)
     p.set_defaults(func=_cmd_train)
 
@@ -253,6 +281,47 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None)
     p.add_argument("--only", nargs="*", default=None, help="variant names to run (default: all)")
     p.set_defaults(func=_cmd_ablate)
+
+    p = sub.add_parser(
+        "babbling", help="mask match against the number of babbled samples, at 4 and 6 motor dims"
+    )
+    p.add_argument(
+        "--out", default="runs/babbling", help="where runs, table and plot go (default runs/babbling)"
+    )
+    p.add_argument(
+        "--sizes", type=int, nargs="+", default=[1000, 2000, 4000, 8000, 16000], help="numbers of samples"
+    )
+    p.add_argument(
+        "--dims", type=int, nargs="+", default=[4, 6], choices=(4, 6), help="4: the arm; 6: arm and head"
+    )
+    p.add_argument(
+        "--iterations", type=int, default=2000, help="optimiser steps per run, the same for every size"
+    )
+    p.add_argument("--k", type=int, default=10, help="neighbours of lesson 01's kNN estimate (default 10)")
+    p.add_argument("--n-test", type=int, default=2000)
+    p.add_argument(
+        "--data-dir", default="data/babbling", help="where its data sets go (default data/babbling)"
+    )
+    p.add_argument("--workers", type=int, default=None)
+    p.set_defaults(func=_cmd_babbling)
+
+    from .time_to_quality import SCHEDULES
+
+    p = sub.add_parser(
+        "time-to-quality", help="validation mask match against CPU minutes for a few schedules"
+    )
+    p.add_argument(
+        "--data", default="data/pepper_train.npz", help="training set (default data/pepper_train.npz)"
+    )
+    p.add_argument("--val", default="data/pepper_val.npz", help="validation set, seed 2 (made if missing)")
+    p.add_argument("--out", default="runs/time_to_quality", help="where runs, curves and plot go")
+    p.add_argument("--images", type=int, default=96_000, help="images per schedule (default 96,000)")
+    p.add_argument("--points", type=int, default=4, help="evaluations along each run (default 4)")
+    p.add_argument(
+        "--only", nargs="*", choices=[s.key for s in SCHEDULES], help="schedules to run (default all)"
+    )
+    p.add_argument("--workers", type=int, default=None)
+    p.set_defaults(func=_cmd_time_to_quality)
     return ap
 
 

@@ -128,13 +128,18 @@ class ModelConfig:
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """Training schedule: Adam, LR linear lr_start -> lr_end, alpha linear 0 -> 1 over alpha_fraction."""
+    """Training schedule: Adam, LR linear lr_start -> lr_end, alpha linear 0 -> 1 over alpha_fraction.
+
+    ``warmup_fraction`` > 0 (the kit's option, not the paper's) first raises the LR linearly from
+    0 to ``lr_start`` over that fraction of the run, then falls linearly to ``lr_end`` as usual.
+    """
 
     iterations: int = 50_000
     batch_size: int = 100
     lr_start: float = 1e-3
     lr_end: float = 1e-5
     alpha_fraction: float = 0.5  # alpha reaches 1 after this fraction of the run (25k of 50k)
+    warmup_fraction: float = 0.0  # not in the paper: LR rises 0 -> lr_start over this fraction first
     filters: int = 32
     detach_error_target: bool = False  # the authors' code lets L_err's gradient reach the image branch
     seed: int = 0

@@ -346,6 +346,20 @@ class Dataset:
         """The babbled joints (names and ranges) that ``motor``'s columns hold."""
         return arm_for(self.meta.get("joint_names", ARM.joint_names))
 
+    def subset(self, n: int) -> Dataset:
+        """The first ``n`` samples (a data set of seed s and n samples is the first n of any larger one)."""
+        if not 1 <= n <= len(self):
+            raise SettingError(
+                f"samples must be between 1 and the data set's {len(self)}; got {n}", "samples"
+            )
+        if n == len(self):
+            return self
+        meta = {**self.meta, "n": int(n), "subset_of": int(self.meta.get("n", len(self)))}
+        extra = {k: v[:n] for k, v in self.extra_coverage.items()}
+        return Dataset(
+            self.motor[:n], self.images[:n], self.clean[:n], self.coverage[:n], meta, self.path, extra
+        )
+
     def body_mask(self, min_coverage: float = 0.5) -> np.ndarray:
         """Ground-truth body mask (N, h, w) bool: pixels at least half covered by the body."""
         return self.coverage >= min_coverage

@@ -919,3 +919,62 @@ def losses_figure(history, title: str = "", window: int = 25):
     fig.suptitle(f"{title}\n{note}" if title else note, fontsize=10)
     fig.tight_layout()
     return legible(fig)
+
+
+def sample_efficiency_figure(results: dict):
+    """Mask match against the number of babbled samples (log scale), one colour per motor dimension:
+    the network (solid) beside lesson 01's kNN estimate (dashed); x marks a run with no body mode.
+
+    ``results``: :func:`bodyimage_lite.babbling.run_sample_efficiency`'s. Returns the Figure.
+    """
+    from .babbling import curves
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for (d, c), colour in zip(sorted(curves(results).items()), ("tab:blue", "tab:orange", "tab:green")):
+        for what, style, label in (("network", "-o", "network"), ("knn", "--s", "kNN estimate")):
+            y = 100 * c[what]
+            ax.plot(c["n"], y, style, color=colour, label=f"{d} motor dims: {label}")
+            failed = np.isnan(y)
+            ax.plot(c["n"][failed], np.zeros(failed.sum()), "x", color=colour, ms=9, mew=2)
+    ax.set_xscale("log", base=2)
+    n_all = sorted({r["n"] for r in results["rows"].values()})
+    ax.set_xticks(n_all, [f"{n // 1000} k" if n >= 1000 else str(n) for n in n_all])
+    ax.set(
+        xlabel="babbled samples (training set size)",
+        ylabel="mask match (%)",
+        ylim=(0, 100),
+        title=f"same {results['iterations']:,} optimiser steps for every size",
+    )
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=9, loc="lower right")
+    fig.tight_layout()
+    return legible(fig)
+
+
+def time_to_quality_figure(results: dict):
+    """Validation mask match against CPU minutes of training, one line per schedule; a schedule whose
+    error branch died ends in an x. ``results``: :func:`bodyimage_lite.time_to_quality.run_time_to_quality`'s."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for name, c in results["curves"].items():
+        pts = [(t, 100 * m) for t, m in zip(c["minutes"], c["mask_match"]) if m is not None]
+        label = name + (" (error branch died)" if c.get("died") else "")
+        (line,) = ax.plot(*zip(*pts), "-o", label=label) if pts else ax.plot([], [], "-o", label=label)
+        if c.get("died"):
+            ax.plot(
+                [pts[-1][0] if pts else 0],
+                [pts[-1][1] if pts else 0],
+                "x",
+                color=line.get_color(),
+                ms=10,
+                mew=2,
+            )
+    ax.set(
+        xlabel="training CPU minutes",
+        ylabel="mask match on the validation set (%)",
+        ylim=(0, 100),
+        title=f"{results['images'] // 1000} k images per schedule",
+    )
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=9, loc="lower right")
+    fig.tight_layout()
+    return legible(fig)

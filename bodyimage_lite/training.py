@@ -33,8 +33,12 @@ class DeadErrorBranchError(SettingError):
 
 
 def lr_at(cfg: TrainConfig, it: int) -> float:
-    """Learning rate at iteration ``it`` (0-based): linear from lr_start to lr_end."""
-    frac = it / max(cfg.iterations - 1, 1)
+    """Learning rate at iteration ``it`` (0-based): linear from lr_start to lr_end (the paper's),
+    after a linear warm-up from 0 over the first ``warmup_fraction`` of the run when that is > 0."""
+    warm = int(round(cfg.warmup_fraction * cfg.iterations))
+    if it < warm:
+        return cfg.lr_start * (it + 1) / warm
+    frac = (it - warm) / max(cfg.iterations - warm - 1, 1)
     return cfg.lr_start + (cfg.lr_end - cfg.lr_start) * frac
 
 
@@ -180,6 +184,11 @@ def _check_settings(cfg: TrainConfig, out: Path, resume: bool) -> None:
         raise SettingError(f"iterations must be at least 1; got {cfg.iterations}", "iterations")
     if cfg.batch_size < 1:
         raise SettingError(f"batch_size must be at least 1; got {cfg.batch_size}", "batch_size")
+    if not 0.0 <= cfg.warmup_fraction < 1.0:
+        raise SettingError(
+            f"warmup_fraction must be in [0, 1), a fraction of the run; got {cfg.warmup_fraction}",
+            "warmup_fraction",
+        )
     if cfg.filters < 4 or cfg.filters % 4:
         raise SettingError(
             f"filters must be a multiple of 4 (the branches use f, f/2, f/4); got {cfg.filters}", "filters"
@@ -189,7 +198,9 @@ def _check_settings(cfg: TrainConfig, out: Path, resume: bool) -> None:
         if not ckpt.exists():
             raise SettingError(f"resuming needs {ckpt}, which does not exist; start the run afresh", "resume")
         saved = read_json(out / "config.json") or {}
-        if saved.get("train") != json_roundtrip(dataclasses.asdict(cfg)):
+        # settings added to TrainConfig after the run started read as their defaults
+        saved_train = {**json_roundtrip(dataclasses.asdict(TrainConfig())), **(saved.get("train") or {})}
+        if saved_train != json_roundtrip(dataclasses.asdict(cfg)):
             raise SettingError(
                 f"the settings differ from the run's config.json in {out}; resume with the same settings",
                 "resume",
@@ -253,7 +264,9 @@ def train(
         start, history = ck["iteration"], ck["history"]
     else:
         data_record = {"path": str(data.path) if data.path else None, "n": len(data)}
-        data_record.update({k: data.meta.get(k) for k in ("seed", "backgrounds")})
+        data_record.update({k: data.meta.get(k) for k in ("seed", "backgrounds", "scenario")})
+        if "subset_of" in data.meta:  # the first n samples of a larger set (``Dataset.subset``)
+            data_record["subset_of"] = data.meta["subset_of"]
         record = {"train": dataclasses.asdict(cfg), "model": dataclasses.asdict(mcfg), "data": data_record}
         write_json(out / "config.json", record)
         write_json(out / "environment.json", _environment(device, precision))
@@ -386,3 +399,18 @@ def _progress_figure(model, data, index: int, path: Path, it: int, device) -> No
     model.train(was_training)
     with contextlib.redirect_stdout(io.StringIO()):
         save_figure(progress_figure(data.images[index] / 255.0, s_hat, e_hat, it), path)
+
+
+def checkpoint_model(run) -> BodyImageNet:
+    """The network as a run's ``checkpoint.pt`` holds it (mid-training), in eval mode on the CPU."""
+    run = Path(run)
+    record = read_json(run / "config.json")
+    ck_path = run / "checkpoint.pt"
+    if record is None or not ck_path.exists():
+        raise SettingError(
+            f"{run} holds no checkpoint of a training run (config.json and checkpoint.pt)", "run"
+        )
+    ck = torch.load(ck_path, map_location="cpu", weights_only=True)
+    model = BodyImageNet(ModelConfig(**record["model"]))
+    model.load_state_dict(ck["model"])
+    return model.eval()

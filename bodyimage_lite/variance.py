@@ -132,10 +132,12 @@ def normalise_motor(motor: np.ndarray, ranges=None) -> np.ndarray:
     return np.where(hi > lo, 2.0 * (m - lo) / span - 1.0, 0.0)
 
 
-def knn_indices(motor: np.ndarray, k: int, query=None, ranges=None) -> tuple[np.ndarray, np.ndarray]:
+def knn_indices(motor: np.ndarray, k: int, query=None, ranges=None, at=None) -> tuple[np.ndarray, np.ndarray]:
     """The ``k`` nearest samples in normalised motor space (each query counts itself as its first).
 
-    motor (N, d); ``query``: indices (Q,) of the samples to look around (default all N).
+    motor (N, d); ``query``: indices (Q,) of the samples to look around (default all N); or
+    ``at``: other motor states (Q, d), in ``motor``'s unit (e.g. test postures), which needs
+    ``ranges`` so that both are normalised alike.
     Returns (distances (Q, k) in normalised units, indices (Q, k) into ``motor``).
     """
     from sklearn.neighbors import NearestNeighbors
@@ -144,13 +146,18 @@ def knn_indices(motor: np.ndarray, k: int, query=None, ranges=None) -> tuple[np.
     n = len(m)
     if not 2 <= k <= n:
         raise ValueError(f"k must be between 2 and the number of samples ({n}); got {k}")
-    q = m if query is None else m[np.asarray(query)]
+    if at is not None:
+        if ranges is None:
+            raise ValueError("looking around other motor states (at=...) needs the joints' ranges")
+        q = normalise_motor(np.atleast_2d(at), ranges)
+    else:
+        q = m if query is None else m[np.asarray(query)]
     nn = NearestNeighbors(n_neighbors=k).fit(m)
     return nn.kneighbors(q)
 
 
 def knn_conditional_variance(
-    motor, sensors, k: int = 10, query=None, ranges=None, chunk_bytes: int = 64 * 2**20
+    motor, sensors, k: int = 10, query=None, ranges=None, chunk_bytes: int = 64 * 2**20, at=None
 ) -> np.ndarray:
     """Estimate Var(s_i | m) for every sample and component from its k nearest neighbours in motor space.
 
@@ -163,7 +170,8 @@ def knn_conditional_variance(
         are scaled to [0, 1] first.
     k: neighbours per sample (2 <= k <= N). Small k: noisy; large k: neighbours too far apart in m,
         and the body's own motion leaks into the variance.
-    query: indices (Q,) of the samples to estimate it for (default: all N).
+    query: indices (Q,) of the samples to estimate it for (default: all N); or ``at``: motor states
+        (Q, d) that are not samples (e.g. a test set's), from their k nearest samples (needs ``ranges``).
 
     Returns (Q, ...) float32, the sample variance (ddof=1) over the neighbourhood, in the sensors'
     (scaled) unit squared. Vectorised: one neighbour search, then gathers in chunks that keep the
@@ -173,7 +181,7 @@ def knn_conditional_variance(
     scale = 1.0 / 255.0 if sensors.dtype == np.uint8 else 1.0
     if len(sensors) != len(motor):
         raise ValueError(f"motor has {len(motor)} samples but sensors has {len(sensors)}")
-    _, idx = knn_indices(motor, k, query, ranges)
+    _, idx = knn_indices(motor, k, query, ranges, at)
     flat = sensors.reshape(len(sensors), -1)
     out = np.empty((len(idx), flat.shape[1]), np.float32)
     rows = max(1, int(chunk_bytes // max(k * flat.shape[1] * 4, 1)))

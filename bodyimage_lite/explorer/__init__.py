@@ -1,4 +1,5 @@
-"""The motor-space explorer: move Pepper's four joints and see what the network predicts, beside the truth.
+"""The motor-space explorer: move the model's joints (Pepper's four arm joints, or six with the
+``head`` scenario's HeadYaw and HeadPitch) and see what the network predicts, beside the truth.
 
 - :mod:`.core`: :class:`MotorExplorer`, the logic (posture, predictions, truth, scores, the
   nearest training posture, the two-joint map, sweeps, the worst test samples);

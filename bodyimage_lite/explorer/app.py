@@ -5,43 +5,79 @@ The notebook's one code cell is ``app.build()``: the shipped model and its T
 the simulator for the truth panels when Pepper's meshes are installed (else the nearest sample of
 ``data/pepper_test.npz``, when it exists).
 
-``python -m bodyimage_lite.explorer.app [--port 8866]`` runs Voila on it (what ``make explorer`` does).
+Another model: ``BODYIMAGE_EXPLORER_MODEL`` names it (a run folder, a ``model.pt`` with its
+``threshold.json`` beside it, or ``pretrained``), e.g. the ``head`` scenario's 6-joint model:
+``BODYIMAGE_EXPLORER_MODEL=data/pretrained/scenarios/head make explorer``. The sliders are then its
+joints, and its run folder's ``config.json`` and ``per_sample_metrics.npz`` give the training
+postures and the worst test samples.
+
+``python -m bodyimage_lite.explorer.app [--port 8866] [--model RUN]`` runs Voila on it (what
+``make explorer`` does); ``--model`` sets ``BODYIMAGE_EXPLORER_MODEL`` for Voila's kernel.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
+from pathlib import Path
 
 from .. import runs
 
 APP_NOTEBOOK = runs.REPO_ROOT / "notebooks" / "explorer" / "app.ipynb"
 DEFAULT_PORT = 8866
+MODEL_ENV = "BODYIMAGE_EXPLORER_MODEL"  # the model the app serves (unset: the shipped one)
+
+
+def chosen_model():
+    """The model file ``BODYIMAGE_EXPLORER_MODEL`` names (a run folder, a model.pt or ``pretrained``;
+    a relative path from the repository root when it is not one from here), or None when unset."""
+    name = os.environ.get(MODEL_ENV, "").strip()
+    if not name or name == "pretrained":
+        return None
+    path = Path(name)
+    if not path.is_absolute() and not path.exists():
+        path = runs.REPO_ROOT / path  # Voila's kernel runs in notebooks/explorer/
+    return runs.model_path(path)
 
 
 def make_explorer(model_file=None):
-    """The :class:`~bodyimage_lite.explorer.core.MotorExplorer` of the shipped model (or of ``model_file``,
-    a model.pt with its threshold.json beside it)."""
+    """The :class:`~bodyimage_lite.explorer.core.MotorExplorer` of the shipped model, or of
+    ``model_file`` (a model.pt with its threshold.json beside it, or its run folder; default: the
+    one ``BODYIMAGE_EXPLORER_MODEL`` names, if set). The sliders are the model's joints
+    (``model.config.joints``: four, or six for a ``head`` model); another model's training postures
+    and test scores come from its run folder (:func:`~bodyimage_lite.explorer.truth.run_training_postures`,
+    :func:`~bodyimage_lite.explorer.truth.run_test_scores`), when it has them."""
     from .core import MotorExplorer
-    from .truth import pretrained_test_scores, pretrained_training_postures
+    from .truth import (
+        pretrained_test_scores,
+        pretrained_training_postures,
+        run_test_scores,
+        run_training_postures,
+    )
 
-    path = runs.PRETRAINED / "model.pt" if model_file is None else model_file
+    if model_file is None:
+        model_file = chosen_model()
+    path = runs.PRETRAINED / "model.pt" if model_file is None else runs.model_path(model_file)
     model, _ = runs.load_model(path)
     record = runs.load_threshold(path) or {}
     if record.get("threshold") is None:
         raise ValueError(f"{path} has no threshold.json beside it: run `bodyimage evaluate` on it first")
-    pretrained = model_file is None
-    return MotorExplorer(
-        model,
-        record["threshold"],
-        training=pretrained_training_postures() if pretrained else "auto",
-        test_scores=pretrained_test_scores() if pretrained else "auto",
-    )
+    if model_file is None:
+        training, test_scores = pretrained_training_postures(), pretrained_test_scores()
+    else:
+        run, joints = Path(path).parent, model.config.joints
+        training = run_training_postures(run, joints)
+        test_scores = run_test_scores(run, joints)
+        training = "auto" if training is None else training  # the shipped weights elsewhere: still known
+        test_scores = "auto" if test_scores is None else test_scores
+    return MotorExplorer(model, record["threshold"], training=training, test_scores=test_scores)
 
 
 def build(model_file=None):
-    """The explorer's widget (:func:`make_explorer`); the explorer itself is its ``explorer`` attribute."""
+    """The explorer's widget (:func:`make_explorer`; ``model_file`` None: the shipped model, or the
+    one ``BODYIMAGE_EXPLORER_MODEL`` names); the explorer itself is its ``explorer`` attribute."""
     t = time.perf_counter()
     explorer = make_explorer(model_file)
     widget = explorer.widget()
@@ -81,10 +117,25 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--port", type=int, default=DEFAULT_PORT, help=f"the port to serve on (default {DEFAULT_PORT})"
     )
+    parser.add_argument(
+        "--model",
+        default=None,
+        help=f"the model to explore: a run folder, a model.pt or 'pretrained' (default: ${MODEL_ENV}, "
+        "else the shipped model), e.g. data/pretrained/scenarios/head",
+    )
     args = parser.parse_args(argv)
+    if args.model is not None:
+        os.environ[MODEL_ENV] = args.model  # Voila's kernels inherit the server's environment
+    try:
+        model = chosen_model()  # a missing model is said here, not in the page
+    except runs.ModelFileError as e:
+        parser.error(str(e))
+    if model is not None:  # absolute: Voila's kernel resolves it from notebooks/explorer/
+        os.environ[MODEL_ENV] = str(Path(model).resolve())
     from voila.app import Voila
 
-    print(f"the explorer: http://127.0.0.1:{args.port}/ (Ctrl-C stops it)", flush=True)
+    shown = "the shipped model" if model is None else model
+    print(f"the explorer of {shown}: http://127.0.0.1:{args.port}/ (Ctrl-C stops it)", flush=True)
     Voila.launch_instance(argv=voila_argv(args.port))
     return 0
 

@@ -5,7 +5,8 @@ Used by ``tests/test_browser.py`` and ``benchmarks/bench_explorer.py``:
 - :func:`find_chromium` finds ``/usr/bin/chromium`` (and, asked to, installs Debian's package with
   apt-get as root); :func:`launch` starts it headless with the flags a closed network needs;
 - :func:`serve` runs a server (Voila, JupyterLab) on a free local port and stops it;
-- :func:`wait_for_app` waits until the explorer's sliders and every panel are on the page;
+- :func:`wait_for_app` waits until the explorer's sliders (one per joint of the model) and every
+  panel are on the page;
 - :func:`measure_round_trip` types an angle into a slider's readout, presses Enter and times how
   long until the new predicted image and true render are decoded and painted.
 
@@ -162,20 +163,25 @@ PANEL_SELECTORS = tuple(
     for n in ("image", "error", "mask", "masked", "render", "true_mask", "agreement", "posture")
 )
 
-_READY_JS = """(panels) => {
+# The status line's data-joints is the model's joint count (4, or 6 for a ``head`` model): every
+# slider must be there, not just the first few Voila has drawn.
+_READY_JS = """({panels, joints}) => {
   const imgs = panels.map(s => document.querySelector(s));
   const sliders = document.querySelectorAll('.bi-joint .widget-readout');
   const status = document.querySelector('.bi-status .bi-update');
-  return sliders.length === 4 && status !== null &&
+  const want = joints === null ? (status ? +status.dataset.joints : NaN) : joints;
+  return status !== null && sliders.length === want &&
          imgs.every(i => i && i.getAttribute('src') && i.complete && i.naturalWidth > 0);
 }"""
 
 
-def wait_for_app(page, timeout: float = 120) -> float:
-    """Wait until the explorer shows its four joint sliders, the status line and every panel
-    (decoded); returns the seconds waited."""
+def wait_for_app(page, timeout: float = 120, n_joints: int | None = None) -> float:
+    """Wait until the explorer shows its joint sliders (``n_joints`` of them; None: as many as the
+    model has joints, which the status line says), the status line and every panel (decoded);
+    returns the seconds waited."""
     t = time.monotonic()
-    page.wait_for_function(_READY_JS, arg=list(PANEL_SELECTORS), timeout=timeout * 1000, polling=100)
+    arg = {"panels": list(PANEL_SELECTORS), "joints": None if n_joints is None else int(n_joints)}
+    page.wait_for_function(_READY_JS, arg=arg, timeout=timeout * 1000, polling=100)
     return time.monotonic() - t
 
 

@@ -1,12 +1,13 @@
 """The motor-space explorer's logic: a posture, what the network predicts for it, and the truth.
 
-:class:`MotorExplorer` holds a motor state (radians, checked against the paper's sampling
-ranges) and answers, for it: the network's four views (image, error, mask, masked image), the
-true render and mask (one render per change of posture, cached), the mask and appearance match,
-the agreement of the two masks (Fig. 6's colours), the distance to the nearest training posture,
-a two-joint map, a joint's sweep and the worst test postures. :meth:`MotorExplorer.widget` wraps
-it in ipywidgets (:mod:`bodyimage_lite.explorer.ui`); everything here is plain numpy, tested from
-Python.
+:class:`MotorExplorer` holds a motor state (radians, in the model's joints ``model.config.joints``:
+the paper's four arm joints, or six with the ``head`` scenario's HeadYaw and HeadPitch; checked
+against their sampling ranges) and answers, for it: the network's four views (image, error, mask,
+masked image), the true render and mask (one render per change of posture, cached; the head
+joints move its camera), the mask and appearance match, the agreement of the two masks (Fig. 6's
+colours), the distance to the nearest training posture, a two-joint map, a joint's sweep and the
+worst test postures. :meth:`MotorExplorer.widget` wraps it in ipywidgets
+(:mod:`bodyimage_lite.explorer.ui`); everything here is plain numpy, tested from Python.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from PIL import Image
 
-from ..config import ARM
+from ..config import ARM, ArmConfig, arm_for
 from ..inference import predict
 from . import draw
 from .truth import (
@@ -56,20 +57,29 @@ def single_thread():
         torch.set_num_threads(n)
 
 
-def _unknown_joint(name) -> ValueError:
-    return ValueError(f"there is no joint {name!r}; Pepper's babbled joints are {', '.join(ARM.joint_names)}")
+def model_arm(model) -> ArmConfig:
+    """The joints (names, ranges) a model's motor input means: ``model.config.joints`` (the
+    paper's four arm joints for a model that does not record them)."""
+    joints = getattr(getattr(model, "config", None), "joints", None)
+    return ARM if joints is None else arm_for(joints)
 
 
-def joint_index(name: str) -> int:
-    """The column of joint ``name`` in a motor state; ValueError naming the joints if unknown."""
-    if name not in ARM.joint_names:
-        raise _unknown_joint(name)
-    return ARM.joint_names.index(name)
+def _unknown_joint(name, arm: ArmConfig = ARM) -> ValueError:
+    return ValueError(f"there is no joint {name!r}; Pepper's babbled joints are {', '.join(arm.joint_names)}")
 
 
-def sweep_values(joint: str, n_steps: int) -> np.ndarray:
-    """``n_steps`` angles (rad) over the whole sampling range of ``joint``, both ends included."""
-    lo, hi = ARM.joint_ranges[joint_index(joint)]
+def joint_index(name: str, arm: ArmConfig = ARM) -> int:
+    """The column of joint ``name`` in a motor state of ``arm``'s joints (default: the paper's
+    four); ValueError naming the joints if unknown."""
+    if name not in arm.joint_names:
+        raise _unknown_joint(name, arm)
+    return arm.joint_names.index(name)
+
+
+def sweep_values(joint: str, n_steps: int, arm: ArmConfig = ARM) -> np.ndarray:
+    """``n_steps`` angles (rad) over the whole sampling range of ``joint`` (one of ``arm``'s),
+    both ends included."""
+    lo, hi = arm.joint_ranges[joint_index(joint, arm)]
     if int(n_steps) < 2:
         raise ValueError(f"a sweep needs at least 2 steps; got {n_steps}")
     return np.linspace(lo, hi, int(n_steps))
@@ -77,12 +87,13 @@ def sweep_values(joint: str, n_steps: int) -> np.ndarray:
 
 @dataclass
 class JointMap:
-    """A quantity over a grid of two joints, the other two held.
+    """A quantity over a grid of two joints, the others held.
 
-    ``x_joint``, ``y_joint`` names; ``x_values`` (nx,), ``y_values`` (ny,) rad; ``motors`` (ny, nx, 4)
-    the grid's postures; ``values`` (ny, nx): ``quantity`` ("body fraction": share of components
-    predicted body; "mask match": IoU against the true mask) at threshold ``threshold``; ``held``
-    the motor state whose other two joints were held. Row 0 is the lowest ``y`` value.
+    ``x_joint``, ``y_joint`` names; ``x_values`` (nx,), ``y_values`` (ny,) rad; ``motors`` (ny, nx,
+    n_joints) the grid's postures; ``values`` (ny, nx): ``quantity`` ("body fraction": share of
+    components predicted body; "mask match": IoU against the true mask) at threshold ``threshold``;
+    ``held`` the motor state (n_joints,) whose other joints were held; ``arm`` the joints of the
+    motor states (the model's). Row 0 is the lowest ``y`` value.
     """
 
     x_joint: str
@@ -96,18 +107,20 @@ class JointMap:
     held: np.ndarray
     e_hat: np.ndarray = field(repr=False, default=None)
     true_mask: np.ndarray = field(repr=False, default=None)
+    arm: ArmConfig = field(repr=False, default=ARM)
 
     def cell_of(self, motor) -> tuple[int, int]:
         """(row, column) of the cell nearest ``motor`` in the two mapped joints."""
-        m = ARM.check_motor(motor)[0]
-        col = int(np.argmin(np.abs(self.x_values - m[joint_index(self.x_joint)])))
-        row = int(np.argmin(np.abs(self.y_values - m[joint_index(self.y_joint)])))
+        m = self.arm.check_motor(motor)[0]
+        col = int(np.argmin(np.abs(self.x_values - m[joint_index(self.x_joint, self.arm)])))
+        row = int(np.argmin(np.abs(self.y_values - m[joint_index(self.y_joint, self.arm)])))
         return row, col
 
     def is_for(self, motor) -> bool:
         """Are the held joints of ``motor`` those of this map?"""
-        m = ARM.check_motor(motor)[0]
-        held = [j for j in range(ARM.n_joints) if ARM.joint_names[j] not in (self.x_joint, self.y_joint)]
+        arm = self.arm
+        m = arm.check_motor(motor)[0]
+        held = [j for j in range(arm.n_joints) if arm.joint_names[j] not in (self.x_joint, self.y_joint)]
         return bool(np.allclose(m[held], self.held[held], atol=1e-9))
 
     def rethreshold(self, threshold: float) -> None:
@@ -128,22 +141,26 @@ class JointMap:
 
 
 class MotorExplorer:
-    """A motor state (radians, paper joint order), the network's views of it and the truth.
+    """A motor state (radians, in the model's joint order), the network's views of it and the truth.
 
-    ``model``: a trained BodyImageNet; ``threshold``: T for the mask (e_hat <= T is body);
-    ``motor``: the start posture (default: the middle of every range, the paper's reference
-    [0, 0, 0, 0] in normalised units, i.e. [0, -0.5, 0.5, 0] rad).
+    ``model``: a trained BodyImageNet; its joints ``model.config.joints`` (``arm``: names and
+    ranges) are the explorer's: the paper's four (RShoulderPitch, RShoulderRoll, RElbowRoll,
+    RElbowYaw), or those and HeadYaw, HeadPitch for a ``head`` model, whose truth then renders
+    with the head (the camera) moved. ``threshold``: T for the mask (e_hat <= T is body);
+    ``motor``: the start posture (n_joints,) rad (default: the middle of every range, the paper's
+    reference [0, 0, 0, 0] in normalised units, i.e. [0, -0.5, 0.5, 0] rad for the four arm joints).
 
     What it is compared with (each made on first use):
 
     - ``truth``: "auto" (the simulated scene when Pepper's meshes are installed, else the nearest
       sample of ``test_set``, saying so), a PepperScene, a Dataset, or None (see
       :func:`bodyimage_lite.explorer.truth.make_truth`); ``test_set``: "auto"
-      (``data/pepper_test.npz`` if it exists), a Dataset or None.
-    - ``training``: the training postures (N, 4) rad for the nearest-posture distance; "auto": the
-      shipped model's training set (regenerated, no file needed) when ``model`` is the shipped
-      model, else none.
-    - ``test_scores``: (postures (N, 4) rad, mask match (N,)) of this model on a test set, for the
+      (``data/pepper_test.npz``, or a scenario's ``data/scenarios/<name>_test.npz`` of the model's
+      joints, if it exists), a Dataset or None.
+    - ``training``: the training postures (N, n_joints) rad for the nearest-posture distance;
+      "auto": the shipped model's training set (regenerated, no file needed) when ``model`` is the
+      shipped model, else none.
+    - ``test_scores``: (postures (N, n_joints) rad, mask match (N,)) of this model on a test set, for the
       "worst test sample"; "auto": the shipped model's ``per_sample_metrics.npz`` when ``model`` is
       the shipped model, else none.
     """
@@ -161,11 +178,12 @@ class MotorExplorer:
         test_scores="auto",
     ):
         self.model = model
+        self.arm = model_arm(model)
         self.threshold = float(threshold)
         self.error_vmax = float(error_vmax)
         self.scale = int(scale)
-        start = ARM.denormalise(np.zeros(ARM.n_joints)) if motor is None else motor
-        self.motor = ARM.check_motor(start)[0].copy()
+        start = self.arm.denormalise(np.zeros(self.arm.n_joints)) if motor is None else motor
+        self.motor = self.arm.check_motor(start)[0].copy()
         self._truth_spec, self._test_set_spec = truth, test_set
         self._training_spec, self._scores_spec = training, test_scores
         self._truth_source = None
@@ -186,29 +204,40 @@ class MotorExplorer:
     @property
     def joints(self) -> dict:
         """{joint name: angle in radians} of the current posture."""
-        return dict(zip(ARM.joint_names, self.motor.tolist()))
+        return dict(zip(self.arm.joint_names, self.motor.tolist()))
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The model's joints, in the order of a motor state."""
+        return self.arm.joint_names
+
+    def joint_index(self, name: str) -> int:
+        """The column of joint ``name`` in this explorer's motor state; ValueError listing the
+        model's joints if unknown."""
+        return joint_index(name, self.arm)
 
     def set_joint(self, name: str, value: float) -> None:
         """Set one joint (radians). ValueError for an unknown joint or a value outside its range."""
         motor = self.motor.copy()
-        motor[joint_index(name)] = value
+        motor[self.joint_index(name)] = value
         self._set(motor)
 
     def set_motor(self, values) -> None:
-        """Set all four joints: a sequence of 4 angles (radians, paper order) or a {name: angle} dict.
+        """Set every joint: a sequence of n_joints angles (radians, the model's order) or a
+        {name: angle} dict.
 
         A dict may name only some joints; the others keep their angle.
         """
         if isinstance(values, dict):
             motor = self.motor.copy()
             for name, v in values.items():
-                motor[joint_index(name)] = v
+                motor[self.joint_index(name)] = v
         else:
             motor = values
         self._set(motor)
 
     def _set(self, motor) -> None:
-        self.motor = ARM.check_motor(motor)[0].copy()  # names the joint and its range if out of it
+        self.motor = self.arm.check_motor(motor)[0].copy()  # names the joint and its range if out of it
         if self.ui is not None:
             self.ui.sync()
 
@@ -258,7 +287,7 @@ class MotorExplorer:
         """The truth source (made on first use): SceneTruth, NearestSampleTruth or NoTruth."""
         if self._truth_source is None:
             size = self.views()["image"].shape[:2]
-            self._truth_source = make_truth(self._truth_spec, self._test_set_spec, size)
+            self._truth_source = make_truth(self._truth_spec, self._test_set_spec, size, self.arm)
         return self._truth_source
 
     def truth(self):
@@ -319,7 +348,7 @@ class MotorExplorer:
             spec = self._training_spec
             if isinstance(spec, str) and spec == "auto":
                 spec = pretrained_training_postures() if self.is_pretrained() else None
-            self._nearest = NearestPosture(spec) if spec is not None else False
+            self._nearest = NearestPosture(spec, arm=self.arm) if spec is not None else False
         return self._nearest or None
 
     def nearest_training(self) -> tuple[float, int] | None:
@@ -329,14 +358,14 @@ class MotorExplorer:
 
     @property
     def test_scores(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """(test postures (N, 4) rad, mask match (N,)) for the worst-sample button, or None."""
+        """(test postures (N, n_joints) rad, mask match (N,)) for the worst-sample button, or None."""
         if self._scores is None:
             spec = self._scores_spec
             if isinstance(spec, str) and spec == "auto":
                 spec = pretrained_test_scores() if self.is_pretrained() else None
             if spec is not None:
                 motors, values = spec
-                motors, values = ARM.check_motor(motors), np.asarray(values, np.float64)
+                motors, values = self.arm.check_motor(motors), np.asarray(values, np.float64)
                 if len(motors) != len(values):
                     raise ValueError(f"test_scores: {len(motors)} postures but {len(values)} mask matches")
                 spec = (motors, values, np.argsort(values, kind="stable"))
@@ -344,7 +373,8 @@ class MotorExplorer:
         return self._scores[:2] if self._scores else None
 
     def worst_test(self, rank: int = 0) -> tuple[int, np.ndarray, float]:
-        """The test posture of the ``rank``-th lowest mask match (0: the worst): (index, motor (4,), mask match)."""
+        """The test posture of the ``rank``-th lowest mask match (0: the worst): (index, motor
+        (n_joints,) rad, mask match)."""
         if self.test_scores is None:
             raise ValueError(
                 "no per-sample test scores for this model: pass test_scores=(postures, mask_match) "
@@ -375,22 +405,22 @@ class MotorExplorer:
         steps: int = 13,
         quantity: str = "body fraction",
     ) -> JointMap:
-        """``quantity`` over a ``steps`` x ``steps`` grid of two joints (each over its whole range),
-        the other two held at the current posture; kept as ``self.joint_map``.
+        """``quantity`` over a ``steps`` x ``steps`` grid of two of the model's joints (each over its
+        whole range), the others held at the current posture; kept as ``self.joint_map``.
 
         "body fraction" needs one batch of predictions (a second or so on the 2-core CPU for 13 x 13);
         "mask match" renders every cell too (about 50 ms each), so it needs the simulator's truth.
         """
-        ix, iy = joint_index(x_joint), joint_index(y_joint)
+        ix, iy = self.joint_index(x_joint), self.joint_index(y_joint)
         if ix == iy:
             raise ValueError(f"the map needs two different joints; got {x_joint} twice")
         if quantity not in MAP_QUANTITIES:
             raise ValueError(f"the map shows one of {', '.join(MAP_QUANTITIES)}; got {quantity!r}")
-        xs, ys = sweep_values(x_joint, steps), sweep_values(y_joint, steps)
+        xs, ys = sweep_values(x_joint, steps, self.arm), sweep_values(y_joint, steps, self.arm)
         motors = np.tile(self.motor, (len(ys), len(xs), 1))
         motors[:, :, ix] = xs[None, :]
         motors[:, :, iy] = ys[:, None]
-        flat = motors.reshape(-1, ARM.n_joints)
+        flat = motors.reshape(-1, self.arm.n_joints)
         with single_thread():
             _, e_hat = predict(self.model, flat)
         true = None
@@ -411,6 +441,7 @@ class MotorExplorer:
             self.motor.copy(),
             e_hat=e_hat.reshape(len(ys), len(xs), *e_hat.shape[1:]),
             true_mask=true,
+            arm=self.arm,
         )
         jm.rethreshold(self.threshold)
         self.joint_map = jm
@@ -425,10 +456,12 @@ class MotorExplorer:
 
     # --- pictures -------------------------------------------------------------------------------
     def posture_image(self, size: int = 150) -> np.ndarray:
-        """The stick figure of the current posture (three views), the nearest training posture faint."""
+        """The stick figure of the current posture (three views of the torso frame, not the camera's:
+        the camera is drawn where the head joints put it), the nearest training posture faint;
+        (size, 3*size, 3) uint8."""
         nearest = self.nearest_training()
         ghost = self.nearest_posture.postures[nearest[1]] if nearest is not None else None
-        return draw.stick_figure(self.motor, ghost=ghost, size=size)
+        return draw.stick_figure(self.motor, ghost=ghost, size=size, joints=self.arm.joint_names)
 
     def panel(self) -> np.ndarray:
         """The four views side by side, upscaled by ``scale`` (nearest), (h*scale, 4*w*scale + gaps, 3) uint8."""
@@ -475,12 +508,14 @@ class MotorExplorer:
 
 
 def sweep_views(model, joint: str, n_steps: int = 9) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The motor states (n_steps, 4) rad of one joint's sweep from the reference posture, and
-    s_hat, e_hat (n_steps, h, w, 3) for them (the numbers behind one pair of rows of Fig. 7)."""
-    j = joint_index(joint)
-    unit = np.zeros((n_steps, ARM.n_joints))
+    """The motor states (n_steps, n_joints) rad, in the model's joints, of one joint's sweep from
+    the reference posture (the middle of every range), and s_hat, e_hat (n_steps, h, w, 3) for
+    them (the numbers behind one pair of rows of Fig. 7)."""
+    arm = model_arm(model)
+    j = joint_index(joint, arm)
+    unit = np.zeros((n_steps, arm.n_joints))
     unit[:, j] = np.linspace(-1, 1, n_steps)
-    motor = ARM.denormalise(unit)
+    motor = arm.denormalise(unit)
     s_hat, e_hat = predict(model, motor)
     return motor, s_hat, e_hat
 
@@ -493,6 +528,7 @@ __all__ = [
     "MotorExplorer",
     "NoTruth",
     "joint_index",
+    "model_arm",
     "single_thread",
     "sweep_values",
     "sweep_views",

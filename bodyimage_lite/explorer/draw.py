@@ -13,6 +13,7 @@ import io
 import numpy as np
 from PIL import Image, ImageDraw
 
+from ..config import PAPER_JOINTS
 from . import kinematics
 
 ERROR_CMAP = "viridis"
@@ -139,9 +140,21 @@ def _view_projector(v: int, big: int, k: int):
     return p
 
 
-@functools.lru_cache(maxsize=4)
-def _stick_background(size: int, k: int) -> Image.Image:
-    """What does not move: the three views' frames and titles, the body, the left arm, the camera."""
+CAMERA_COLOUR = "#d63a2f"
+SIGHT = 0.45  # length of the camera's line of sight in the figure (m)
+
+
+def _draw_camera(d, p, position, forward, colour: str, k: int) -> None:
+    """The camera (a dot) and its line of sight, torso frame (m), through the projector ``p``."""
+    d.line([p(position), p(position + SIGHT * forward)], fill=colour, width=k)
+    cx, cy = p(position)
+    d.ellipse([cx - 3 * k, cy - 3 * k, cx + 3 * k, cy + 3 * k], fill=colour)
+
+
+@functools.lru_cache(maxsize=8)
+def _stick_background(size: int, k: int, camera: bool = True) -> Image.Image:
+    """What does not move: the three views' frames and titles, the body, the left arm and, with
+    ``camera`` (the head fixed), the camera."""
     big = size * k
     canvas = Image.new("RGB", (3 * big, big), "white")
     d = ImageDraw.Draw(canvas)
@@ -161,25 +174,34 @@ def _stick_background(size: int, k: int) -> Image.Image:
         r = 0.1 / (view[5][1] - view[5][0]) * (big - 12 * k)
         d.ellipse([hx - r, hy - r, hx + r, hy + r], fill="#e7e9ec", outline=BODY_COLOUR, width=k)
         d.line([p(left[n]) for n in kinematics.POINTS], fill=BODY_COLOUR, width=3 * k)
-        # the camera and where it looks
-        d.line([p(cam), p(cam + 0.45 * forward)], fill="#d63a2f", width=k)
-        cx, cy = p(cam)
-        d.ellipse([cx - 3 * k, cy - 3 * k, cx + 3 * k, cy + 3 * k], fill="#d63a2f")
+        if camera:  # the camera and where it looks
+            _draw_camera(d, p, cam, forward, CAMERA_COLOUR, k)
     return canvas
 
 
-def stick_figure(motor, ghost=None, size: int = 150, supersample: int = 2) -> np.ndarray:
-    """Pepper's upper body with the right arm in posture ``motor`` (4,) rad, in three views
-    (front, right side, top), drawn from :mod:`kinematics`; the bottom camera and its line of sight
-    in red. ``ghost``: another posture drawn faintly (the nearest training posture). (size, 3*size, 3) uint8."""
+def stick_figure(motor, ghost=None, size: int = 150, supersample: int = 2, joints=PAPER_JOINTS) -> np.ndarray:
+    """Pepper's upper body with the right arm in posture ``motor`` (n_joints,) rad, in the order of
+    ``joints`` (default: the paper's four), in three orthographic views of the torso frame (front,
+    right side, top), drawn from :mod:`kinematics`; the bottom camera and its line of sight in red
+    (where the head joints put it, when ``joints`` has them). ``ghost``: another posture, same
+    joints, drawn faintly (the nearest training posture; its line of sight too when the head moves).
+    Returns (size, 3*size, 3) uint8."""
     k = supersample
     big = size * k
-    canvas = _stick_background(size, k).copy()
+    head = kinematics.moves_head(joints)
+    canvas = _stick_background(size, k, camera=not head).copy()
     d = ImageDraw.Draw(canvas)
-    arm = kinematics.arm_points(motor)
-    ghost_arm = kinematics.arm_points(ghost) if ghost is not None else None
+    arm = kinematics.arm_points(motor, joints)
+    ghost_arm = kinematics.arm_points(ghost, joints) if ghost is not None else None
+    cams = []  # (position, forward, colour): the moving camera, the ghost's under the posture's
+    if head:
+        if ghost is not None:
+            cams.append((*kinematics.camera_pose(*kinematics.head_angles(ghost, joints)), GHOST_COLOUR))
+        cams.append((*kinematics.camera_pose(*kinematics.head_angles(motor, joints)), CAMERA_COLOUR))
     for v in range(len(VIEWS)):
         p = _view_projector(v, big, k)
+        for position, forward, colour in cams:
+            _draw_camera(d, p, position, forward, colour, k)
         if ghost_arm is not None:
             d.line([p(ghost_arm[n]) for n in kinematics.POINTS], fill=GHOST_COLOUR, width=2 * k)
         pts = [p(arm[n]) for n in kinematics.POINTS]

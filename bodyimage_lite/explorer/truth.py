@@ -9,17 +9,22 @@
 
 The postures of the kit's data sets need no data file: sample ``i`` of the set of seed ``s`` draws
 its motor state first from ``dataset.sample_rng(s, i)``, so :func:`dataset_postures` regenerates them.
+
+Postures are motor states in the model's joints (``model.config.joints``: the paper's four arm
+joints, or six with the ``head`` scenario's HeadYaw and HeadPitch); ``arm`` arguments are the
+:class:`~bodyimage_lite.config.ArmConfig` of those joints (default: the paper's four).
 """
 
 from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from .. import runs
-from ..config import ARM
+from ..config import ARM, PAPER_JOINTS, ArmConfig, arm_for
 
 # The kit's test set (README, Makefile): 2000 samples of seed 1 (lessons.TEST_SEED).
 TEST_SEED, TEST_N = 1, 2000
@@ -42,18 +47,31 @@ class Truth:
 
 
 class SceneTruth:
-    """The simulator's truth: one render per posture."""
+    """The simulator's truth: one render per posture.
+
+    ``scene``: a PepperScene that sets the joints of ``arm`` (None: a new one; with the head joints
+    babbled its camera moves with them, as in the ``head`` data set); ``size``: (h, w) of the
+    ground truth.
+    """
 
     available = True
     kind = "scene"
     note = ""
 
-    def __init__(self, scene=None, size=(60, 80)):
+    def __init__(self, scene=None, size=(60, 80), arm: ArmConfig = ARM):
         if scene is None:
             from ..scene import PepperScene
 
-            scene = PepperScene()
-        self.scene, self.size = scene, tuple(size)
+            scene = PepperScene(arm=arm)
+        # A scene of other joints would refuse (or misread) every posture: say so once, here.
+        theirs = getattr(getattr(scene, "arm", None), "joint_names", None)
+        if theirs is not None and tuple(theirs) != arm.joint_names:
+            raise ValueError(
+                f"the scene sets the joints {', '.join(theirs)} but the model's are "
+                f"{', '.join(arm.joint_names)}: give PepperScene(arm=arm_for(model.config.joints)), "
+                "or truth='auto'"
+            )
+        self.scene, self.size, self.arm = scene, tuple(size), arm
 
     def __call__(self, motor) -> Truth:
         from ..dataset import area_coverage, area_downsample
@@ -64,19 +82,32 @@ class SceneTruth:
 
 
 class NearestSampleTruth:
-    """The nearest sample (Euclidean distance in radians) of a data set stands in for the truth."""
+    """The nearest sample (Euclidean distance in radians) of a data set stands in for the truth.
+
+    ``arm``: the model's joints, which must be the data set's (default: the data set's own).
+    """
 
     available = True
     kind = "nearest sample"
 
-    def __init__(self, dataset, reason: str = "Pepper's meshes are not installed"):
+    def __init__(
+        self, dataset, reason: str = "Pepper's meshes are not installed", arm: ArmConfig | None = None
+    ):
+        own = getattr(dataset, "arm", ARM)
+        if arm is not None and own.joint_names != arm.joint_names:
+            raise ValueError(
+                f"the data set's motor states are the joints {', '.join(own.joint_names)} but the "
+                f"model's are {', '.join(arm.joint_names)}"
+            )
+        self.arm = own if arm is None else arm
         self.dataset, self.reason = dataset, reason
         self._mask = dataset.body_mask()
         name = dataset.path.name if getattr(dataset, "path", None) else "the test set"
         self.note = f"{reason}: the truth panels show the nearest sample of {name} instead"
 
     def nearest(self, motor) -> tuple[int, float]:
-        m = ARM.check_motor(motor)[0]
+        """(index, distance in radians) of the sample nearest ``motor`` (n_joints,) rad."""
+        m = self.arm.check_motor(motor)[0]
         d = np.linalg.norm(self.dataset.motor - m, axis=1)
         i = int(np.argmin(d))
         return i, float(d[i])
@@ -99,59 +130,95 @@ class NoTruth:
         return None
 
 
-def make_truth(truth="auto", test_set="auto", size=(60, 80)):
-    """The truth source of the explorer.
+def make_truth(truth="auto", test_set="auto", size=(60, 80), arm: ArmConfig = ARM):
+    """The truth source of the explorer of a model of the joints ``arm``.
 
     ``truth``: "auto" (the simulator when Pepper's meshes are installed, else the nearest sample
-    of ``test_set``), a PepperScene, a Dataset (its nearest sample), or None (no truth panels).
-    ``test_set``: "auto" (``data/pepper_test.npz`` when it exists), a Dataset, or None.
+    of ``test_set``), a PepperScene of those joints, a Dataset (its nearest sample), or None (no
+    truth panels). ``test_set``: "auto" (the kit's test set of those joints when it exists:
+    :func:`test_set_paths`), a Dataset, or None.
     """
     from ..dataset import Dataset
 
     if truth is None:
         return NoTruth("no truth for this explorer (truth=None)")
     if isinstance(truth, Dataset):
-        return NearestSampleTruth(truth, "the truth is a data set")
+        return NearestSampleTruth(truth, "the truth is a data set", arm)
     if truth != "auto":  # a PepperScene (or anything with its render method)
-        return SceneTruth(truth, size)
+        return SceneTruth(truth, size, arm)
     from ..pepper import PepperSetupError, meshes_installed
 
     reason = "Pepper's meshes are not installed (`bodyimage setup-pepper`)"
     if meshes_installed():
         try:
-            return SceneTruth(size=size)
+            return SceneTruth(size=size, arm=arm)
         except (PepperSetupError, OSError, RuntimeError) as e:
             reason = f"the simulated scene could not start ({e})"
-    ds = load_test_set() if test_set == "auto" else test_set
+    ds = load_test_set(arm.joint_names) if test_set == "auto" else test_set
     if ds is None:
         return NoTruth(
-            f"{reason}, and there is no test set to stand in (`bodyimage generate --n 2000 --seed 1 "
-            "--out data/pepper_test.npz`): no truth panels"
+            f"{reason}, and there is no test set to stand in ({_generate_hint(arm.joint_names)}): "
+            "no truth panels"
         )
-    return NearestSampleTruth(ds, reason)
+    return NearestSampleTruth(ds, reason, arm)
 
 
-def load_test_set():
-    """``data/pepper_test.npz`` when it exists and reads, else None."""
+def test_set_paths(joints=PAPER_JOINTS) -> list[tuple[Path, str]]:
+    """Where the kit keeps test sets of these joints: [(path, scenario)], ``data/pepper_test.npz``
+    for the paper's joints, ``data/scenarios/<scenario>_test.npz`` for a scenario that babbles others."""
+    from ..scenarios import SCENARIOS, make_scenario
+
+    joints = tuple(joints)
+    if joints == PAPER_JOINTS:
+        return [(runs.REPO_ROOT / "data" / "pepper_test.npz", "paper")]
+    return [
+        (runs.REPO_ROOT / "data" / "scenarios" / f"{name}_test.npz", name)
+        for name in SCENARIOS
+        if make_scenario(name).arm.joint_names == joints
+    ]
+
+
+def _generate_hint(joints) -> str:
+    """The command that makes the kit's test set of these joints (or what is missing)."""
+    paths = test_set_paths(joints)
+    if not paths:
+        return f"the kit makes none of the joints {', '.join(joints)}"
+    path, scenario = paths[0]
+    flag = "" if scenario == "paper" else f" --scenario {scenario}"
+    return f"`bodyimage generate --n 2000 --seed 1{flag} --out {path.relative_to(runs.REPO_ROOT)}`"
+
+
+def load_test_set(joints=PAPER_JOINTS):
+    """The kit's test set of these joints (:func:`test_set_paths`) when it exists, reads and holds
+    those joints, else None (default: ``data/pepper_test.npz``)."""
     from ..dataset import DatasetError, load_dataset
 
-    path = runs.REPO_ROOT / "data" / "pepper_test.npz"
-    if not path.exists():
-        return None
-    try:
-        return load_dataset(path)
-    except DatasetError:
-        return None
+    for path, _ in test_set_paths(joints):
+        if not path.exists():
+            continue
+        try:
+            ds = load_dataset(path)
+        except DatasetError:
+            continue
+        if ds.arm.joint_names == tuple(joints):
+            return ds
+    return None
 
 
 # --- the kit's data sets, without their files ----------------------------------------------------
+def dataset_postures(seed: int, n: int, joints=PAPER_JOINTS) -> np.ndarray:
+    """The motor states (n, n_joints) rad of the data set of ``seed`` with ``n`` samples babbling
+    ``joints`` (default: the paper's four), regenerated (``bodyimage generate`` draws sample i's
+    motor first from ``dataset.sample_rng(seed, i)``, in every scenario). Read-only, cached."""
+    return _dataset_postures(int(seed), int(n), tuple(joints))
+
+
 @functools.lru_cache(maxsize=8)
-def dataset_postures(seed: int, n: int) -> np.ndarray:
-    """The motor states (n, 4) rad of the data set of ``seed`` with ``n`` samples, regenerated
-    (``bodyimage generate`` draws sample i's motor first from ``dataset.sample_rng(seed, i)``)."""
+def _dataset_postures(seed: int, n: int, joints: tuple) -> np.ndarray:
     from ..dataset import sample_rng
 
-    out = np.stack([ARM.sample(sample_rng(seed, i)) for i in range(int(n))])
+    arm = arm_for(joints)
+    out = np.stack([arm.sample(sample_rng(seed, i)) for i in range(n)])
     out.setflags(write=False)
     return out
 
@@ -172,6 +239,35 @@ def pretrained_test_scores() -> tuple[np.ndarray, np.ndarray] | None:
     with np.load(path, allow_pickle=False) as z:
         mask_match = np.asarray(z["mask_match"], np.float64)
     return dataset_postures(TEST_SEED, len(mask_match)), mask_match
+
+
+def run_training_postures(run, joints=PAPER_JOINTS) -> np.ndarray | None:
+    """The postures (n, n_joints) rad a run folder's model was trained on, regenerated from the
+    seed and size its ``config.json`` records; None when it records neither."""
+    data = (runs.read_json(Path(run) / "config.json") or {}).get("data") or {}
+    if data.get("seed") is None or data.get("n") is None:
+        return None
+    return dataset_postures(int(data["seed"]), int(data["n"]), joints)
+
+
+def run_test_scores(run, joints=PAPER_JOINTS) -> tuple[np.ndarray, np.ndarray] | None:
+    """(test postures (N, n_joints) rad, mask match (N,)) from a run folder's evaluation, or None
+    without its ``per_sample_metrics.npz``. The postures are the motor states of the test set that
+    ``metrics.json`` names when that file is there and fits, else the kit's test set (seed 1) regenerated."""
+    run = Path(run)
+    path = run / "per_sample_metrics.npz"
+    if not path.exists():
+        return None
+    with np.load(path, allow_pickle=False) as z:
+        mask_match = np.asarray(z["mask_match"], np.float64)
+    test = (runs.read_json(run / "metrics.json") or {}).get("test_set")
+    test_path = None if not test else Path(test) if Path(test).is_absolute() else runs.REPO_ROOT / test
+    if test_path is not None and test_path.exists():
+        with np.load(test_path, allow_pickle=False) as z:
+            motor = np.asarray(z["motor"], np.float64) if "motor" in z.files else None
+        if motor is not None and motor.shape == (len(mask_match), len(tuple(joints))):
+            return motor, mask_match
+    return dataset_postures(TEST_SEED, len(mask_match), joints), mask_match
 
 
 _PRETRAINED_PARAMS: dict = {}
@@ -198,15 +294,18 @@ def is_pretrained(model) -> bool:
 
 
 class NearestPosture:
-    """The nearest of a set of postures (the training set's) to a motor state, in radians."""
+    """The nearest of a set of postures (N, n_joints) rad (the training set's) to a motor state,
+    Euclidean in radians over the joints of ``arm`` (the model's; default: the paper's four)."""
 
-    def __init__(self, postures, label: str = "training"):
-        self.postures = ARM.check_motor(postures)
+    def __init__(self, postures, label: str = "training", arm: ArmConfig = ARM):
+        self.arm = arm
+        self.postures = arm.check_motor(postures)
         self.label = label
         self._typical = None
 
     def __call__(self, motor) -> tuple[float, int]:
-        m = ARM.check_motor(motor)[0]
+        """(distance in radians, index) of the posture nearest ``motor`` (n_joints,) rad."""
+        m = self.arm.check_motor(motor)[0]
         d = np.linalg.norm(self.postures - m, axis=1)
         i = int(np.argmin(d))
         return float(d[i]), i
@@ -215,7 +314,7 @@ class NearestPosture:
     def typical(self) -> float:
         """The median distance from a random posture (uniform in the ranges) to its nearest one."""
         if self._typical is None:
-            queries = ARM.sample(np.random.default_rng(12345), 500)
+            queries = self.arm.sample(np.random.default_rng(12345), 500)
             d2 = (
                 (queries**2).sum(1)[:, None]
                 - 2 * queries @ self.postures.T

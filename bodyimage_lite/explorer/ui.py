@@ -7,8 +7,10 @@ widget updates, the status line last (its update count lets a browser tell when 
 screen).
 
 Every widget a test or a reader may look for carries a CSS class: ``bi-explorer`` (the whole),
-``bi-joint-<name>`` and ``bi-threshold`` (sliders), ``bi-panel-<name>`` (images, names in
-:data:`PANELS`), ``bi-readout-<name>`` (readouts), ``bi-map``, ``bi-play``, ``bi-worst``, ``bi-status``.
+``bi-joint-<name>`` and ``bi-threshold`` (sliders: one per joint of the model), ``bi-panel-<name>``
+(images, names in :data:`PANELS`), ``bi-readout-<name>`` (readouts), ``bi-map``, ``bi-play``,
+``bi-worst``, ``bi-status`` (its ``bi-update`` span's ``data-joints`` is the number of joint
+sliders, so a browser can tell when all of them are on the page).
 """
 
 from __future__ import annotations
@@ -19,7 +21,6 @@ import time
 import numpy as np
 
 from ..analysis import AGREEMENT
-from ..config import ARM
 from . import draw
 from .core import MAP_QUANTITIES, VIEW_TITLES, sweep_values
 
@@ -72,7 +73,9 @@ class ExplorerUI:
     """The widgets of one :class:`~bodyimage_lite.explorer.core.MotorExplorer`.
 
     ``threshold_slider``: show the T slider; ``map_steps``: cells per side of the two-joint map;
-    ``sweep_steps``: postures of one Play sweep; ``map_joints``: the map's two joints at start.
+    ``sweep_steps``: postures of one Play sweep; ``map_joints``: the map's two joints at start (the
+    model's first two when the model lacks one of them). Sliders, the map's and the sweep's joint
+    choices are the model's joints (``explorer.arm``).
     """
 
     def __init__(
@@ -86,6 +89,9 @@ class ExplorerUI:
         import ipywidgets as W
 
         self.W, self.ex = W, explorer
+        arm = self.arm = explorer.arm
+        if not set(map_joints) <= set(arm.joint_names):
+            map_joints = arm.joint_names[:2]
         self.count = 0
         self._quiet = False  # True while the kernel moves sliders itself (no second refresh)
         self.map_steps, self.sweep_steps = int(map_steps), int(sweep_steps)
@@ -93,7 +99,7 @@ class ExplorerUI:
 
         # --- controls ---
         self.sliders = {}
-        for name, (lo, hi), value in zip(ARM.joint_names, ARM.joint_ranges, explorer.motor):
+        for name, (lo, hi), value in zip(arm.joint_names, arm.joint_ranges, explorer.motor):
             s = W.FloatSlider(
                 value=float(value),
                 min=lo,
@@ -145,8 +151,8 @@ class ExplorerUI:
 
         # --- sweep player and worst samples ---
         self.play_joint = W.Dropdown(
-            options=list(ARM.joint_names),
-            value=ARM.joint_names[0],
+            options=list(arm.joint_names),
+            value=arm.joint_names[0],
             description="sweep",
             style={"description_width": "50px"},
             layout=W.Layout(width="220px"),
@@ -160,7 +166,7 @@ class ExplorerUI:
         self.worst_button.on_click(self._on_worst)
 
         # --- the two-joint map ---
-        joints = list(ARM.joint_names)
+        joints = list(arm.joint_names)
         small = {"description_width": "50px"}
         self.map_x = W.Dropdown(
             options=joints, value=map_joints[0], description="x", style=small, layout=W.Layout(width="200px")
@@ -333,7 +339,8 @@ class ExplorerUI:
         parts = [f"{1000 * ex.timings[k]:.0f} ms {k}" for k in ("predict", "truth") if k in ex.timings]
         ex.timings["refresh"] = compute
         self.status.value = (
-            f"<span class='bi-update' data-count='{self.count}' data-kernel-start='{1000 * wall0:.1f}' "
+            f"<span class='bi-update' data-count='{self.count}' data-joints='{len(self.sliders)}' "
+            f"data-kernel-start='{1000 * wall0:.1f}' "
             f"data-kernel-end='{1000 * time.time():.1f}'>update {self.count}</span>: "
             f"{1000 * compute:.0f} ms in the kernel" + (f" ({', '.join(parts)})" if parts else "")
         )
@@ -431,10 +438,12 @@ class ExplorerUI:
         )
         held = ", ".join(
             f"{n} = {jm.held[j]:+.2f}"
-            for j, n in enumerate(ARM.joint_names)
+            for j, n in enumerate(self.arm.joint_names)
             if n not in (jm.x_joint, jm.y_joint)
         )
-        (xl, xh), (yl, yh) = (ARM.joint_ranges[ARM.joint_names.index(n)] for n in (jm.x_joint, jm.y_joint))
+        (xl, xh), (yl, yh) = (
+            self.arm.joint_ranges[self.arm.joint_names.index(n)] for n in (jm.x_joint, jm.y_joint)
+        )
         self.map_axes.value = (
             f"<div>x: {jm.x_joint} from {xl:+.2f} (left) to {xh:+.2f} rad (right)<br>"
             f"y: {jm.y_joint} from {yl:+.2f} (bottom) to {yh:+.2f} rad (top)<br>"
@@ -500,8 +509,8 @@ class ExplorerUI:
         ):
             return
         motor = self.ex.motor.copy()
-        motor[ARM.joint_names.index(change["owner"].description)] = change["new"]
-        self.ex.motor = ARM.check_motor(motor)[0].copy()
+        motor[self.arm.joint_names.index(change["owner"].description)] = change["new"]
+        self.ex.motor = self.arm.check_motor(motor)[0].copy()
         self.refresh()
 
     def _on_threshold(self, change) -> None:
@@ -513,7 +522,7 @@ class ExplorerUI:
         if self._quiet:
             return
         joint = self.play_joint.value
-        self.ex.set_joint(joint, float(sweep_values(joint, self.sweep_steps)[change["new"]]))
+        self.ex.set_joint(joint, float(sweep_values(joint, self.sweep_steps, self.arm)[change["new"]]))
 
     def _on_play_joint(self, change) -> None:
         self._quiet = True

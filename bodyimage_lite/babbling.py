@@ -1,0 +1,180 @@
+"""How much babbling: mask match against the number of training samples, at 4 and 6 motor dimensions.
+
+Lesson 01 showed why a model-free estimate of Var(s_i | m) needs more samples as the motor space
+grows: k nearest neighbours lie further apart. This experiment asks what the network does instead.
+Every run trains the same network for the same number of optimiser steps on the first ``n``
+samples of one data set, so the runs differ only in how long the robot babbled; it is then
+scored on the test set of its dimension (seed 1), T from its own training states as always.
+
+Beside each network, lesson 01's estimate on the same samples (:func:`knn_scores`): for each test
+posture, the per-pixel variance of the images of its k nearest training postures, thresholded by
+the paper's GMM rule fitted to the same estimate at 100 training states.
+
+4 motor dimensions: the paper's arm (``paper`` scenario); 6: the arm and the head (``head``).
+Results go to ``OUT/babbling.json``, ``OUT/babbling.md`` and ``OUT/sample_efficiency.png``; a row
+already done is not redone, so an interrupted experiment continues where it stopped.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .config import SettingError, ThresholdConfig, profile
+from .runs import read_json, write_json, write_text
+
+SCENARIO_OF_DIMENSION = {4: "paper", 6: "head"}
+SIZES = (1000, 2000, 4000, 8000, 16000)
+SHIPPED = Path(__file__).resolve().parent.parent / "data" / "pretrained" / "babbling" / "babbling.json"
+
+
+def babbling_data(dims: int, n_train: int, n_test: int = 2000, data_dir="data/babbling", workers=None):
+    """The (train, test) data sets for ``dims`` motor dimensions, generated once into ``data_dir``.
+
+    Training: seed 0, ``n_train`` samples (a run on n samples takes the first n); test: seed 1.
+    """
+    from .dataset import generate_dataset, load_dataset
+
+    if dims not in SCENARIO_OF_DIMENSION:
+        raise SettingError(f"dims must be one of {sorted(SCENARIO_OF_DIMENSION)}; got {dims}", "dims")
+    scenario = SCENARIO_OF_DIMENSION[dims]
+    sets = []
+    for split, n, seed in (("train", n_train, 0), ("test", n_test, 1)):
+        path = Path(data_dir) / f"{scenario}_{split}_n{n}.npz"
+        if not path.exists():
+            generate_dataset(path, n=n, seed=seed, workers=workers, scenario=scenario)
+        sets.append(load_dataset(path))
+    return sets
+
+
+def knn_scores(train_ds, test_ds, k: int = 10, cfg: ThresholdConfig = ThresholdConfig()) -> dict:
+    """Lesson 01's model-free body mask, scored like the network's.
+
+    Var(s_i | m) at each test posture: the variance of each pixel component over the images of
+    its ``k`` nearest training postures (``variance.knn_conditional_variance``). T: the paper's
+    rule (``threshold.fit_threshold``) on the same estimate at ``cfg.n_states`` training states.
+    Returns {"threshold", "method", "mask_match": {mean, std, n}} or {"failed": why}.
+    """
+    from .metrics import mask_match, summarise
+    from .threshold import ThresholdError, fit_threshold, threshold_states
+    from .variance import knn_conditional_variance
+
+    ranges = train_ds.arm.joint_ranges
+
+    def variance_at(motor):
+        return knn_conditional_variance(train_ds.motor, train_ds.images, k, ranges=ranges, at=motor)
+
+    try:
+        choice = fit_threshold(variance_at(threshold_states(train_ds.motor, cfg.n_states, cfg.seed)), cfg)
+    except ThresholdError as e:
+        return {"failed": str(e)}
+    pred = variance_at(test_ds.motor) <= choice.threshold
+    return {
+        "threshold": choice.threshold,
+        "method": choice.method,
+        "mask_match": summarise(mask_match(pred, test_ds.body_mask())),
+    }
+
+
+def run_sample_efficiency(
+    out="runs/babbling",
+    sizes=SIZES,
+    dims=(4, 6),
+    iterations: int = 2000,
+    k: int = 10,
+    n_test: int = 2000,
+    data_dir="data/babbling",
+    workers=None,
+    progress: bool = True,
+) -> dict:
+    """Train and score one network per (dimension, number of samples), and the kNN estimate beside it.
+
+    ``iterations``: optimiser steps per run (batch 32, the quick profile's LR peak and schedule
+    shapes), the same for every n. Writes and returns the results (see the module docstring).
+    """
+    from .evaluation import evaluate
+    from .threshold import ThresholdError
+    from .training import run_training
+
+    sizes = sorted(int(n) for n in sizes)
+    if not sizes or sizes[0] < k:
+        raise SettingError(f"sizes must be numbers of samples of at least k = {k}; got {sizes}", "sizes")
+    out = Path(out)
+    results = read_json(out / "babbling.json") or {"iterations": iterations, "k": k, "rows": {}}
+    if results["iterations"] != iterations or results["k"] != k:
+        raise SettingError(
+            f"{out} holds runs of {results['iterations']} iterations and k = {results['k']}; "
+            "use another output folder",
+            "out",
+        )
+    for d in dims:
+        train_full, test_ds = babbling_data(d, sizes[-1], n_test, data_dir, workers)
+        for n in sizes:
+            key = f"{d}d_n{n}"
+            if key in results["rows"]:
+                continue
+            print(f"--- {d} motor dimensions, {n} samples, {iterations} iterations")
+            ds = train_full.subset(n)
+            run = out / key
+            cfg = profile("quick", iterations=iterations, checkpoint_every=500)
+            if not (run / "model.pt").exists():
+                run_training(ds, run, cfg, resume=(run / "checkpoint.pt").exists(), progress=progress)
+            row = {"dims": d, "n": n, "knn": knn_scores(ds, test_ds, k)}
+            try:
+                m = evaluate(run, test_ds, ds, figures=False, progress=progress)
+                row["network"] = {"threshold": m["threshold"], **m["protocols"]["kit"]}
+            except ThresholdError as e:  # an honest row: no body mode at this budget
+                row["network"] = {"failed": str(e)}
+            timing = read_json(run / "config.json").get("timing", {})
+            row["minutes"] = timing.get("seconds_this_session", 0) / 60
+            results["rows"][key] = row
+            write_json(out / "babbling.json", results)
+    write_text(out / "babbling.md", babbling_table(results))
+    from .figures import sample_efficiency_figure, save_figure
+
+    save_figure(sample_efficiency_figure(results), out / "sample_efficiency.png")
+    return results
+
+
+def load_results(path=None) -> dict:
+    """The results of :func:`run_sample_efficiency` (default: the shipped ones)."""
+    path = Path(path) if path else SHIPPED
+    results = read_json(path)
+    if results is None:
+        raise FileNotFoundError(f"no sample-efficiency results at {path}; run `bodyimage babbling`")
+    return results
+
+
+def curves(results: dict) -> dict:
+    """{dims: {"n": (R,), "network": (R,), "knn": (R,)}} mean mask match in [0, 1], NaN where a run
+    found no body mode, rows sorted by n."""
+    out: dict = {}
+    for row in sorted(results["rows"].values(), key=lambda r: (r["dims"], r["n"])):
+        c = out.setdefault(row["dims"], {"n": [], "network": [], "knn": []})
+        c["n"].append(row["n"])
+        for what in ("network", "knn"):
+            c[what].append(row[what]["mask_match"]["mean"] if "mask_match" in row[what] else np.nan)
+    return {d: {k: np.asarray(v, np.float64) for k, v in c.items()} for d, c in out.items()}
+
+
+def babbling_table(results: dict) -> str:
+    """A markdown table of the results: one row per (dimension, samples)."""
+
+    def cell(r: dict) -> str:
+        if "failed" in r:
+            return "no body mode"
+        return f"{100 * r['mask_match']['mean']:.1f} ± {100 * r['mask_match']['std']:.1f} %"
+
+    lines = [
+        f"Each network: {results['iterations']} iterations of 32 on the first n samples (seed 0); kNN: "
+        f"k = {results['k']}; test sets of seed 1. Mask match, kit protocol.",
+        "",
+        "| motor dims | samples | network | kNN estimate (lesson 01) | train min |",
+        "|---|---|---|---|---|",
+    ]
+    for r in sorted(results["rows"].values(), key=lambda r: (r["dims"], r["n"])):
+        lines.append(
+            f"| {r['dims']} | {r['n']} | {cell(r['network'])} | {cell(r['knn'])} | {r['minutes']:.1f} |"
+        )
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,48 @@
+"""Time to quality on a tiny budget (real data, real training), and the LR warm-up it compares."""
+
+import dataclasses
+
+import pytest
+
+from bodyimage_lite import time_to_quality as ttq
+from bodyimage_lite.config import SettingError, profile
+from bodyimage_lite.training import lr_at
+
+
+def test_warmup_rises_to_the_peak_then_falls_as_before():
+    cfg = profile("quick", iterations=1000, warmup_fraction=0.1)
+    lrs = [lr_at(cfg, i) for i in range(cfg.iterations)]
+    assert lrs[0] == pytest.approx(cfg.lr_start / 100)
+    assert max(lrs) == pytest.approx(cfg.lr_start) and lrs.index(max(lrs)) in (99, 100)
+    assert lrs[-1] == pytest.approx(cfg.lr_end)
+    assert all(a < b for a, b in zip(lrs[:100], lrs[1:100]))
+    assert all(a >= b for a, b in zip(lrs[100:], lrs[101:]))
+    plain = dataclasses.replace(cfg, warmup_fraction=0.0)
+    assert lr_at(plain, 0) == cfg.lr_start and lr_at(plain, 999) == pytest.approx(cfg.lr_end)
+
+
+def test_curves_are_written_scored_on_validation_and_continue(small_dataset, tmp_path):
+    schedules = (
+        ttq.Schedule("a", "plain"),
+        ttq.Schedule("b", "warm", {"warmup_fraction": 0.5, "batch_size": 16}),
+    )
+    kw = dict(out=tmp_path / "t", images=64, points=2, schedules=schedules, progress=False)
+    results = ttq.run_time_to_quality(small_dataset, small_dataset, **kw)
+    assert set(results["curves"]) == {"plain", "warm"}
+    plain, warm = results["curves"]["plain"], results["curves"]["warm"]
+    assert plain["iteration"] == [1, 2] and warm["iteration"] == [2, 4]  # 64 images of 32, of 16
+    assert 0 < plain["minutes"][0] <= plain["minutes"][1]
+    assert all(m is None or 0 <= m <= 1 for m in plain["mask_match"] + warm["mask_match"])
+    assert (tmp_path / "t" / "time_to_quality.png").stat().st_size > 10_000
+    stamp = (tmp_path / "t" / "a" / "model.pt").stat().st_mtime_ns
+    ttq.run_time_to_quality(small_dataset, small_dataset, **kw)  # nothing is retrained
+    assert (tmp_path / "t" / "a" / "model.pt").stat().st_mtime_ns == stamp
+    with pytest.raises(SettingError, match="another budget"):
+        ttq.run_time_to_quality(small_dataset, small_dataset, **{**kw, "images": 128})
+
+
+def test_a_warmup_fraction_outside_the_run_is_refused(small_dataset, tmp_path):
+    from bodyimage_lite.training import train
+
+    with pytest.raises(SettingError, match="warmup_fraction"):
+        train(small_dataset, tmp_path / "r", profile("ci", warmup_fraction=1.0), progress=False)
