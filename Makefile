@@ -4,7 +4,8 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: setup pepper reproduce test lint lab bench pretrained notebooks notebooks-executed student explorer
+.PHONY: setup pepper reproduce test lint lab bench pretrained notebooks notebooks-executed student explorer \
+	babbling time-to-quality ablation
 
 $(STAMP): environment.txt pyproject.toml
 	@$(PYTHON) -c 'import sys; assert sys.version_info[:2] == (3, 11)' 2>/dev/null || { \
@@ -48,10 +49,20 @@ lab: setup
 
 # The explorer as a web page (Voila, no code shown): http://127.0.0.1:8866 (PORT=... to change).
 # Without Pepper's meshes (licence declined) it still runs: the truth panels use the test set.
+# MODEL=data/pretrained/scenarios/head explores another model (a run folder or a model.pt).
 PORT ?= 8866
+MODEL ?= pretrained
 explorer: $(STAMP)
 	-@$(BIN)/bodyimage setup-pepper
-	$(BIN)/python -m bodyimage_lite.explorer.app --port $(PORT)
+	$(BIN)/python -m bodyimage_lite.explorer.app --port $(PORT) --model $(MODEL)
+
+# The experiments of the README (each continues where it stopped; see its section for the cost).
+ablation: setup
+	$(BIN)/bodyimage ablate
+babbling: setup
+	$(BIN)/bodyimage babbling
+time-to-quality: setup
+	$(BIN)/bodyimage time-to-quality
 
 bench: setup
 	$(BIN)/python benchmarks/bench_synthesis.py

@@ -77,6 +77,28 @@ def knn_scores(train_ds, test_ds, k: int = 10, cfg: ThresholdConfig = ThresholdC
     }
 
 
+def knn_scores_truth_t(train_ds, test_ds, k: int = 10, n_fit: int = 300, seed: int = 0) -> dict:
+    """Lesson 01's estimate at its best: T chosen on the ground truth of ``n_fit`` *training* samples.
+
+    The paper's rule finds no body mode in the kNN estimate of these images (its "body" pixels
+    vary too), so this gives the estimate the one thing the network never gets: the true masks
+    of training samples, to pick the T (of 25, log-spaced 1e-4 .. 0.1) with the best mean mask
+    match there. The test set is only scored. Returns {"threshold", "mask_match": {mean, std, n}}.
+    """
+    from .metrics import mask_match, summarise
+    from .variance import knn_conditional_variance
+
+    ranges = train_ds.arm.joint_ranges
+    rng = np.random.default_rng(seed)
+    fit = rng.choice(len(train_ds), min(n_fit, len(train_ds)), replace=False)
+    var = knn_conditional_variance(train_ds.motor, train_ds.images, k, query=fit, ranges=ranges)
+    truth = train_ds.body_mask()[fit]
+    grid = np.geomspace(1e-4, 0.1, 25)
+    best = float(grid[np.argmax([mask_match(var <= t, truth).mean() for t in grid])])
+    var_test = knn_conditional_variance(train_ds.motor, train_ds.images, k, ranges=ranges, at=test_ds.motor)
+    return {"threshold": best, "mask_match": summarise(mask_match(var_test <= best, test_ds.body_mask()))}
+
+
 def run_sample_efficiency(
     out="runs/babbling",
     sizes=SIZES,
@@ -112,22 +134,27 @@ def run_sample_efficiency(
         train_full, test_ds = babbling_data(d, sizes[-1], n_test, data_dir, workers)
         for n in sizes:
             key = f"{d}d_n{n}"
-            if key in results["rows"]:
+            row = results["rows"].get(key, {"dims": d, "n": n})
+            if {"network", "knn", "knn_truth_t"} <= set(row):
                 continue
             print(f"--- {d} motor dimensions, {n} samples, {iterations} iterations")
             ds = train_full.subset(n)
             run = out / key
-            cfg = profile("quick", iterations=iterations, checkpoint_every=500)
-            if not (run / "model.pt").exists():
-                run_training(ds, run, cfg, resume=(run / "checkpoint.pt").exists(), progress=progress)
-            row = {"dims": d, "n": n, "knn": knn_scores(ds, test_ds, k)}
-            try:
-                m = evaluate(run, test_ds, ds, figures=False, progress=progress)
-                row["network"] = {"threshold": m["threshold"], **m["protocols"]["kit"]}
-            except ThresholdError as e:  # an honest row: no body mode at this budget
-                row["network"] = {"failed": str(e)}
-            timing = read_json(run / "config.json").get("timing", {})
-            row["minutes"] = timing.get("seconds_this_session", 0) / 60
+            if "network" not in row:
+                cfg = profile("quick", iterations=iterations, checkpoint_every=500)
+                if not (run / "model.pt").exists():
+                    run_training(ds, run, cfg, resume=(run / "checkpoint.pt").exists(), progress=progress)
+                try:
+                    m = evaluate(run, test_ds, ds, figures=False, progress=progress)
+                    row["network"] = {"threshold": m["threshold"], **m["protocols"]["kit"]}
+                except ThresholdError as e:  # an honest row: no body mode at this budget
+                    row["network"] = {"failed": str(e)}
+                timing = read_json(run / "config.json").get("timing", {})
+                row["minutes"] = timing.get("seconds_this_session", 0) / 60
+            if "knn" not in row:
+                row["knn"] = knn_scores(ds, test_ds, k)
+            if "knn_truth_t" not in row:
+                row["knn_truth_t"] = knn_scores_truth_t(ds, test_ds, k)
             results["rows"][key] = row
             write_json(out / "babbling.json", results)
     write_text(out / "babbling.md", babbling_table(results))
@@ -146,35 +173,62 @@ def load_results(path=None) -> dict:
     return results
 
 
+ESTIMATES = ("network", "knn", "knn_truth_t")  # the network; kNN with the paper's rule; kNN, T from truth
+
+
 def curves(results: dict) -> dict:
-    """{dims: {"n": (R,), "network": (R,), "knn": (R,)}} mean mask match in [0, 1], NaN where a run
-    found no body mode, rows sorted by n."""
+    """{dims: {"n": (R,), "network": (R,), "knn": (R,), "knn_truth_t": (R,)}} mean mask match in
+    [0, 1], NaN where a run found no body mode (or was not scored that way), rows sorted by n."""
     out: dict = {}
     for row in sorted(results["rows"].values(), key=lambda r: (r["dims"], r["n"])):
-        c = out.setdefault(row["dims"], {"n": [], "network": [], "knn": []})
+        c = out.setdefault(row["dims"], {"n": [], **{what: [] for what in ESTIMATES}})
         c["n"].append(row["n"])
-        for what in ("network", "knn"):
-            c[what].append(row[what]["mask_match"]["mean"] if "mask_match" in row[what] else np.nan)
+        for what in ESTIMATES:
+            r = row.get(what, {})
+            c[what].append(r["mask_match"]["mean"] if "mask_match" in r else np.nan)
     return {d: {k: np.asarray(v, np.float64) for k, v in c.items()} for d, c in out.items()}
+
+
+def samples_to_reach(n, match, target: float) -> float | None:
+    """The fewest babbled samples at which a curve reaches ``target`` (lesson 08, Exercise 8.2).
+
+    ``n`` (R,) numbers of samples, increasing; ``match`` (R,) mask matches, NaN (a run with no body
+    mode) counting as 0, as :func:`figures.sample_efficiency_figure` draws it. The first point at or
+    above ``target``, interpolated linearly in log2(n) from the point before it; ``n[0]`` when the
+    first point already reaches it; None when no point does.
+    """
+    n = np.asarray(n, np.float64)
+    m = np.nan_to_num(np.asarray(match, np.float64), nan=0.0)
+    hit = np.flatnonzero(m >= target)
+    if not hit.size:
+        return None
+    i = int(hit[0])
+    if i == 0:
+        return float(n[0])
+    f = (target - m[i - 1]) / (m[i] - m[i - 1])
+    return float(2 ** (np.log2(n[i - 1]) + f * (np.log2(n[i]) - np.log2(n[i - 1]))))
 
 
 def babbling_table(results: dict) -> str:
     """A markdown table of the results: one row per (dimension, samples)."""
 
-    def cell(r: dict) -> str:
+    def cell(r: dict | None) -> str:
+        if r is None:
+            return "not scored"
         if "failed" in r:
             return "no body mode"
-        return f"{100 * r['mask_match']['mean']:.1f} ± {100 * r['mask_match']['std']:.1f} %"
+        t = f" (T = {r['threshold']:.3g})" if "threshold" in r else ""
+        return f"{100 * r['mask_match']['mean']:.1f} ± {100 * r['mask_match']['std']:.1f} %{t}"
 
     lines = [
         f"Each network: {results['iterations']} iterations of 32 on the first n samples (seed 0); kNN: "
         f"k = {results['k']}; test sets of seed 1. Mask match, kit protocol.",
         "",
-        "| motor dims | samples | network | kNN estimate (lesson 01) | train min |",
-        "|---|---|---|---|---|",
+        "| motor dims | samples | network (T: paper's rule) | kNN estimate (T: paper's rule) "
+        "| kNN estimate (T from training truth) | train min |",
+        "|---|---|---|---|---|---|",
     ]
     for r in sorted(results["rows"].values(), key=lambda r: (r["dims"], r["n"])):
-        lines.append(
-            f"| {r['dims']} | {r['n']} | {cell(r['network'])} | {cell(r['knn'])} | {r['minutes']:.1f} |"
-        )
+        cells = " | ".join(cell(r.get(what)) for what in ESTIMATES)
+        lines.append(f"| {r['dims']} | {r['n']} | {cells} | {r.get('minutes', 0):.1f} |")
     return "\n".join(lines) + "\n"

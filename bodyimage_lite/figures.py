@@ -923,7 +923,8 @@ def losses_figure(history, title: str = "", window: int = 25):
 
 def sample_efficiency_figure(results: dict):
     """Mask match against the number of babbled samples (log scale), one colour per motor dimension:
-    the network (solid) beside lesson 01's kNN estimate (dashed); x marks a run with no body mode.
+    the network (solid) beside lesson 01's kNN estimate with the paper's rule (dashed) and with T
+    chosen on training truth (dotted); x marks a run with no body mode.
 
     ``results``: :func:`bodyimage_lite.babbling.run_sample_efficiency`'s. Returns the Figure.
     """
@@ -931,8 +932,14 @@ def sample_efficiency_figure(results: dict):
 
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     for (d, c), colour in zip(sorted(curves(results).items()), ("tab:blue", "tab:orange", "tab:green")):
-        for what, style, label in (("network", "-o", "network"), ("knn", "--s", "kNN estimate")):
+        for what, style, label in (
+            ("network", "-o", "network"),
+            ("knn", "--s", "kNN, paper's rule"),
+            ("knn_truth_t", ":^", "kNN, T from training truth"),
+        ):
             y = 100 * c[what]
+            if np.isnan(y).all() and what == "knn_truth_t":
+                continue  # results made before that estimate existed
             ax.plot(c["n"], y, style, color=colour, label=f"{d} motor dims: {label}")
             failed = np.isnan(y)
             ax.plot(c["n"][failed], np.zeros(failed.sum()), "x", color=colour, ms=9, mew=2)

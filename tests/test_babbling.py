@@ -5,6 +5,7 @@ import pytest
 
 from bodyimage_lite import babbling
 from bodyimage_lite.config import SettingError
+from bodyimage_lite.runs import write_json
 from bodyimage_lite.variance import knn_conditional_variance
 
 
@@ -18,6 +19,8 @@ def test_sample_efficiency_writes_table_and_plot_and_continues(tmp_path):
         # a 10-iteration network has no body mode: the row says so instead of inventing a number
         assert "failed" in row["network"] or 0 <= row["network"]["mask_match"]["mean"] <= 1
         assert "failed" in row["knn"] or 0 <= row["knn"]["mask_match"]["mean"] <= 1
+        assert 1e-4 <= row["knn_truth_t"]["threshold"] <= 0.1
+        assert 0 <= row["knn_truth_t"]["mask_match"]["mean"] <= 1
     # the runs differ only in how many samples they saw, and the 6-D ones babbled the head
     config = (tmp_path / "b" / "6d_n12" / "config.json").read_text()
     assert '"n": 12' in config and '"subset_of": 24' in config and "HeadYaw" in config
@@ -28,6 +31,13 @@ def test_sample_efficiency_writes_table_and_plot_and_continues(tmp_path):
     assert (tmp_path / "b" / "4d_n12" / "model.pt").stat().st_mtime_ns == stamp
     c = babbling.curves(results)
     assert list(c[4]["n"]) == [12, 24] and c[6]["knn"].shape == (2,)
+    assert not np.isnan(c[6]["knn_truth_t"]).any()
+    # a row made before an estimate existed is completed on the next call, without retraining
+    del results["rows"]["4d_n24"]["knn_truth_t"]
+    write_json(tmp_path / "b" / "babbling.json", results)
+    again = babbling.run_sample_efficiency(workers=1, progress=False, **kw)
+    assert "knn_truth_t" in again["rows"]["4d_n24"]
+    assert (tmp_path / "b" / "4d_n12" / "model.pt").stat().st_mtime_ns == stamp
     with pytest.raises(SettingError, match="another output folder"):
         babbling.run_sample_efficiency(workers=1, progress=False, **{**kw, "iterations": 11})
 
@@ -46,3 +56,15 @@ def test_knn_at_other_postures_matches_the_samples_own_neighbourhoods(small_data
 def test_sizes_below_k_are_refused(tmp_path):
     with pytest.raises(SettingError, match="at least k"):
         babbling.run_sample_efficiency(out=tmp_path, sizes=(5,), k=10)
+
+
+def test_samples_to_reach_interpolates_on_a_log2_scale():
+    n = [1000, 2000, 4000, 8000]
+    assert babbling.samples_to_reach(n, [0.2, 0.4, 0.6, 0.8], 0.5) == pytest.approx(2000 * 2**0.5)
+    assert babbling.samples_to_reach(n, [0.2, 0.4, 0.6, 0.8], 0.4) == pytest.approx(2000)
+    assert babbling.samples_to_reach(n, [0.2, 0.4, 0.6, 0.8], 0.1) == 1000
+    assert babbling.samples_to_reach(n, [0.2, 0.4, 0.6, 0.8], 0.9) is None
+    # the first crossing, and a run with no body mode counts as 0
+    assert babbling.samples_to_reach(n, [0.2, 0.6, 0.5, 0.8], 0.55) == pytest.approx(1000 * 2**0.875)
+    assert babbling.samples_to_reach(n[:2], [np.nan, 0.8], 0.4) == pytest.approx(1000 * 2**0.5)
+    assert babbling.samples_to_reach(n, [np.nan] * 4, 0.1) is None

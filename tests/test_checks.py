@@ -137,6 +137,37 @@ def _touching_eight(arm_coverage, object_coverage):
     return ((object_coverage > 0) & grown).any((1, 2))
 
 
+def _knn_mask(train_motor, train_images, query_motor, k, ranges, threshold, scale=255.0, ddof=1, norm=True):
+    lo, hi = np.asarray(ranges, float).T if norm else (-1.0, 1.0)
+    dist = np.linalg.norm(
+        (2 * (query_motor - lo) / (hi - lo) - 1)[:, None] - (2 * (train_motor - lo) / (hi - lo) - 1)[None],
+        axis=-1,
+    )
+    idx = np.argsort(dist, axis=1)[:, :k]
+    return (train_images[idx] / scale).var(axis=1, ddof=ddof) <= threshold
+
+
+def knn_body_mask(train_motor, train_images, query_motor, k, ranges, threshold):
+    return _knn_mask(train_motor, train_images, query_motor, k, ranges, threshold)
+
+
+def _reach(n, match, target, log=True, nan_as_zero=True):
+    x = np.log2(np.asarray(n, float)) if log else np.asarray(n, float)
+    m = np.nan_to_num(match, nan=0.0) if nan_as_zero else np.asarray(match, float)
+    above = np.flatnonzero(m >= target)
+    if len(above) == 0:
+        return None
+    i = above[0]
+    if i == 0:
+        return float(n[0])
+    xi = x[i - 1] + (target - m[i - 1]) / (m[i] - m[i - 1]) * (x[i] - x[i - 1])
+    return float(2**xi if log else xi)
+
+
+def samples_to_reach(n, match, target):
+    return _reach(n, match, target)
+
+
 RIGHT = {
     "knn_variance": knn_variance,
     "body_from_variance": body_from_variance,
@@ -154,6 +185,8 @@ RIGHT = {
     "worst_posture": worst_posture,
     "object_share": object_share,
     "touching_samples": touching_samples,
+    "knn_body_mask": knn_body_mask,
+    "samples_to_reach": samples_to_reach,
 }
 
 
@@ -287,6 +320,19 @@ WRONG = [
     ),
     ("touching_samples", _touching_eight, "4-neighbours"),
     ("touching_samples", lambda a, o: ((o > 0) & (a > 0)).any((1, 2)), "grow the arm"),
+    ("knn_body_mask", lambda m, i, q, k, r, t: _knn_mask(m, i, q, k, r, t, scale=1.0), "divide by 255"),
+    ("knn_body_mask", lambda m, i, q, k, r, t: _knn_mask(m, i, q, k, r, t, ddof=0), "ddof=1"),
+    ("knn_body_mask", lambda m, i, q, k, r, t: _knn_mask(m, i, q, k, r, t, norm=False), "by its range"),
+    ("knn_body_mask", lambda m, i, q, k, r, t: ~_knn_mask(m, i, q, k, r, t), "reversed"),
+    ("knn_body_mask", lambda m, i, q, k, r, t: _knn_mask(m, i, q, k, r, t).all(-1), "keep the last axis"),
+    ("samples_to_reach", lambda n, m, t: _reach(n, m, t, log=False), "log2 scale"),
+    ("samples_to_reach", lambda n, m, t: _reach(n, m, t, nan_as_zero=False), "counts as a mask match of 0"),
+    (
+        "samples_to_reach",
+        lambda n, m, t: float(n[np.argmax(np.nan_to_num(m) >= t)]) if np.nanmax(m) >= t else None,
+        "interpolate between",
+    ),
+    ("samples_to_reach", lambda n, m, t: _reach(n, m, t) or float("nan"), "return None"),
 ]
 
 

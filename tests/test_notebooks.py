@@ -39,8 +39,8 @@ ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
 NO_EXERCISES = "lesson has no exercises yet (no cell tagged 'solution')"
 
 
-def test_the_seven_lessons_have_sources():
-    assert [p.stem[:2] for p in SOURCES] == ["01", "02", "03", "04", "05", "06", "07"], SOURCES
+def test_the_eight_lessons_have_sources():
+    assert [p.stem[:2] for p in SOURCES] == ["01", "02", "03", "04", "05", "06", "07", "08"], SOURCES
 
 
 def _cells(nb):
