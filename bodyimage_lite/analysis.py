@@ -44,6 +44,26 @@ def where_masks_fail(ev: Scores, width: int = 1) -> dict:
     }
 
 
+def missed_body(ev: Scores, width: int = 1) -> dict:
+    """Which body components the mask drops: the share of true body components (R, G, B counted
+    apart) predicted world, over all of them, per channel, on the outline band (within ``width`` px
+    of the boundary) and inside it. Floats in [0, 1]; NaN where there is no such component."""
+    true3 = np.broadcast_to(ev.true_mask[..., None], ev.pred_mask.shape)
+    missed = true3 & ~ev.pred_mask
+    edge = np.broadcast_to(boundary_band(ev.true_mask, width)[..., None], true3.shape)
+
+    def share(where) -> float:
+        n = int((true3 & where).sum())
+        return float((missed & where).sum() / n) if n else float("nan")
+
+    out = {"all": share(np.ones_like(true3)), "edge": share(edge), "interior": share(~edge)}
+    for c, name in enumerate("RGB"):
+        channel = np.zeros(true3.shape, bool)
+        channel[..., c] = True
+        out[name] = share(channel)
+    return out
+
+
 def error_rate_map(ev: Scores) -> np.ndarray:
     """How often each pixel's mask is wrong over the test set (any channel), (h, w) float in [0, 1]."""
     true3 = np.broadcast_to(ev.true_mask[..., None], ev.pred_mask.shape)

@@ -24,7 +24,7 @@ import numpy as np
 from .config import ARM, HEAD_ARM
 
 SCENARIOS = ("paper", "tool", "distractor", "lighting", "head")
-TOOL_LENGTH, TOOL_RADIUS, TOOL_RGBA = 0.25, 0.012, (1.0, 0.45, 0.0, 1.0)
+TOOL_LENGTH, TOOL_RADIUS, TOOL_RGBA = 0.25, 0.025, (1.0, 0.45, 0.0, 1.0)
 
 
 class Scenario:

@@ -147,15 +147,15 @@ checks.knn_body_mask(knn_body_mask)
 # growing n. Which T? The experiment uses the paper's rule (lesson 04) on the estimate itself: a GMM on the
 # kNN variances at 100 training postures (`babbling.knn_scores`, which also scores the mask on the whole test
 # set). Where that rule finds no body mode, there is no mask. So that you can see what the estimate holds at
-# all, the rows below use instead the T that is best on these six images, chosen by looking at the answer:
-# the robot cannot do that, so this is the kNN estimate's best case.
+# all, the rows below use instead the T that does best on the true masks of 300 *training* samples
+# (`babbling.knn_scores_truth_t`): the robot has no true masks, so this is a help the network never gets,
+# the kNN estimate's best case. The test images are only scored.
 
 # %%
 true_all = test_ds.body_mask()
 arm_share = true_all.mean((1, 2))
 show = np.flatnonzero((arm_share > 0.05) & (arm_share < 0.25))[:6]  # arms that fill 5-25 % of the view
 ranges = train_ds.arm.joint_ranges
-grid_T = np.linspace(0.002, 0.2, 50)
 everything = metrics.mask_match(np.ones(test_ds.images[show].shape, bool), true_all[show]).mean()
 print(f"calling every component body scores a mean IoU of {everything:.1%} on these six")
 rows = [("test image", test_ds.images[show]), ("true body", true_all[show].astype(np.float32))]
@@ -167,18 +167,13 @@ for n in (len(train_ds) // 16, len(train_ds) // 4, len(train_ds)):
         if "failed" in rule
         else f"T = {rule['threshold']:.3f}, mask match {rule['mask_match']['mean']:.1%}"
     )
-    iou = [
-        metrics.mask_match(
-            knn_body_mask(sub.motor, sub.images, test_ds.motor[show], k, ranges, t), true_all[show]
-        )
-        for t in grid_T
-    ]
-    best = int(np.argmax(np.mean(iou, axis=1)))
+    helped = babbling.knn_scores_truth_t(sub, test_ds, k)
+    mask = knn_body_mask(sub.motor, sub.images, test_ds.motor[show], k, ranges, helped["threshold"])
     print(
-        f"n = {n:5,d}: the paper's rule on {len(test_ds)} test samples: {said}; "
-        f"best T on the six: {grid_T[best]:.3f}, mean IoU {np.mean(iou[best]):.1%}"
+        f"n = {n:5,d}: the paper's rule: {said}; T from training truth {helped['threshold']:.4f}: mask match "
+        f"{helped['mask_match']['mean']:.1%} on {len(test_ds)} test samples, "
+        f"{metrics.mask_match(mask, true_all[show]).mean():.1%} on the six"
     )
-    mask = knn_body_mask(sub.motor, sub.images, test_ds.motor[show], k, ranges, grid_T[best])
     rows.append((f"kNN mask\nn = {n:,}", mask.astype(np.float32)))
 fig = figures.image_grid(rows, cell=(1.6, 1.25))
 figures.legible(fig)
@@ -200,8 +195,8 @@ plt.show()
 # dimensions (the paper's arm) and at 6 (the arm and the head: `HeadYaw` and `HeadPitch` are babbled too, and
 # the camera moves with the head; `docs/scenarios.md`, scenario `head`). Each network is scored on a test set
 # of its own dimension (seed 1), with T from its own training states as always. Beside it, the kNN
-# estimate of section 2 on the same samples, with T by the paper's rule (no looking at the answer). An x at 0
-# marks a run that found no body mode.
+# estimate of section 2 on the same samples, twice: with T by the paper's rule (dashed), and with T chosen on
+# training samples' true masks (dotted, its best case). An x at 0 marks a run that found no body mode.
 
 # %%
 display(Markdown(babbling.babbling_table(results)))
@@ -263,10 +258,11 @@ def reach(c, what, target):
 
 
 dims = sorted(curves)
-head = [f"{d} dims: {what}" for what in ("network", "kNN") for d in dims]
+names = {"network": "network", "knn": "kNN, paper's rule", "knn_truth_t": "kNN, T from truth"}
+head = [f"{d} dims: {names[what]}" for what in names for d in dims]
 lines = ["| target | " + " | ".join(head) + " | lesson 01's rule at 6 dims |", "|---" * (len(head) + 2) + "|"]
 for target in (0.25, 0.5, 0.75):
-    cells = [reach(curves[d], what, target) for what in ("network", "knn") for d in dims]
+    cells = [reach(curves[d], what, target) for what in names for d in dims]
     n4 = samples_to_reach(curves[4]["n"], curves[4]["network"], target) if 4 in curves else None
     rule = "-" if n4 is None or curves[4]["network"][0] >= target else f"{n4 ** (6 / 4):,.0f}"
     lines.append(f"| {target:.0%} | " + " | ".join(cells) + f" | {rule} |")

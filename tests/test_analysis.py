@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from bodyimage_lite.analysis import mask_match_by_arm_size, where_masks_fail
+from bodyimage_lite.analysis import mask_match_by_arm_size, missed_body, where_masks_fail
 from bodyimage_lite.metrics import Scores, appearance_match, mask_match
 from bodyimage_lite.report import results_table
 
@@ -30,6 +30,16 @@ def test_where_masks_fail_sees_far_extras_in_the_world():
     pred[0, 15, 15] = True
     f = where_masks_fail(_evaluation(pred, true))
     assert f["world"] == pytest.approx(1.0) and f["extra"] == 3
+
+
+def test_missed_body_counts_a_dropped_channel_inside_the_arm():
+    true = np.zeros((1, 20, 20), bool)
+    true[0, 5:15, 5:15] = True  # 100 pixels: 36 on the one-pixel outline band inside, 64 within
+    pred = np.broadcast_to(true[..., None], (1, 20, 20, 3)).copy()
+    pred[0, 7:13, 7:13, 0] = False  # R dropped on 36 interior pixels
+    m = missed_body(_evaluation(pred, true))
+    assert m["R"] == pytest.approx(0.36) and m["G"] == m["B"] == 0
+    assert m["all"] == pytest.approx(36 / 300) and m["edge"] == 0 and m["interior"] > 0
 
 
 def test_comparison_table_puts_the_paper_beside_the_model():
