@@ -90,6 +90,7 @@ def _cmd_evaluate(args) -> None:
         out=args.out,
         method=args.threshold,
         protocol=args.protocol,
+        require_body_mode=not args.allow_no_body_mode,
     )
     print(results_table(metrics))
     print(f"\nwrote {Path(args.out or Path(metrics['model']).parent) / 'metrics.json'} and figures/")
@@ -252,6 +253,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="the headline's ground truth: kit (segmentation, default) or authors (their test_network.py)",
     )
     p.add_argument("--out", default=None, help="where metrics.json and figures go (default: the run folder)")
+    p.add_argument(
+        "--allow-no-body-mode",
+        action="store_true",
+        help="score a model whose errors show no body mode yet, at its mixture's crossing (flagged)",
+    )
     p.set_defaults(func=_cmd_evaluate)
 
     p = sub.add_parser("predict", help="predicted images and errors for joint angles in a .npy file")

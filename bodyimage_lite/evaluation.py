@@ -26,13 +26,16 @@ def evaluate(
     figures: bool = True,
     progress: bool = True,
     protocol: str = "kit",
+    require_body_mode: bool = True,
 ) -> dict:
     """Compute T from ``train_ds`` (both GMMs), metrics on ``test_ds``, figures; write metrics.json.
 
     ``model_name``: ``"pretrained"``, a run folder or a model.pt. ``method`` picks which threshold
     the headline numbers use (``auto``, ``gmm``, ``gmm-log``); both are reported. ``protocol``
     picks the headline's ground truth (``kit`` or ``authors``, ``metrics.score_predictions``);
-    both are reported, each also at the paper's fixed T = 0.056. Returns the metrics dict.
+    both are reported, each also at the paper's fixed T = 0.056. ``require_body_mode=False``: a
+    model whose errors show no body mode is still scored, at its mixture's crossing, and the
+    record says so (``threshold_reason``). Returns the metrics dict.
     """
     from tqdm.auto import tqdm
 
@@ -44,7 +47,8 @@ def evaluate(
     out = Path(out) if out else mfile.parent
     steps = tqdm(total=4, desc="evaluating", disable=not progress)
     try:
-        choice, errors = threshold_for_model(model, train_ds.motor, ThresholdConfig(), method)
+        tcfg = ThresholdConfig(require_body_mode=require_body_mode)
+        choice, errors = threshold_for_model(model, train_ds.motor, tcfg, method)
     except Exception:
         steps.close()  # the error's message, not a stalled bar, is the last line the user sees
         raise

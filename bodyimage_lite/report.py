@@ -25,6 +25,8 @@ def results_table(metrics: dict) -> str:
     """
     p = PAPER_RESULTS
     how = f" ({metrics['threshold_method']})" if "threshold_method" in metrics else ""
+    if str(metrics.get("threshold_reason", "")).startswith("no body mode"):
+        how += ": **no body mode**, the mixture's crossing (`--allow-no-body-mode`)"
     rows = [
         "| | paper | this model |",
         "|---|---|---|",

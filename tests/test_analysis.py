@@ -58,3 +58,13 @@ def test_mask_match_by_arm_size_puts_each_sample_in_one_bin():
     rows = mask_match_by_arm_size(_evaluation(pred, true))
     assert [r["n"] for r in rows] == [1, 1, 0, 0, 0, 1]
     assert rows[0]["mask_match"] == 1.0 and np.isnan(rows[2]["mask_match"])
+
+
+def test_a_model_scored_without_a_body_mode_says_so_in_its_table():
+    true = np.zeros((2, 4, 4), bool)
+    pred = np.broadcast_to(true[..., None], (2, 4, 4, 3)).copy()
+    metrics = _evaluation(pred, true).summary()
+    metrics.update(threshold_method="gmm", threshold_reason="no body mode yet, gmm's crossing used")
+    assert "no body mode" in results_table(metrics)
+    metrics["threshold_reason"] = "the paper's raw GMM found a body mode"
+    assert "no body mode" not in results_table(metrics)

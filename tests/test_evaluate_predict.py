@@ -102,6 +102,22 @@ def test_train_evaluate_cli_on_the_ci_profile(small_dataset_path, tmp_path):
         text=True,
     )
     assert r.returncode == 2 and "does not exist" in r.stderr and "bodyimage generate" in r.stderr
+    # A 30-iteration model has no body mode: refused with the reason, or scored at the crossing, flagged.
+    base = CLI + [
+        "evaluate",
+        "--run",
+        str(run),
+        "--test",
+        str(small_dataset_path),
+        "--train",
+        str(small_dataset_path),
+    ]
+    r = subprocess.run(base, capture_output=True, text=True)
+    assert r.returncode == 2 and "no body mode" in r.stderr and "Train longer" in r.stderr
+    r = subprocess.run(base + ["--allow-no-body-mode"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "**no body mode**" in r.stdout
+    assert json.loads((run / "metrics.json").read_text())["threshold_reason"].startswith("no body mode")
 
 
 def test_a_file_that_is_not_a_model_is_refused_without_unpickling(tmp_path):
