@@ -132,6 +132,9 @@ def run_sample_efficiency(
         )
     for d in dims:
         train_full, test_ds = babbling_data(d, sizes[-1], n_test, data_dir, workers)
+        # the score of predicting no body anywhere: the test images without the arm (IoU 1 each)
+        empty = float(np.mean(~test_ds.body_mask().any((1, 2))))
+        results.setdefault("empty_mask", {})[str(d)] = empty
         for n in sizes:
             key = f"{d}d_n{n}"
             row = results["rows"].get(key, {"dims": d, "n": n})

@@ -924,7 +924,8 @@ def losses_figure(history, title: str = "", window: int = 25):
 def sample_efficiency_figure(results: dict):
     """Mask match against the number of babbled samples (log scale), one colour per motor dimension:
     the network (solid) beside lesson 01's kNN estimate with the paper's rule (dashed) and with T
-    chosen on training truth (dotted); x marks a run with no body mode.
+    chosen on training truth (dotted); x marks a run with no body mode; a thin line, the score of an
+    empty mask everywhere (the share of test images without the arm: IoU 1 each).
 
     ``results``: :func:`bodyimage_lite.babbling.run_sample_efficiency`'s. Returns the Figure.
     """
@@ -943,6 +944,18 @@ def sample_efficiency_figure(results: dict):
             ax.plot(c["n"], y, style, color=colour, label=f"{d} motor dims: {label}")
             failed = np.isnan(y)
             ax.plot(c["n"][failed], np.zeros(failed.sum()), "x", color=colour, ms=9, mew=2)
+    empty = sorted(results.get("empty_mask", {}).items())
+    if empty:
+        for _, share in empty:
+            ax.axhline(100 * share, color="0.5", lw=0.8, ls="-.")
+        ax.annotate(
+            "an empty mask everywhere: " + ", ".join(f"{100 * v:.0f} % ({d} dims)" for d, v in empty),
+            (0.99, 100 * min(v for _, v in empty) - 7),
+            xycoords=("axes fraction", "data"),
+            ha="right",
+            fontsize=9,
+            color="0.35",
+        )
     ax.set_xscale("log", base=2)
     n_all = sorted({r["n"] for r in results["rows"].values()})
     ax.set_xticks(n_all, [f"{n // 1000} k" if n >= 1000 else str(n) for n in n_all])
@@ -953,9 +966,8 @@ def sample_efficiency_figure(results: dict):
         title=f"same {results['iterations']:,} optimiser steps for every size",
     )
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=9, loc="lower right")
-    fig.tight_layout()
-    return legible(fig)
+    ax.legend(fontsize=9)
+    return legends_below(fig, ncol=2)
 
 
 def time_to_quality_figure(results: dict):
