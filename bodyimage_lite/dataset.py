@@ -210,7 +210,8 @@ def generate_arrays(
     """
     from .scenarios import make_scenario
 
-    arm = make_scenario(scenario).arm  # fails early on an unknown name
+    kind = make_scenario(scenario)  # fails early on an unknown name
+    arm = kind.arm
     extra_names = _EXTRA_OBJECTS.get(scenario, [])
     if int(n) < 1:
         raise SettingError(f"the number of samples n must be at least 1; got {n}", "n")
@@ -283,6 +284,8 @@ def generate_arrays(
         "joint_ranges": [list(r) for r in arm.joint_ranges],
         "versions": _versions(),
     }
+    if kind.params:
+        out["meta"]["scenario_params"] = dict(kind.params)
     return out
 
 

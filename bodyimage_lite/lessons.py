@@ -50,12 +50,15 @@ def _cached_set(
 ):
     """Load ``path`` if it holds ``n`` samples of ``seed``; else (re)generate it. Returns (Dataset, made?)."""
     from .dataset import DatasetError, generate_dataset, load_dataset
+    from .scenarios import make_scenario
 
     want = {"seed": seed, "backgrounds": backgrounds, "scenario": scenario}
+    params = make_scenario(scenario).params  # a set made with another geometry is stale
     if path.exists():
         try:
             ds = load_dataset(path)
-            if len(ds) == n and all(ds.meta.get(k, "paper") == v for k, v in want.items()):
+            same = all(ds.meta.get(k, "paper") == v for k, v in want.items())
+            if len(ds) == n and same and ds.meta.get("scenario_params", {}) == params:
                 return ds, False
         except DatasetError:
             pass  # a stale or broken cache file: make it again

@@ -36,6 +36,9 @@ class Scenario:
 
     name = "paper"
     arm = ARM  # the babbled joints
+    # What a data set records of the scenario's geometry, so that a cached set of an older
+    # geometry is not mistaken for today's (``lessons``); empty for the paper's scene.
+    params: dict = {}
 
     def __init__(self):
         self.objects: dict[str, list[int]] = {}
@@ -62,6 +65,7 @@ class ToolScenario(Scenario):
     """A stick in the right hand, continuing the forearm beyond the fist."""
 
     name = "tool"
+    params = {"tool_length": TOOL_LENGTH, "tool_radius": TOOL_RADIUS}
 
     def attach(self, scene) -> None:
         pb = scene.pb

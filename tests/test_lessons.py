@@ -34,6 +34,22 @@ def test_a_broken_cache_file_is_made_again(tmp_path, tiny_sizes, capsys):
     assert "generated now" in capsys.readouterr().out
 
 
+def test_a_scenario_set_of_another_geometry_is_made_again(tmp_path, tiny_sizes, monkeypatch, capsys):
+    from bodyimage_lite import scenarios
+
+    model, _, tool = lessons.scenario_lesson("tool", fast=True, cache_dir=tmp_path, progress=False)
+    assert (
+        tool.meta["scenario_params"]["tool_radius"] == scenarios.TOOL_RADIUS
+        and "made" in capsys.readouterr().out
+    )
+    lessons.scenario_lesson("tool", fast=True, cache_dir=tmp_path, progress=False)
+    assert "reused" in capsys.readouterr().out
+    # the stick changes (as it did from 1.2 to 2.5 cm): the cached set is stale and made again
+    monkeypatch.setattr(scenarios.ToolScenario, "params", {"tool_length": 0.25, "tool_radius": 0.03})
+    lessons.scenario_lesson("tool", fast=True, cache_dir=tmp_path, progress=False)
+    assert "made" in capsys.readouterr().out
+
+
 def test_fast_follows_the_environment(monkeypatch):
     monkeypatch.setenv("BODYIMAGE_FAST", "1")
     assert lessons.is_fast()
