@@ -160,6 +160,7 @@ def run_sample_efficiency(
                 row["knn_truth_t"] = knn_scores_truth_t(ds, test_ds, k)
             results["rows"][key] = row
             write_json(out / "babbling.json", results)
+    write_json(out / "babbling.json", results)
     write_text(out / "babbling.md", babbling_table(results))
     from .figures import sample_efficiency_figure, save_figure
 

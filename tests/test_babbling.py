@@ -15,6 +15,9 @@ def test_sample_efficiency_writes_table_and_plot_and_continues(tmp_path):
     )
     results = babbling.run_sample_efficiency(workers=1, progress=False, **kw)
     assert sorted(results["rows"]) == ["4d_n12", "4d_n24", "6d_n12", "6d_n24"]
+    assert set(results["empty_mask"]) == {"4", "6"} and all(
+        0 <= v <= 1 for v in results["empty_mask"].values()
+    )
     for row in results["rows"].values():
         # a 10-iteration network has no body mode: the row says so instead of inventing a number
         assert "failed" in row["network"] or 0 <= row["network"]["mask_match"]["mean"] <= 1
