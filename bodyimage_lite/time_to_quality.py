@@ -38,6 +38,15 @@ SCHEDULES = (
 )
 
 
+def _save_curve(out: Path, results: dict, name: str, curve: dict) -> dict:
+    """Write one schedule's curve into the results file, keeping the curves another process (running
+    another schedule into the same folder) has written meanwhile; returns the merged results."""
+    merged = read_json(out / "time_to_quality.json") or results
+    merged["curves"][name] = curve
+    write_json(out / "time_to_quality.json", merged)
+    return merged
+
+
 def run_time_to_quality(
     train_ds,
     val_ds,
@@ -107,11 +116,9 @@ def run_time_to_quality(
                 (stop, minutes, *scores),
             ):
                 curve[k].append(v)
-            results["curves"][s.name] = curve
-            write_json(out / "time_to_quality.json", results)
+            results = _save_curve(out, results, s.name, curve)
         curve["done"] = True
-        results["curves"][s.name] = curve
-        write_json(out / "time_to_quality.json", results)
+        results = _save_curve(out, results, s.name, curve)
     from .figures import save_figure, time_to_quality_figure
 
     save_figure(time_to_quality_figure(results), out / "time_to_quality.png")

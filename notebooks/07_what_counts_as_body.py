@@ -21,17 +21,22 @@
 # 1. predict, from Eq. 1 alone, what the method will call body in a new scene, and check your prediction;
 # 2. measure how much of an object the body mask takes (Exercise 7.1);
 # 3. find the samples where a distractor touches the arm and see what the mask does there (Exercise 7.2);
-# 4. say the limit of reading Eq. 1 backwards: anything the motor state predicts becomes body.
+# 4. read what a network draws at an object's pixels (ŝ and ê there) to tell "not body" from "not learnt yet";
+# 5. read a model's error histograms over arm and world pixels, and say why light that m does not predict
+#    leaves no body mode;
+# 6. say the limit of reading Eq. 1 backwards: anything the motor state predicts becomes body.
 #
-# **Estimated time:** about 20 minutes (2 coding exercises, 3 Think! questions).
+# **Estimated time:** about 25 minutes (2 coding exercises, 3 Think! questions).
 #
 # **Prerequisites.** Lessons 1 (Eq. 1), 4 (the threshold T) and 5 (mask match). The scenarios are described in
 # `docs/scenarios.md`.
 
 # %% [markdown]
 # ## 0. Setup
-# Two models shipped with the kit, each trained by the kit on its own scenario (`data/pretrained/scenarios/`),
-# and test samples of each scenario (seed 1, a seed their training never saw), made once and reused.
+# Models shipped with the kit, each trained by the kit on its own scenario (`data/pretrained/scenarios/`),
+# and test samples of each scenario (seed 1, a seed their training never saw), made once and reused. The tool
+# and the distractor models are loaded now; the lighting model in section 4, after you have predicted what it
+# does. Every scenario's test set has the same postures for a seed: only the scene around the arm differs.
 
 # %%
 # %matplotlib inline
@@ -101,7 +106,7 @@ checks.object_share(object_share)
 
 # %% [markdown]
 # Now on the shipped tool model, beside the arm's own mask match (the kit's `bodyimage evaluate` reports the
-# same numbers on the 2000-sample test set: see the README's scenario table):
+# same measures on the 2000-sample test set: see the README's scenario table):
 
 # %%
 tool_share = object_share(scores.pred_mask, tool_ds.extra_coverage["tool"])
@@ -109,24 +114,70 @@ print(f"tool components inside the body mask: {tool_share:.1%}")
 print(f"the arm's mask match: {scores.mask_match.mean():.1%} ± {scores.mask_match.std():.1%}")
 
 # %% [markdown]
-# Look at the numbers before reading on. The shipped tool model saw 128 k images (4000 iterations of 32, a
-# fortieth of the paper's 5 M): its arm is learnt about as well as the paper scenario's model at that budget,
-# but the stick is barely in its mask. The predicted image shows why: the network draws the big forearm first,
-# then the hand, and the stick, which is in view in only about half the images and then covers some 40 pixels
-# against the arm's 750, last of all (lesson 05 found the same for small arms). Eq. 1 says nothing about *when*:
-# the stick's pixels are as predictable from m as the hand's, so their conditional variance is as small, and a
-# network trained long enough should take them into the body mask, as tool use extends a monkey's body schema
-# (Maravita and Iriki). Whether it does at the paper's budget is the open experiment of this lesson:
-# `bodyimage train --data data/scenarios/tool_train.npz --profile quick` (see `docs/scenarios.md`).
+# Look at the numbers before reading on: the arm is learnt, the stick mostly is not in the mask. Is the stick
+# *not body*, or *not learnt yet*? The network tells you if you look at what it draws there. Below, for the
+# six samples above: the predicted image ŝ, the predicted error ê (the mean over R, G, B; yellow is 0.2 and
+# above), and the stick's pixels in the body mask (green: in the mask, red: left out; grey: the rest of the
+# mask). Then the mean ŝ and ê over the pixels the stick covers wholly, beside the arm's and the world's (the
+# world's ŝ is what the network draws where it cannot predict: the backgrounds' mean).
 
 # %%
-ordered = np.argsort(-tool_ds.extra_coverage["tool"].sum((1, 2)))[:6]
+stick_cov = tool_ds.extra_coverage["tool"]
+
+
+def stick_in_mask(pred_mask, coverage):
+    """An RGB image: the body mask in grey, the stick's pixels green where it takes them, red where not."""
+    body, stick = pred_mask.any(-1), coverage >= 0.5
+    rgb = np.repeat(0.35 * body[..., None], 3, -1).astype(np.float32)
+    rgb[stick & body] = (0.2, 0.9, 0.2)
+    rgb[stick & ~body] = (0.9, 0.2, 0.2)
+    return rgb
+
+
 fig = figures.image_grid(
-    [("image", tool_ds.images[ordered]), ("predicted ŝ", np.clip(scores.s_hat[ordered], 0, 1))],
+    [
+        ("image", tool_ds.images[in_view]),
+        ("predicted ŝ", np.clip(scores.s_hat[in_view], 0, 1)),
+        ("predicted\nerror ê", scores.e_hat[in_view].mean(-1)),
+        ("the stick\nin the mask", stick_in_mask(scores.pred_mask[in_view], stick_cov[in_view])),
+    ],
+    vmax={"predicted\nerror ê": 0.2},
     cell=(1.8, 1.4),
 )
 figures.legible(fig)
 plt.show()
+
+image = tool_ds.images.astype(np.float32) / 255
+places = {
+    "stick": stick_cov >= 0.99,
+    "arm": tool_ds.coverage >= 0.99,
+    "world": (tool_ds.coverage == 0) & (stick_cov == 0),
+}
+print(f"T = {tool_T:.3f}")
+for name, where in places.items():
+    s_hat, truth = scores.s_hat[where], image[where]
+    print(
+        f"{name:>5}: ŝ RGB {np.round(s_hat.mean(0), 2)}, the image {np.round(truth.mean(0), 2)}; true error "
+        f"|ŝ - s| {np.abs(s_hat - truth).mean():.3f}, predicted error ê {scores.e_hat[where].mean():.3f}"
+    )
+
+# %% [markdown]
+# The network has started to draw the stick: at its pixels ŝ has left the backgrounds' grey and moved towards
+# the stick's orange, but only part of the way, so the true error there is still well above the arm's, and ê,
+# which learns that error, says so: it sits between the arm's and the world's, mostly above T. That is a stick
+# being learnt late, not a stick the method calls world.
+#
+# The shipped tool model was trained with the whole quick profile (11,000 iterations of 32: 352 k images, a
+# fourteenth of the paper's 5 M). Its stick is 2.5 cm thick; a first, 1.2 cm stick, trained the same way, got
+# 6.6 % of its components into the mask and was not drawn at all: ŝ there was the backgrounds' grey (RGB 0.48,
+# 0.44, 0.43) and the true error 0.25 (`docs/scenarios.md`). The network draws the big forearm first, then the
+# hand, and thin, small things last (the stick is in view in about half the images and then covers some 80
+# pixels against the arm's 760; lesson 05 found the same order for small arms). Eq. 1 says nothing about
+# *when*: the stick's pixels are as predictable from m as the hand's, so their conditional variance is as
+# small, and a network trained long enough should take them into the body mask, as tool use extends a monkey's
+# body schema (Maravita and Iriki). A stick drawn part of the way from grey to orange is the start of that: it
+# is being learnt, late. Whether a longer run takes it into the mask is not measured yet: the commands to try
+# it yourself are in `data/pretrained/README.md` (add `--iterations 40000`; `--resume` continues a stopped run).
 
 # %% [markdown]
 # ## 3. The distractor
@@ -229,9 +280,75 @@ figures.legible(fig)
 plt.show()
 
 # %% [markdown]
-# > **Think! 7.3.** Train a model on lit data (`bodyimage generate --scenario lighting`, then `bodyimage train`).
-# > Which parts of the arm would you expect to leave the body image first, and what would happen to T?
-# > The kit does not ship this model yet: this is your experiment.
+# > **Think! 7.3.** The kit ships a model trained on lit data (`bodyimage generate --scenario lighting`, then
+# > `bodyimage train`: 4000 iterations of 32, 128 k images, the distractor model's budget). Before you run the
+# > next cell, predict: where will its predicted error ê over the arm's pixels lie, against the world's? Which
+# > parts of the arm would you expect to leave the body image first, and what happens to T (lesson 04's
+# > body-mode check)?
+
+# %% [markdown]
+# Now the lighting model, beside the distractor model (same budget, the paper's fixed light, the same
+# postures): the histograms of ê over the pixels the arm covers wholly and over the world's (no arm at all),
+# each model's T dotted, then the share of each in the body mask.
+
+# %%
+light_net, light_T, light_ds = lessons.scenario_lesson("lighting")
+lscores = metrics.score_model(light_net, light_T, light_ds)
+fig, axes = plt.subplots(1, 2, figsize=(9, 3), sharey=True)
+for ax, (label, ds, sc, t) in zip(
+    axes, [("lighting", light_ds, lscores, light_T), ("distractor (paper light)", dis_ds, dscores, dis_T)]
+):
+    arm3 = np.broadcast_to((ds.coverage >= 0.99)[..., None], sc.e_hat.shape)
+    world3 = np.broadcast_to((ds.coverage == 0)[..., None], sc.e_hat.shape)
+    for name, where in (("arm", arm3), ("world", world3)):
+        e = sc.e_hat[where]
+        ax.hist(
+            e,
+            bins=80,
+            range=(0, 0.4),
+            density=True,
+            histtype="step",
+            lw=1.5,
+            label=f"{name}: mean {e.mean():.3f}",
+        )
+    ax.axvline(t, color="k", ls=":", lw=1.2)
+    ax.set_title(f"{label}, T = {t:.3f}")
+    ax.set_xlabel("predicted error ê")
+    ax.legend(fontsize=9)
+    print(
+        f"{label}: arm components in the mask {sc.pred_mask[arm3].mean():.1%}, "
+        f"world components {sc.pred_mask[world3].mean():.1%}; mask match {sc.mask_match.mean():.1%}"
+    )
+axes[0].set_ylabel("density")
+fig.tight_layout()
+figures.legible(fig)
+plt.show()
+
+big = np.argsort(-light_ds.coverage.sum((1, 2)))[:6]  # the six postures with the most arm in view
+fig = figures.image_grid(
+    [
+        ("image (lit)", light_ds.images[big]),
+        ("true arm", lscores.true_mask[big].astype(np.float32)),
+        ("body mask,\nlighting model", lscores.pred_mask[big].astype(np.float32)),
+        ("body mask,\ndistractor model", dscores.pred_mask[big].astype(np.float32)),
+    ],
+    cell=(1.8, 1.4),
+)
+figures.legible(fig)
+plt.show()
+
+# %% [markdown]
+# The lighting model has no body mode: its ê over the arm is as high as over the world, the two histograms lie
+# on each other, and T, found where the mixture's two components cross (its printout says "no clear body mode
+# yet"; `bodyimage evaluate --allow-no-body-mode` scores such a model and flags it), takes about the same share
+# of arm and of world into the mask: the mask is no longer an arm (in the figure it hardly follows the arm at
+# all). The distractor model, which saw as many images under the paper's light, keeps its arm well below T. So
+# nothing "leaves first" here: the whole arm goes. By Eq. 1 this is what should happen: under a random light
+# the arm's appearance is no longer predicted by m (section 4's first cell measured its spread), its
+# conditional variance given m grows towards the world's, and it stops being body. m still predicts *where* the
+# arm is, but not what it looks like, and the network learns the image and its error, not the silhouette.
+# Whether longer training separates arm and world again is open: a longer run on the same data (the quick
+# profile) lost its error branch (ê near 0 almost everywhere) from about iteration 1,300 and was stopped.
 
 # %% [markdown]
 # ## 5. Reading Eq. 1 backwards
@@ -239,14 +356,17 @@ plt.show()
 # Eq. 1 says: a body component has a small conditional variance given the motor state. The method reads it
 # backwards: a component with a small (predicted) variance is body. The tool shows where that reading stops
 # being a definition of "my body": **anything the motor state predicts becomes body**, a held stick included
-# once the network has learnt it,
-# and a part of the robot that m does not predict (a lit arm, an arm hidden by a ball) can fall out of it. What
-# the method learns is the *sensorimotor* body: what moves with my commands.
+# once the network has learnt it, and a part of the robot that m does not predict (a lit arm, all of it at the
+# shipped budget; an arm hidden by a ball, in part) can fall out of it. What the method learns is the
+# *sensorimotor* body: what moves with my commands.
 #
 # ## Summary
 # - A tool fixed in the hand is as predictable from m as the hand itself; at the shipped budget the network has
-#   not drawn it yet (small parts come last), and Eq. 1 predicts that longer training takes it into the body.
+#   begun to draw it (ŝ part of the way from the backgrounds' grey to its colour, ê between the arm's and the
+#   world's) but takes little of it into the mask yet: small, thin parts come last, and Eq. 1 predicts that
+#   longer training takes it in.
 # - A distractor that moves independently of m stays world; where it hides the arm, the mask follows m and keeps
 #   the hidden arm.
-# - Light that the motor state does not predict makes the arm's own appearance unpredictable.
+# - Light that the motor state does not predict makes the arm's own appearance unpredictable: the lighting
+#   model's ê over the arm is the world's, there is no body mode, and the mask is no longer the arm.
 # - Body, for this method, is whatever the motor state predicts.
