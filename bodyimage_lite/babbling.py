@@ -26,6 +26,7 @@ from .runs import read_json, write_json, write_text
 
 SCENARIO_OF_DIMENSION = {4: "paper", 6: "head"}
 SIZES = (1000, 2000, 4000, 8000, 16000)
+ESTIMATES = ("network", "knn", "knn_truth_t")  # the network; kNN with the paper's rule; kNN, T from truth
 SHIPPED = Path(__file__).resolve().parent.parent / "data" / "pretrained" / "babbling" / "babbling.json"
 
 
@@ -48,6 +49,15 @@ def babbling_data(dims: int, n_train: int, n_test: int = 2000, data_dir="data/ba
     return sets
 
 
+def _knn_variance_at(train_ds, k: int, motor) -> np.ndarray:
+    """Lesson 01's Var(s_i | m) at motor states (Q, d) rad from their k nearest training samples."""
+    from .variance import knn_conditional_variance
+
+    return knn_conditional_variance(
+        train_ds.motor, train_ds.images, k, ranges=train_ds.arm.joint_ranges, at=motor
+    )
+
+
 def knn_scores(train_ds, test_ds, k: int = 10, cfg: ThresholdConfig = ThresholdConfig()) -> dict:
     """Lesson 01's model-free body mask, scored like the network's.
 
@@ -58,18 +68,13 @@ def knn_scores(train_ds, test_ds, k: int = 10, cfg: ThresholdConfig = ThresholdC
     """
     from .metrics import mask_match, summarise
     from .threshold import ThresholdError, fit_threshold, threshold_states
-    from .variance import knn_conditional_variance
-
-    ranges = train_ds.arm.joint_ranges
-
-    def variance_at(motor):
-        return knn_conditional_variance(train_ds.motor, train_ds.images, k, ranges=ranges, at=motor)
 
     try:
-        choice = fit_threshold(variance_at(threshold_states(train_ds.motor, cfg.n_states, cfg.seed)), cfg)
+        states = threshold_states(train_ds.motor, cfg.n_states, cfg.seed)
+        choice = fit_threshold(_knn_variance_at(train_ds, k, states), cfg)
     except ThresholdError as e:
         return {"failed": str(e)}
-    pred = variance_at(test_ds.motor) <= choice.threshold
+    pred = _knn_variance_at(train_ds, k, test_ds.motor) <= choice.threshold
     return {
         "threshold": choice.threshold,
         "method": choice.method,
@@ -95,7 +100,7 @@ def knn_scores_truth_t(train_ds, test_ds, k: int = 10, n_fit: int = 300, seed: i
     truth = train_ds.body_mask()[fit]
     grid = np.geomspace(1e-4, 0.1, 25)
     best = float(grid[np.argmax([mask_match(var <= t, truth).mean() for t in grid])])
-    var_test = knn_conditional_variance(train_ds.motor, train_ds.images, k, ranges=ranges, at=test_ds.motor)
+    var_test = _knn_variance_at(train_ds, k, test_ds.motor)
     return {"threshold": best, "mask_match": summarise(mask_match(var_test <= best, test_ds.body_mask()))}
 
 
@@ -138,7 +143,7 @@ def run_sample_efficiency(
         for n in sizes:
             key = f"{d}d_n{n}"
             row = results["rows"].get(key, {"dims": d, "n": n})
-            if {"network", "knn", "knn_truth_t"} <= set(row):
+            if set(ESTIMATES) <= set(row):
                 continue
             print(f"--- {d} motor dimensions, {n} samples, {iterations} iterations")
             ds = train_full.subset(n)
@@ -175,9 +180,6 @@ def load_results(path=None) -> dict:
     if results is None:
         raise FileNotFoundError(f"no sample-efficiency results at {path}; run `bodyimage babbling`")
     return results
-
-
-ESTIMATES = ("network", "knn", "knn_truth_t")  # the network; kNN with the paper's rule; kNN, T from truth
 
 
 def curves(results: dict) -> dict:
