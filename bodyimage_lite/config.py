@@ -132,6 +132,7 @@ class TrainConfig:
 
     ``warmup_fraction`` > 0 (the kit's option, not the paper's) first raises the LR linearly from
     0 to ``lr_start`` over that fraction of the run, then falls linearly to ``lr_end`` as usual.
+    ``start_from`` (the kit's option too) starts from a trained model's weights instead of ``init``.
     """
 
     iterations: int = 50_000
@@ -148,6 +149,9 @@ class TrainConfig:
     device: str = "auto"
     precision: str = "auto"
     init: str = "pytorch"  # or "glorot", the authors' (ModelConfig.init)
+    # Not in the paper: a run folder or model.pt whose weights start this run (a second schedule
+    # after a finished one); "" starts from ``init``. The run's config records it.
+    start_from: str = ""
 
 
 # Named training profiles. "quick" fits a class's CPU: the paper's network and losses, batches of

@@ -209,6 +209,23 @@ def _check_settings(cfg: TrainConfig, out: Path, resume: bool) -> None:
         raise SettingError(f"{out} already holds a run; resume it, or choose another output folder", "resume")
 
 
+def _load_start_weights(model: BodyImageNet, start_from) -> None:
+    """Copy a trained model's weights (``start_from``: run folder or model.pt) into ``model``."""
+    from .runs import ModelFileError, load_model, model_path
+
+    try:
+        source, _ = load_model(model_path(start_from))
+    except ModelFileError as e:
+        raise SettingError(f"cannot start from {start_from}: {e}", "start_from") from None
+    if dataclasses.replace(source.config, init=model.config.init) != model.config:  # init no longer matters
+        raise SettingError(
+            f"cannot start from {start_from}: its network ({source.config}) differs from this run's "
+            f"({model.config}); start from a model of the same joints, image size and filters",
+            "start_from",
+        )
+    model.load_state_dict(source.state_dict())
+
+
 def json_roundtrip(obj):
     """``obj`` as it reads back from JSON (tuples become lists), for comparing with a stored config."""
     import json
@@ -263,6 +280,8 @@ def train(
         torch.set_rng_state(ck["torch_rng"])
         start, history = ck["iteration"], ck["history"]
     else:
+        if cfg.start_from:
+            _load_start_weights(model, cfg.start_from)
         data_record = {"path": str(data.path) if data.path else None, "n": len(data)}
         data_record.update({k: data.meta.get(k) for k in ("seed", "backgrounds", "scenario")})
         if "subset_of" in data.meta:  # the first n samples of a larger set (``Dataset.subset``)

@@ -125,3 +125,22 @@ def test_ctrl_c_saves_a_checkpoint_and_reraises(small_dataset, tmp_path):
         train(small_dataset, tmp_path / "run", profile("ci"), progress=False, loss_fn=interrupt)
     assert torch.load(tmp_path / "run" / "checkpoint.pt", weights_only=True)["iteration"] == 3
     assert not list((tmp_path / "run").glob(".*partial*"))
+
+
+def test_a_run_can_start_from_a_trained_models_weights(small_dataset, tmp_path):
+    first = train(small_dataset, tmp_path / "first", profile("ci"), progress=False)
+    # LR 0 throughout: the second run's weights are the first run's, not a fresh initialisation
+    still = profile("ci", lr_start=0.0, lr_end=0.0, seed=5, start_from=str(tmp_path / "first"))
+    second = train(small_dataset, tmp_path / "second", still, progress=False)
+    a = torch.load(first.model_file, weights_only=True)["state_dict"]
+    b = torch.load(second.model_file, weights_only=True)["state_dict"]
+    for k in a:
+        assert torch.equal(a[k], b[k]), k
+    recorded = json.loads((tmp_path / "second" / "config.json").read_text())["train"]["start_from"]
+    assert recorded == str(tmp_path / "first")
+    other = profile("ci", filters=4, start_from=str(tmp_path / "first"))
+    with pytest.raises(SettingError, match="differs from this run's") as err:
+        train(small_dataset, tmp_path / "third", other, progress=False)
+    assert err.value.setting == "start_from" and not (tmp_path / "third" / "config.json").exists()
+    with pytest.raises(SettingError, match="no model at"):
+        train(small_dataset, tmp_path / "fourth", profile("ci", start_from=str(tmp_path)), progress=False)
