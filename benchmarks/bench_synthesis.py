@@ -6,7 +6,9 @@ in the same run, their ratio (target <= 1.3), and the authors' floor of 0.8 s a 
 ``--full`` also times 8000 + 2000 samples with 2 workers (target <= 4 minutes).
 ``--command`` also times the ``bodyimage generate`` command end to end as a user runs it, one
 worker, paper scenario and each other scenario: its marginal cost a sample, (time for N samples
-- time for 50) / (N - 50), so that start-up cancels, against the bare render (target <= 1.2).
+- time for 50) / (N - 50), so that start-up cancels, against two bare renders measured in the
+same run: the paper scene's, and the same frames' (the scenario's postures with its tool,
+distractors or light in place, which pybullet takes longer to draw), target <= 1.2 each.
 """
 
 from __future__ import annotations
@@ -20,8 +22,52 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from bodyimage_lite.config import ARM
 from bodyimage_lite.dataset import _WORKER, _init_worker, _make_sample, generate_arrays, sample_rng
+from bodyimage_lite.scenarios import make_scenario
+from bodyimage_lite.scene import PepperScene
+
+
+def frame_render(scenario: str, n: int):
+    """A timer of the bare render of ``generate``'s first ``n`` frames of ``scenario`` (seed 0):
+    seconds a frame for setting the posture and pybullet's render with segmentation, with the
+    scenario's objects placed and its light drawn as ``generate`` does, untimed."""
+    kind = make_scenario(scenario)
+    scene = PepperScene(arm=kind.arm)
+    kind.attach(scene)
+    pb = scene.pb
+    frames = []
+    for i in range(n):
+        rng = sample_rng(0, i)
+        motor = kind.arm.sample(rng)
+        _WORKER["backgrounds"](rng)  # a sample's stream draws the background before the scenario
+        frames.append((motor, rng.bit_generator.state))
+
+    def timer() -> float:
+        total = 0.0
+        for motor, state in frames:
+            scene.set_posture(motor)
+            rng = np.random.default_rng()
+            rng.bit_generator.state = state
+            light = kind.arrange(scene, motor, rng)
+            t = time.perf_counter()
+            scene.set_posture(motor)
+            pb.getCameraImage(
+                320,
+                240,
+                scene._view,
+                scene._projection,
+                renderer=pb.ER_TINY_RENDERER,
+                flags=pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX,
+                physicsClientId=scene.client,
+                **(light or {}),
+            )
+            total += time.perf_counter() - t
+        return total / len(frames)
+
+    return timer
 
 
 def main() -> None:
@@ -106,7 +152,8 @@ def main() -> None:
 
 def command_costs(n: int, bare, scenarios=("paper", "tool", "distractor", "lighting", "head")) -> None:
     """`bodyimage generate --workers 1` timed from outside: marginal seconds a sample against the
-    bare render, each measured three times interleaved, best of three."""
+    paper scene's bare render (``bare``) and the same frames' (:func:`frame_render`), each
+    measured three times interleaved, best of three."""
     exe = Path(sys.executable).with_name("bodyimage")
     tmp = Path(tempfile.mkdtemp())
 
@@ -131,14 +178,17 @@ def command_costs(n: int, bare, scenarios=("paper", "tool", "distractor", "light
 
     try:
         for scenario in scenarios:
-            marginal, render = [], []
+            same_frames = frame_render(scenario, n)
+            marginal, render, frame = [], [], []
             for _ in range(3):
                 render.append(bare())
+                frame.append(same_frames())
                 marginal.append((run(n + 50, scenario) - run(50, scenario)) / n)
-            m, r = min(marginal), min(render)
+            m, r, f = min(marginal), min(render), min(frame)
             print(
-                f"`bodyimage generate --scenario {scenario}`: {m * 1e3:6.1f} ms a sample (marginal), "
-                f"{m / r:.2f}x the bare render  (target <= 1.20)"
+                f"`bodyimage generate --scenario {scenario}`: {m * 1e3:6.1f} ms a sample (marginal); bare "
+                f"render {r * 1e3:.1f} ms (paper scene), {f * 1e3:.1f} ms (same frames): {m / r:.2f}x "
+                f"the paper scene's, {m / f:.2f}x the same frames'  (target <= 1.20)"
             )
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

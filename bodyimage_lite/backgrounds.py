@@ -184,8 +184,9 @@ class FolderBackgrounds(PhotoBackgrounds):
 
 def _rect(canvas: np.ndarray, y0, y1, x0, x1, colour) -> None:
     h, w = canvas.shape[:2]
-    y0, y1 = int(np.clip(y0, 0, h)), int(np.clip(y1, 0, h))
-    x0, x1 = int(np.clip(x0, 0, w)), int(np.clip(x1, 0, w))
+    # Python's min/max, not np.clip: the same numbers, at a tenth of the cost per call.
+    y0, y1 = int(min(max(y0, 0), h)), int(min(max(y1, 0), h))
+    x0, x1 = int(min(max(x0, 0), w)), int(min(max(x1, 0), w))
     if y1 > y0 and x1 > x0:
         canvas[y0:y1, x0:x1] = colour
 
@@ -199,6 +200,9 @@ class RoomBackgrounds:
 
     name = "rooms"
     h, w = DRAW_H, DRAW_W
+    # Pixel coordinates, made once (every room uses the same grid).
+    _yy, _xx = np.mgrid[0:DRAW_H, 0:DRAW_W].astype(np.float32)
+    _grad_x, _grad_y = _xx / DRAW_W - 0.5, _yy / DRAW_H - 0.5
 
     def __call__(self, rng: np.random.Generator) -> np.ndarray:
         h, w = self.h, self.w
@@ -238,7 +242,7 @@ class RoomBackgrounds:
         for _ in range(rng.integers(0, 4)):  # posters: saturated rectangles on the wall
             x0, y0 = u(0, w), u(0, max(horizon - 20, 1))
             _rect(img, y0, y0 + u(8, 30), x0, x0 + u(8, 25), u(0, 1, 3))
-        yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+        yy, xx = self._yy, self._xx
         for _ in range(rng.integers(0, 3)):  # lamps: soft bright spots
             cy, cx, r = u(0, horizon), u(0, w), u(5, 25)
             glow = np.exp(-((yy - cy) ** 2 + (xx - cx) ** 2) / (2 * r * r))
@@ -248,7 +252,7 @@ class RoomBackgrounds:
         noise = np.asarray(Image.fromarray(noise).resize((w, h), Image.BICUBIC))
         img += (noise * u(0.0, 0.06))[..., None]
         img += rng.normal(0, u(0.0, 0.03), (h, w, 1)).astype(np.float32)
-        grad = u(-0.3, 0.3) * (xx / w - 0.5) + u(-0.2, 0.2) * (yy / h - 0.5)
+        grad = u(-0.3, 0.3) * self._grad_x + u(-0.2, 0.2) * self._grad_y
         img *= (1 + grad)[..., None] * u(0.7, 1.2)
         out = Image.fromarray((np.clip(img, 0, 1) * 255 + 0.5).astype(np.uint8))
         radius = u(0, 1.0)
