@@ -84,7 +84,15 @@ def jitter_colour(img: np.ndarray, rng: np.random.Generator, strength: float = 1
     xx = np.linspace(-1, 1, w, dtype=np.float32)[None, :]
     ramp = (np.cos(angle) * xx + np.sin(angle) * yy) * np.float32(rng.uniform(0, 0.25) * strength)
     x = x * gain + ramp[..., None]
-    return (np.clip(x, 0, 1) * 255 + 0.5).astype(np.uint8)
+    return _to_uint8(x)
+
+
+def _to_uint8(x: np.ndarray) -> np.ndarray:
+    """float32 in [0, 1] (clipped) -> uint8, rounded; ``x`` is overwritten."""
+    np.clip(x, 0, 1, out=x)
+    x *= 255
+    x += 0.5
+    return x.astype(np.uint8)
 
 
 def package_photos() -> list[tuple[str, np.ndarray]]:
@@ -254,7 +262,7 @@ class RoomBackgrounds:
         img += rng.normal(0, u(0.0, 0.03), (h, w, 1)).astype(np.float32)
         grad = u(-0.3, 0.3) * self._grad_x + u(-0.2, 0.2) * self._grad_y
         img *= (1 + grad)[..., None] * u(0.7, 1.2)
-        out = Image.fromarray((np.clip(img, 0, 1) * 255 + 0.5).astype(np.uint8))
+        out = Image.fromarray(_to_uint8(img))
         radius = u(0, 1.0)
         if radius > 0.15:
             out = out.filter(ImageFilter.GaussianBlur(radius))

@@ -62,6 +62,15 @@ def area_downsample(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     return np.asarray(Image.fromarray(image.astype(np.float32), mode="F").resize((w, h), Image.BOX))
 
 
+def _area_downsample_rgba(rgba: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """:func:`area_downsample` of ``rgba[..., :3]`` for a (H, W, 4) uint8 C-contiguous frame: the
+    same bytes, a few times faster, because Pillow keeps 4-byte pixels as they are."""
+    h, w = size
+    big_h, big_w = rgba.shape[:2]
+    img = Image.frombuffer("RGBX", (big_w, big_h), rgba, "raw", "RGBX", 0, 1)
+    return np.ascontiguousarray(np.asarray(img.resize((w, h), Image.BOX))[..., :3])
+
+
 def nearest_downsample(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     """Pick pixels as ``cv2.resize(image, (w, h), interpolation=cv2.INTER_NEAREST)`` does.
 
@@ -119,7 +128,8 @@ def synthesize(
     scene.set_posture(motor)
     background = backgrounds(rng)
     light = scenario.arrange(scene, motor, rng) if scenario is not None else None
-    render, seg = scene.render_segmented(light)
+    rgba, seg = scene.render_rgba(light)
+    render = rgba[..., :3]
     mask = scene.object_mask(seg, scene.robot_id)
     extra = {}
     for name, ids in (scenario.objects if scenario is not None else {}).items():
@@ -138,8 +148,11 @@ def synthesize(
         def cover(m):
             return area_coverage(m, size)
 
-        image = area_downsample(composite(render, foreground, background), size)
-        clean = area_downsample(render, size)
+        clean = _area_downsample_rgba(rgba, size)
+        # The composite, in a copy of the 4-byte frame: the background wherever no object is.
+        frame = rgba.copy()
+        np.copyto(frame[..., :3], background, where=~foreground[..., None])
+        image = _area_downsample_rgba(frame, size)
     out.update(
         image=image, clean=clean, coverage=cover(mask), extra_coverage={k: cover(v) for k, v in extra.items()}
     )

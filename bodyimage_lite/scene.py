@@ -118,6 +118,14 @@ class PepperScene:
         Returns ``rgb`` (240, 320, 3) uint8 and ``seg`` (240, 320) int32: pybullet's
         object-and-link segmentation (objectUid + ((link + 1) << 24), -1 for empty space).
         """
+        rgba, seg = self.render_rgba(light)
+        return rgba[..., :3], seg
+
+    def render_rgba(self, light: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`render_segmented` with pybullet's 4-byte pixels kept: ``rgba`` (240, 320, 4) uint8.
+
+        Pillow handles 4-byte pixels without repacking them, so the data synthesis works on these.
+        """
         pb, s = self.pb, self.scene
         _, _, rgba, _, seg = pb.getCameraImage(
             s.camera_width,
@@ -129,9 +137,9 @@ class PepperScene:
             physicsClientId=self.client,
             **(light or {}),
         )
-        rgb = np.asarray(rgba, dtype=np.uint8).reshape(s.camera_height, s.camera_width, 4)[..., :3]
+        rgba = np.asarray(rgba, dtype=np.uint8).reshape(s.camera_height, s.camera_width, 4)
         seg = np.asarray(seg, dtype=np.int32).reshape(s.camera_height, s.camera_width)
-        return rgb, seg
+        return rgba, seg
 
     def render(self, motor=None) -> tuple[np.ndarray, np.ndarray]:
         """Render (optionally after setting ``motor``): rgb (240, 320, 3) uint8, body mask (240, 320) bool."""

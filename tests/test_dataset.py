@@ -200,3 +200,19 @@ def test_unknown_pipeline_is_refused():
 
     with pytest.raises(SettingError, match="pipeline must be one of kit, paper"):
         generate_arrays(2, pipeline="cv2")
+
+
+def test_the_fast_composite_and_downsample_are_the_plain_ones(scene):
+    """synthesize works on pybullet's 4-byte pixels for speed; the bytes must be the plain path's."""
+    from bodyimage_lite.backgrounds import make_backgrounds
+    from bodyimage_lite.dataset import composite, sample_rng, synthesize
+
+    source = make_backgrounds("mixed")
+    for index, motor in enumerate(([0.2, -0.6, 0.8, 0.3], [0.0, -0.5, 0.5, 0.0], [-0.3, -0.9, 0.2, 0.7])):
+        s = synthesize(scene, source, np.array(motor), sample_rng(3, index))
+        assert s["mask"].sum() > 500 and not s["mask"].all()  # the arm in view, the background around it
+        np.testing.assert_array_equal(
+            s["clean"], area_downsample(np.ascontiguousarray(s["render"]), (60, 80))
+        )
+        plain = area_downsample(composite(s["render"], s["mask"], s["background"]), (60, 80))
+        np.testing.assert_array_equal(s["image"], plain)
