@@ -52,9 +52,11 @@ def upscale(img: np.ndarray) -> np.ndarray:
     return np.asarray(Image.fromarray(np.ascontiguousarray(img)).resize((W, H), Image.BILINEAR))
 
 
-def random_view(photo: np.ndarray, rng: np.random.Generator, min_scale: float = 0.25) -> np.ndarray:
-    """A random 4:3 crop of ``photo`` (h, w, 3) uint8, resized to (120, 160, 3), maybe flipped."""
-    h, w = photo.shape[:2]
+def random_view(photo, rng: np.random.Generator, min_scale: float = 0.25) -> np.ndarray:
+    """A random 4:3 crop of ``photo`` (h, w, 3) uint8 (or the same as a PIL image), resized to
+    (120, 160, 3), maybe flipped."""
+    img = photo if isinstance(photo, Image.Image) else Image.fromarray(photo)
+    w, h = img.size
     # Largest 4:3 window that fits, then a random fraction of it.
     full_w = min(w, h * 4 / 3)
     s = np.sqrt(rng.uniform(min_scale, 1.0))
@@ -62,8 +64,7 @@ def random_view(photo: np.ndarray, rng: np.random.Generator, min_scale: float = 
     ch = cw * 3 / 4
     x0 = rng.uniform(0, w - cw)
     y0 = rng.uniform(0, h - ch)
-    img = Image.fromarray(photo).resize((DRAW_W, DRAW_H), Image.BILINEAR, box=(x0, y0, x0 + cw, y0 + ch))
-    out = np.asarray(img)
+    out = np.asarray(img.resize((DRAW_W, DRAW_H), Image.BILINEAR, box=(x0, y0, x0 + cw, y0 + ch)))
     if rng.random() < 0.5:
         out = out[:, ::-1]
     return out
@@ -145,10 +146,17 @@ class PhotoBackgrounds:
     name = "photos"
 
     def __init__(self, photos: list[np.ndarray] | None = None):
-        self.photos = photos if photos is not None else [a for _, a in package_photos()]
+        photos = photos if photos is not None else [a for _, a in package_photos()]
+        # Kept as PIL images, converted once: converting a photo costs as much as the crop itself.
+        self._images = [Image.fromarray(p) for p in photos]
+
+    @property
+    def photos(self) -> list[np.ndarray]:
+        """The pool, (h, w, 3) uint8 arrays (copies)."""
+        return [np.asarray(img) for img in self._images]
 
     def __call__(self, rng: np.random.Generator) -> np.ndarray:
-        photo = self.photos[rng.integers(len(self.photos))]
+        photo = self._images[rng.integers(len(self._images))]
         return upscale(jitter_colour(random_view(photo, rng), rng))
 
 
@@ -184,9 +192,9 @@ class FolderBackgrounds(PhotoBackgrounds):
         self.augment = augment
 
     def __call__(self, rng: np.random.Generator) -> np.ndarray:
-        photo = self.photos[rng.integers(len(self.photos))]
+        photo = self._images[rng.integers(len(self._images))]
         if not self.augment:
-            return np.asarray(Image.fromarray(photo).resize((W, H), Image.BILINEAR))
+            return np.asarray(photo.resize((W, H), Image.BILINEAR))
         return upscale(jitter_colour(random_view(photo, rng, min_scale=0.5), rng, strength=0.5))
 
 
