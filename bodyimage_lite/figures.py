@@ -997,3 +997,24 @@ def time_to_quality_figure(results: dict):
     ax.legend(fontsize=9, loc="lower right")
     fig.tight_layout()
     return legible(fig)
+
+
+def training_stages_figure(stages: list[dict], object_name: str = "tool"):
+    """The object's share in the body mask and the arm's mask match against the training images seen,
+    one point per stage. ``stages``: :func:`bodyimage_lite.lessons.training_stages`'s rows."""
+    fig, ax = plt.subplots(figsize=(6.0, 3.8))
+    k = [r["images"] / 1000 for r in stages]
+    ax.plot(k, [100 * r["mask_match"] for r in stages], "-o", label="the arm's mask match")
+    shares = [(x, 100 * r["object_share"]) for x, r in zip(k, stages) if r["object_share"] is not None]
+    if shares:
+        ax.plot(*zip(*shares), "-o", label=f"the {object_name}'s components in the body mask")
+    ax.set(
+        xlabel="training images seen (k)",
+        ylabel="on the validation set (%)",
+        ylim=(0, 100),
+        xlim=(0, 1.05 * max(k)),
+    )
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=9, loc="lower right")
+    fig.tight_layout()
+    return legible(fig)

@@ -199,3 +199,36 @@ def _same_training(run: Path, cfg, train_ds) -> bool:
         and data.get("n") == len(train_ds)
         and data.get("seed") == train_ds.meta.get("seed")
     )
+
+
+def training_stages(name: str = "tool") -> list[dict]:
+    """A scenario model's training as shipped: the chain of runs that led to it, each started from the
+    one before (``train --start-from``), in ``data/pretrained/scenarios/NAME/stages/*/`` in order, then
+    the final model; each scored on the scenario's validation set (seed 2) by ``bodyimage evaluate
+    ... --out FOLDER/validation`` (data/pretrained/README.md).
+
+    Returns [{"stage", "images" (training images seen in all, counting the stages before), "threshold",
+    "mask_match", "object_share" (the object's share of components in the body mask, or None)}], in
+    training order; a stage not scored on the validation set is left out.
+    """
+    folder = runs.PRETRAINED / "scenarios" / name
+    stages = sorted(p for p in (folder / "stages").glob("*") if p.is_dir()) + [folder]
+    rows, images = [], 0
+    for stage in stages:
+        train = runs.read_json(stage / "config.json")["train"]
+        images += int(train["iterations"]) * int(train["batch_size"])
+        metrics = runs.read_json(stage / "validation" / "metrics.json")
+        if metrics is None:
+            continue
+        objects = metrics.get("objects", {})
+        share = next(iter(objects.values()))["share_in_body_mask"] if objects else None
+        rows.append(
+            {
+                "stage": "final" if stage == folder else stage.name,
+                "images": images,
+                "threshold": metrics["threshold"],
+                "mask_match": metrics["mask_match"]["mean"],
+                "object_share": share,
+            }
+        )
+    return rows

@@ -150,7 +150,7 @@ class PepperScene:
 
     def object_mask(self, seg: np.ndarray, body_id: int) -> np.ndarray:
         """Pixels of one pybullet body (e.g. a scenario's tool) in a segmentation buffer, bool."""
-        return (seg >= 0) & ((seg & ((1 << 24) - 1)) == body_id)
+        return (seg & ((1 << 24) - 1)) == body_id  # empty space (-1) reads 2**24 - 1, never an id
 
     def camera_frame(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The camera's position, forward and up unit vectors in world coordinates (metres)."""

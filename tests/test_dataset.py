@@ -216,3 +216,17 @@ def test_the_fast_composite_and_downsample_are_the_plain_ones(scene):
         )
         plain = area_downsample(composite(s["render"], s["mask"], s["background"]), (60, 80))
         np.testing.assert_array_equal(s["image"], plain)
+
+
+def test_area_coverage_is_the_float_box_filter_at_every_size():
+    """The fast 8-bit count (blocks of powers of two) and the float path give the same numbers."""
+    from bodyimage_lite.dataset import area_coverage
+
+    rng = np.random.default_rng(0)
+    for size in [(60, 80), (120, 160), (30, 40), (48, 64), (80, 80)]:  # the last two: the float path
+        for p in (0.01, 0.5, 0.99):
+            mask = rng.random((240, 320)) < p
+            plain = np.clip(area_downsample(mask.astype(np.float32), size), 0.0, 1.0)
+            fast = area_coverage(mask, size)
+            assert fast.dtype == np.float32 and fast.shape == size
+            np.testing.assert_array_equal(fast, plain)
