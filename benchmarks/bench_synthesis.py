@@ -30,16 +30,17 @@ from bodyimage_lite.scenarios import make_scenario
 from bodyimage_lite.scene import PepperScene
 
 
-def frame_render(scenario: str, n: int):
-    """A timer of the bare render of ``generate``'s first ``n`` frames of ``scenario`` (seed 0):
-    seconds a frame for setting the posture and pybullet's render with segmentation, with the
-    scenario's objects placed and its light drawn as ``generate`` does, untimed."""
+def frame_render(scenario: str, n: int, start: int = 50):
+    """A timer of the bare render of the frames ``start`` .. ``start + n - 1`` of ``scenario`` as
+    ``generate`` makes them (seed 0; the frames a marginal cost covers): seconds a frame for setting
+    the posture and pybullet's render with segmentation, with the scenario's objects placed and its
+    light drawn as ``generate`` does, untimed."""
     kind = make_scenario(scenario)
     scene = PepperScene(arm=kind.arm)
     kind.attach(scene)
     pb = scene.pb
     frames = []
-    for i in range(n):
+    for i in range(start, start + n):
         rng = sample_rng(0, i)
         motor = kind.arm.sample(rng)
         _WORKER["backgrounds"](rng)  # a sample's stream draws the background before the scenario

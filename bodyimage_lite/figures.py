@@ -1015,6 +1015,6 @@ def training_stages_figure(stages: list[dict], object_name: str = "tool"):
         xlim=(0, 1.05 * max(k)),
     )
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=9, loc="lower right")
+    ax.legend(fontsize=9, loc="upper left")  # the data start at the first stage's budget
     fig.tight_layout()
     return legible(fig)
