@@ -212,6 +212,8 @@ def training_stages(name: str = "tool") -> list[dict]:
     training order; a stage not scored on the validation set is left out.
     """
     folder = runs.PRETRAINED / "scenarios" / name
+    if not (folder / "config.json").exists():
+        raise FileNotFoundError(f"no shipped model of the {name!r} scenario in {folder}; restore it from git")
     stages = sorted(p for p in (folder / "stages").glob("*") if p.is_dir()) + [folder]
     rows, images = [], 0
     for stage in stages:

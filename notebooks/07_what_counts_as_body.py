@@ -26,7 +26,7 @@
 #    leaves no body mode;
 # 6. say the limit of reading Eq. 1 backwards: anything the motor state predicts becomes body.
 #
-# **Estimated time:** about 25 minutes (2 coding exercises, 3 Think! questions).
+# **Estimated time:** about 26 minutes (2 coding exercises, 4 Think! questions).
 #
 # **Prerequisites.** Lessons 1 (Eq. 1), 4 (the threshold T) and 5 (mask match). The scenarios are described in
 # `docs/scenarios.md`.
@@ -114,8 +114,9 @@ print(f"tool components inside the body mask: {tool_share:.1%}")
 print(f"the arm's mask match: {scores.mask_match.mean():.1%} ± {scores.mask_match.std():.1%}")
 
 # %% [markdown]
-# Look at the numbers before reading on: the arm is learnt, the stick mostly is not in the mask. Is the stick
-# *not body*, or *not learnt yet*? The network tells you if you look at what it draws there. Below, for the
+# Look at the numbers before reading on: the arm is learnt; of the stick, part is in the mask and part is not.
+# Is the rest of the stick *not body*, or *not learnt yet*? The network tells you if you look at what it draws
+# there. Below, for the
 # six samples above: the predicted image ŝ, the predicted error ê (the mean over R, G, B; yellow is 0.2 and
 # above), and the stick's pixels in the body mask (green: in the mask, red: left out; grey: the rest of the
 # mask). Then the mean ŝ and ê over the pixels the stick covers wholly, beside the arm's and the world's (the
@@ -162,22 +163,39 @@ for name, where in places.items():
     )
 
 # %% [markdown]
-# The network has started to draw the stick: at its pixels ŝ has left the backgrounds' grey and moved towards
-# the stick's orange, but only part of the way, so the true error there is still well above the arm's, and ê,
-# which learns that error, says so: it sits between the arm's and the world's, mostly above T. That is a stick
-# being learnt late, not a stick the method calls world.
+# Where the stick is drawn, ŝ there is close to the stick's orange and ê is low, as on the arm; where it is
+# not, ŝ is a blend of orange and the backgrounds' grey, the true error stays high, and ê, which learns that
+# error, says so. That is a stick being learnt late, not a stick the method calls world.
 #
-# The shipped tool model was trained with the whole quick profile (11,000 iterations of 32: 352 k images, a
-# fourteenth of the paper's 5 M). Its stick is 2.5 cm thick; a first, 1.2 cm stick, trained the same way, got
-# 6.6 % of its components into the mask and was not drawn at all: ŝ there was the backgrounds' grey (RGB 0.48,
-# 0.44, 0.43) and the true error 0.25 (`docs/scenarios.md`). The network draws the big forearm first, then the
-# hand, and thin, small things last (the stick is in view in about half the images and then covers some 80
-# pixels against the arm's 760; lesson 05 found the same order for small arms). Eq. 1 says nothing about
-# *when*: the stick's pixels are as predictable from m as the hand's, so their conditional variance is as
-# small, and a network trained long enough should take them into the body mask, as tool use extends a monkey's
-# body schema (Maravita and Iriki). A stick drawn part of the way from grey to orange is the start of that: it
-# is being learnt, late. Whether a longer run takes it into the mask is not measured yet: the commands to try
-# it yourself are in `data/pretrained/README.md` (add `--iterations 40000`; `--resume` continues a stopped run).
+# How do we know it is *late*? The shipped tool model was trained in two stages (`data/pretrained/README.md`):
+# first the whole quick profile (11,000 iterations of 32: 352 k images), then 15,000 more iterations from those
+# weights (`bodyimage train ... --start-from`, 480 k images more). Both stages are shipped and scored on a
+# validation set of the tool scene (seed 2: neither the training nor the test seed). Here they are:
+
+# %%
+stages = lessons.training_stages("tool")
+for row in stages:
+    print(
+        f"{row['stage']:>8}: {row['images'] // 1000} k images, T = {row['threshold']:.3f}, stick in the mask "
+        f"{row['object_share']:.1%}, arm mask match {row['mask_match']:.1%}"
+    )
+figures.training_stages_figure(stages, "stick")
+plt.show()
+
+# %% [markdown]
+# The arm hardly changes between the stages; the stick's share in the body mask nearly triples. The network
+# draws the big forearm first, then the hand, and thin, small things last (the stick is in view in about half
+# the images and then covers some 80 pixels against the arm's 760; lesson 05 found the same order for small
+# arms). The first stick the kit tried was thinner still (1.2 cm); after the quick profile ŝ at its pixels was
+# the backgrounds' grey and 6.6 % of it was in the mask (`docs/scenarios.md`).
+#
+# Eq. 1 says nothing about *when*: the stick's pixels are as predictable from m as the hand's, so their
+# conditional variance is as small, and a network trained long enough should take all of it into the body
+# mask, as tool use extends a monkey's body schema (Maravita and Iriki). The curve is still rising at 832 k
+# images; `data/pretrained/README.md` has the commands of both stages, to run a third one yourself.
+#
+# > **Think! 7.1b.** The paper's schedule is 5 M images, six times what the shipped tool model has seen. Sketch
+# > where you expect the orange line to be at 5 M, and what would make you doubt Eq. 1 if it were flat there.
 
 # %% [markdown]
 # ## 3. The distractor
@@ -361,10 +379,9 @@ plt.show()
 # *sensorimotor* body: what moves with my commands.
 #
 # ## Summary
-# - A tool fixed in the hand is as predictable from m as the hand itself; at the shipped budget the network has
-#   begun to draw it (ŝ part of the way from the backgrounds' grey to its colour, ê between the arm's and the
-#   world's) but takes little of it into the mask yet: small, thin parts come last, and Eq. 1 predicts that
-#   longer training takes it in.
+# - A tool fixed in the hand is as predictable from m as the hand itself, and the network takes it into the
+#   body mask as it learns to draw it: small, thin parts come last, so the share grows with training (it nearly
+#   triples between the shipped stages) while the arm's mask match stays where it was.
 # - A distractor that moves independently of m stays world; where it hides the arm, the mask follows m and keeps
 #   the hidden arm.
 # - Light that the motor state does not predict makes the arm's own appearance unpredictable: the lighting

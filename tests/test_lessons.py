@@ -102,3 +102,23 @@ def test_lesson_model_prefers_the_pretrained_model_and_its_threshold(
     _, T2, _ = lessons.lesson_model(small_dataset, fast=True)
     assert np.isfinite(T2) and T2 >= 0
     assert not (shipped / "lesson_threshold.json").exists()  # the shipped folder is never written to
+
+
+def test_the_tool_models_training_stages_are_read_in_order_from_the_shipped_files():
+    import json
+
+    from bodyimage_lite import figures, runs
+
+    stages = lessons.training_stages("tool")
+    assert [r["stage"] for r in stages][-1] == "final" and len(stages) >= 2
+    images = [r["images"] for r in stages]
+    assert images == sorted(images) and images[0] == 11_000 * 32  # the quick profile first
+    final = json.loads((runs.PRETRAINED / "scenarios/tool/validation/metrics.json").read_text())
+    assert stages[-1]["object_share"] == final["objects"]["tool"]["share_in_body_mask"]
+    assert stages[-1]["mask_match"] == final["mask_match"]["mean"]
+    assert stages[-1]["object_share"] > stages[0]["object_share"]  # longer training took in more of the stick
+    fig = figures.training_stages_figure(stages, "stick")
+    assert len(fig.axes[0].lines) == 2
+    assert lessons.training_stages("distractor") == []  # no stages scored on a validation set
+    with pytest.raises(FileNotFoundError, match="no shipped model of the 'juggling' scenario"):
+        lessons.training_stages("juggling")
