@@ -30,6 +30,21 @@ from bodyimage_lite.scenarios import make_scenario
 from bodyimage_lite.scene import PepperScene
 
 
+def bare_render(scene, light: dict | None = None) -> None:
+    """pybullet's render of the current frame with segmentation, nothing done with its buffers."""
+    pb = scene.pb
+    pb.getCameraImage(
+        320,
+        240,
+        scene._view,
+        scene._projection,
+        renderer=pb.ER_TINY_RENDERER,
+        flags=pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX,
+        physicsClientId=scene.client,
+        **(light or {}),
+    )
+
+
 def frame_render(scenario: str, n: int, start: int = 50):
     """A timer of the bare render of the frames ``start`` .. ``start + n - 1`` of ``scenario`` as
     ``generate`` makes them (seed 0; the frames a marginal cost covers): seconds a frame for setting
@@ -38,7 +53,6 @@ def frame_render(scenario: str, n: int, start: int = 50):
     kind = make_scenario(scenario)
     scene = PepperScene(arm=kind.arm)
     kind.attach(scene)
-    pb = scene.pb
     frames = []
     for i in range(start, start + n):
         rng = sample_rng(0, i)
@@ -55,16 +69,7 @@ def frame_render(scenario: str, n: int, start: int = 50):
             light = kind.arrange(scene, motor, rng)
             t = time.perf_counter()
             scene.set_posture(motor)
-            pb.getCameraImage(
-                320,
-                240,
-                scene._view,
-                scene._projection,
-                renderer=pb.ER_TINY_RENDERER,
-                flags=pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX,
-                physicsClientId=scene.client,
-                **(light or {}),
-            )
+            bare_render(scene, light)
             total += time.perf_counter() - t
         return total / len(frames)
 
@@ -81,7 +86,6 @@ def main() -> None:
 
     _init_worker("mixed", 0, (60, 80))
     scene = _WORKER["scene"]
-    pb = scene.pb
     motors = [ARM.sample(sample_rng(0, i)) for i in range(args.n)]
     for i in range(10):  # warm up both paths
         _make_sample(i)
@@ -90,15 +94,7 @@ def main() -> None:
         t = time.perf_counter()
         for m in motors:
             scene.set_posture(m)
-            pb.getCameraImage(
-                320,
-                240,
-                scene._view,
-                scene._projection,
-                renderer=pb.ER_TINY_RENDERER,
-                flags=pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX,
-                physicsClientId=scene.client,
-            )
+            bare_render(scene)
         return (time.perf_counter() - t) / args.n
 
     def whole():
