@@ -48,8 +48,13 @@ def _to_rgb_array(img: Image.Image, max_side: int = 640) -> np.ndarray:
 
 
 def upscale(img: np.ndarray) -> np.ndarray:
-    """(120, 160, 3) uint8 drawing -> (240, 320, 3) uint8 camera frame, bilinear."""
-    return np.asarray(Image.fromarray(np.ascontiguousarray(img)).resize((W, H), Image.BILINEAR))
+    """(120, 160, 3) uint8 drawing -> (240, 320, 3) uint8 camera frame, bilinear.
+
+    The frame is a view of 4-byte pixels (Pillow's own layout), which the data synthesis composites
+    without repacking (``dataset.synthesize``).
+    """
+    big = Image.fromarray(np.ascontiguousarray(img)).resize((W, H), Image.BILINEAR)
+    return np.asarray(big.convert("RGBX"))[..., :3]
 
 
 def random_view(photo, rng: np.random.Generator, min_scale: float = 0.25) -> np.ndarray:

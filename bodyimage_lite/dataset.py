@@ -111,6 +111,29 @@ def composite(render: np.ndarray, body_mask: np.ndarray, background: np.ndarray)
     return out
 
 
+def _composite_rgba(rgba: np.ndarray, foreground: np.ndarray, background: np.ndarray) -> np.ndarray:
+    """:func:`composite` into 4-byte pixels: (H, W, 4) uint8 whose first three channels are
+    ``composite(rgba[..., :3], foreground, background)``.
+
+    A background that is a view of 4-byte pixels (``backgrounds.upscale``'s) is composited a whole
+    pixel at a time (one 32-bit copy), several times faster than channel by channel.
+    """
+    base = background.base
+    if (
+        isinstance(base, np.ndarray)
+        and base.shape == rgba.shape
+        and base.dtype == np.uint8
+        and base.flags.c_contiguous
+        and background.__array_interface__["data"][0] == base.__array_interface__["data"][0]
+    ):
+        frame = base.copy()
+        np.copyto(frame.view(np.uint32)[..., 0], rgba.view(np.uint32)[..., 0], where=foreground)
+        return frame
+    frame = rgba.copy()
+    np.copyto(frame[..., :3], background, where=~foreground[..., None])
+    return frame
+
+
 # How a 240x320 frame becomes a 60x80 sample (docs/authors_pipeline.md):
 # "kit": composite at 240x320, then area-average (outline pixels mix arm and background);
 # "paper": the authors' nearest-neighbour resize, composite at 60x80 (no mixed pixels).
@@ -160,10 +183,7 @@ def synthesize(
             return area_coverage(m, size)
 
         clean = _area_downsample_rgba(rgba, size)
-        # The composite, in a copy of the 4-byte frame: the background wherever no object is.
-        frame = rgba.copy()
-        np.copyto(frame[..., :3], background, where=~foreground[..., None])
-        image = _area_downsample_rgba(frame, size)
+        image = _area_downsample_rgba(_composite_rgba(rgba, foreground, background), size)
     out.update(
         image=image, clean=clean, coverage=cover(mask), extra_coverage={k: cover(v) for k, v in extra.items()}
     )

@@ -207,8 +207,13 @@ def test_the_fast_composite_and_downsample_are_the_plain_ones(scene):
     from bodyimage_lite.backgrounds import make_backgrounds
     from bodyimage_lite.dataset import composite, sample_rng, synthesize
 
-    source = make_backgrounds("mixed")
-    for index, motor in enumerate(([0.2, -0.6, 0.8, 0.3], [0.0, -0.5, 0.5, 0.0], [-0.3, -0.9, 0.2, 0.7])):
+    mixed = make_backgrounds("mixed")  # views of 4-byte pixels: composited a pixel at a time
+
+    def plain(rng):  # a plain (H, W, 3) array: composited channel by channel
+        return np.ascontiguousarray(mixed(rng))
+
+    motors = ([0.2, -0.6, 0.8, 0.3], [0.0, -0.5, 0.5, 0.0], [-0.3, -0.9, 0.2, 0.7])
+    for index, (motor, source) in enumerate(zip(motors * 2, [mixed] * 3 + [plain] * 3)):
         s = synthesize(scene, source, np.array(motor), sample_rng(3, index))
         assert s["mask"].sum() > 500 and not s["mask"].all()  # the arm in view, the background around it
         np.testing.assert_array_equal(
