@@ -116,11 +116,10 @@ print(f"the arm's mask match: {scores.mask_match.mean():.1%} ± {scores.mask_mat
 # %% [markdown]
 # Look at the numbers before reading on: the arm is learnt; of the stick, part is in the mask and part is not.
 # Is the rest of the stick *not body*, or *not learnt yet*? The network tells you if you look at what it draws
-# there. Below, for the
-# six samples above: the predicted image ŝ, the predicted error ê (the mean over R, G, B; yellow is 0.2 and
-# above), and the stick's pixels in the body mask (green: in the mask, red: left out; grey: the rest of the
-# mask). Then the mean ŝ and ê over the pixels the stick covers wholly, beside the arm's and the world's (the
-# world's ŝ is what the network draws where it cannot predict: the backgrounds' mean).
+# there. Below, for the six samples above: the predicted image ŝ, the predicted error ê (the mean over R, G, B;
+# yellow is 0.2 and above), and the stick's pixels in the body mask (green: in the mask, red: left out; grey:
+# the rest of the mask). Then the mean ŝ and ê over the pixels the stick covers wholly, beside the arm's and the
+# world's (the world's ŝ is what the network draws where it cannot predict: the backgrounds' mean).
 
 # %%
 stick_cov = tool_ds.extra_coverage["tool"]
@@ -163,9 +162,10 @@ for name, where in places.items():
     )
 
 # %% [markdown]
-# Where the stick is drawn, ŝ there is close to the stick's orange and ê is low, as on the arm; where it is
-# not, ŝ is a blend of orange and the backgrounds' grey, the true error stays high, and ê, which learns that
-# error, says so. That is a stick being learnt late, not a stick the method calls world.
+# At the stick's pixels ŝ is most of the way from the backgrounds' grey to the stick's orange, so the true
+# error there lies between the arm's and the world's, and ê, which learns that error, sits near T: the stick
+# is in the mask where the network draws it sharply and out where its drawing is still blurred (green and red
+# in the figure). That is a stick being learnt late, not a stick the method calls world.
 #
 # How do we know it is *late*? The shipped tool model was trained in two stages (`data/pretrained/README.md`):
 # first the whole quick profile (11,000 iterations of 32: 352 k images), then 15,000 more iterations from those
