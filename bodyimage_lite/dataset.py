@@ -335,10 +335,16 @@ def generate_arrays(
     return out
 
 
+# Entries written without deflate (see save_dataset).
+_STORED = ("images",)
+
+
 def save_dataset(arrays: dict, path) -> Path:
     """Write a data set atomically (temporary name, then rename) as an uncompressed-metadata .npz.
 
-    The zip entries carry a fixed timestamp so that the same data give the same bytes.
+    The zip entries carry a fixed timestamp so that the same data give the same bytes. Every array
+    but the composites is deflated: ``images`` (the varied backgrounds) would shrink by only a third
+    for half the time of the whole save, so it is stored as it is (np.load reads both alike).
     """
     from .runs import atomic_path
 
@@ -352,7 +358,7 @@ def save_dataset(arrays: dict, path) -> Path:
                 if key == "meta":
                     value = np.array(json.dumps(value, sort_keys=True))
                 info = zipfile.ZipInfo(f"{key}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-                info.compress_type = zipfile.ZIP_DEFLATED
+                info.compress_type = zipfile.ZIP_STORED if key in _STORED else zipfile.ZIP_DEFLATED
                 with zf.open(info, "w", force_zip64=True) as f:
                     np.lib.format.write_array(
                         f, value if value.ndim == 0 else np.ascontiguousarray(value), allow_pickle=False
