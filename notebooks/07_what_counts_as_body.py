@@ -114,7 +114,7 @@ print(f"tool components inside the body mask: {tool_share:.1%}")
 print(f"the arm's mask match: {scores.mask_match.mean():.1%} ± {scores.mask_match.std():.1%}")
 
 # %% [markdown]
-# Look at the numbers before reading on: the arm is learnt; of the stick, part is in the mask and part is not.
+# Look at the numbers before reading on: the arm is learnt; of the stick, most is in the mask, but not all.
 # Is the rest of the stick *not body*, or *not learnt yet*? The network tells you if you look at what it draws
 # there. Below, for the six samples above: the predicted image ŝ, the predicted error ê (the mean over R, G, B;
 # yellow is 0.2 and above), and the stick's pixels in the body mask (green: in the mask, red: left out; grey:
@@ -162,15 +162,16 @@ for name, where in places.items():
     )
 
 # %% [markdown]
-# At the stick's pixels ŝ is most of the way from the backgrounds' grey to the stick's orange, so the true
-# error there lies between the arm's and the world's, and ê, which learns that error, sits near T: the stick
-# is in the mask where the network draws it sharply and out where its drawing is still blurred (green and red
-# in the figure). That is a stick being learnt late, not a stick the method calls world.
+# At the stick's pixels ŝ is close to the stick's orange, so the true error there is near the arm's, far
+# below the world's, and ê, which learns that error, is below T on average: the stick is in the mask, but for
+# its far tip and its outline (red in the figure), where the network's drawing is still soft. That is a stick
+# being learnt, late, not a stick the method calls world.
 #
-# How do we know it is *late*? The shipped tool model was trained in two stages (`data/pretrained/README.md`):
-# first the whole quick profile (11,000 iterations of 32: 352 k images), then 15,000 more iterations from those
-# weights (`bodyimage train ... --start-from`, 480 k images more). Both stages are shipped and scored on a
-# validation set of the tool scene (seed 2: neither the training nor the test seed). Here they are:
+# How do we know it is *late*? The shipped tool model was trained in three stages (`data/pretrained/README.md`),
+# each started from the weights of the one before (`bodyimage train ... --start-from`): the whole quick profile
+# (11,000 iterations of 32: 352 k images), then 15,000 iterations more (480 k images), then 40,000 more (1.28 M
+# images). All three are shipped and scored on a validation set of the tool scene (seed 2: neither the
+# training nor the test seed). Here they are:
 
 # %%
 stages = lessons.training_stages("tool")
@@ -183,19 +184,21 @@ figures.training_stages_figure(stages, "stick")
 plt.show()
 
 # %% [markdown]
-# The arm hardly changes between the stages; the stick's share in the body mask nearly triples. The network
-# draws the big forearm first, then the hand, and thin, small things last (the stick is in view in about half
-# the images and then covers some 80 pixels against the arm's 760; lesson 05 found the same order for small
-# arms). The first stick the kit tried was thinner still (1.2 cm); after the quick profile ŝ at its pixels was
-# the backgrounds' grey and 6.6 % of it was in the mask (`docs/scenarios.md`).
+# The arm hardly changes between the stages; the stick's share in the body mask rises with each one, from a
+# sixth to nearly three quarters. The network draws the big forearm first, then the hand, and thin, small
+# things last (the stick is in view in about half the images and then covers some 80 pixels against the arm's
+# 760; lesson 05 found the same order for small arms). The first stick the kit tried was thinner still (1.2 cm);
+# after the quick profile ŝ at its pixels was the backgrounds' grey and 6.6 % of it was in the mask
+# (`docs/scenarios.md`).
 #
 # Eq. 1 says nothing about *when*: the stick's pixels are as predictable from m as the hand's, so their
-# conditional variance is as small, and a network trained long enough should take all of it into the body
-# mask, as tool use extends a monkey's body schema (Maravita and Iriki). The curve is still rising at 832 k
-# images; `data/pretrained/README.md` has the commands of both stages, to run a third one yourself.
+# conditional variance is as small, and a network trained long enough takes the stick into the body mask, as
+# tool use extends a monkey's body schema (Maravita and Iriki). `data/pretrained/README.md` has the commands of
+# all three stages, to run a fourth one yourself.
 #
-# > **Think! 7.1b.** The paper's schedule is 5 M images, six times what the shipped tool model has seen. Sketch
-# > where you expect the orange line to be at 5 M, and what would make you doubt Eq. 1 if it were flat there.
+# > **Think! 7.1b.** The paper's schedule is 5 M images, about 2.4 times what the shipped tool model has seen.
+# > Sketch where you expect the orange line to be at 5 M, and what would make you doubt Eq. 1 if it were flat
+# > from here on.
 
 # %% [markdown]
 # ## 3. The distractor
@@ -380,8 +383,8 @@ plt.show()
 #
 # ## Summary
 # - A tool fixed in the hand is as predictable from m as the hand itself, and the network takes it into the
-#   body mask as it learns to draw it: small, thin parts come last, so the share grows with training (it nearly
-#   triples between the shipped stages) while the arm's mask match stays where it was.
+#   body mask as it learns to draw it: small, thin parts come last, so the share grows with training (from a
+#   sixth to nearly three quarters over the shipped stages) while the arm's mask match stays where it was.
 # - A distractor that moves independently of m stays world; where it hides the arm, the mask follows m and keeps
 #   the hidden arm.
 # - Light that the motor state does not predict makes the arm's own appearance unpredictable: the lighting
