@@ -21,6 +21,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageFilter
 
+from . import pixels
+
 H, W = 240, 320  # the camera's frame, where compositing happens
 # Backgrounds are drawn at half resolution, then smoothly upscaled: the data are area-averaged
 # down to 60x80 anyway, and this keeps a background at about a millisecond.
@@ -48,13 +50,34 @@ def _to_rgb_array(img: Image.Image, max_side: int = 640) -> np.ndarray:
 
 
 def upscale(img: np.ndarray) -> np.ndarray:
-    """(120, 160, 3) uint8 drawing -> (240, 320, 3) uint8 camera frame, bilinear.
+    """(120, 160, 3) uint8 drawing -> (240, 320, 3) uint8 camera frame: Pillow's bilinear resize, byte for
+    byte, in under two thirds of its time.
 
-    The frame is a view of 4-byte pixels (Pillow's own layout), which the data synthesis composites
-    without repacking (``dataset.synthesize``).
+    The frame is a view of 4-byte pixels (Pillow's own layout; :func:`rgbx_frame` gives them back), which
+    the data synthesis composites without repacking (``dataset.synthesize``).
     """
-    big = Image.fromarray(np.ascontiguousarray(img)).resize((W, H), Image.BILINEAR)
-    return np.asarray(big.convert("RGBX"))[..., :3]
+    h, w = img.shape[:2]
+    four = np.empty((h, w, 4), np.uint8)
+    four[..., :3] = img
+    four[..., 3] = 255
+    frame = np.empty((2 * h, 2 * w, 4), np.uint8)
+    pixels.double(pixels.double(pixels.words(four), 1), 0, out=pixels.words(frame))
+    return frame[..., :3]
+
+
+def rgbx_frame(background: np.ndarray) -> np.ndarray | None:
+    """The (H, W, 4) uint8 pixels whose first three channels a background from :func:`upscale` is, or None
+    for any other (H, W, 3) array (a user's source, a copy)."""
+    base = background.base
+    if (
+        isinstance(base, np.ndarray)
+        and base.shape == background.shape[:2] + (4,)
+        and base.dtype == np.uint8
+        and base.flags.c_contiguous
+        and background.__array_interface__["data"][0] == base.__array_interface__["data"][0]
+    ):
+        return base
+    return None
 
 
 def random_view(photo, rng: np.random.Generator, min_scale: float = 0.25) -> np.ndarray:

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
+from . import pixels
 from .config import ARM, ArmConfig, SettingError, arm_for
 
 FORMAT = "bodyimage_lite.dataset/1"
@@ -67,6 +68,9 @@ def _area_downsample_rgba(rgba: np.ndarray, size: tuple[int, int]) -> np.ndarray
     same bytes, a few times faster, because Pillow keeps 4-byte pixels as they are."""
     h, w = size
     big_h, big_w = rgba.shape[:2]
+    if (big_h, big_w) == (4 * h, 4 * w):  # the default 240x320 -> 60x80: Pillow's box, byte for byte
+        small = pixels.box4(pixels.words(rgba))
+        return np.ascontiguousarray(small.view(np.uint8).reshape(h, w, 4)[..., :3])
     img = Image.frombuffer("RGBX", (big_w, big_h), rgba, "raw", "RGBX", 0, 1)
     return np.ascontiguousarray(np.asarray(img.resize((w, h), Image.BOX))[..., :3])
 
@@ -94,6 +98,11 @@ def area_coverage(mask: np.ndarray, size=(60, 80)) -> np.ndarray:
     h, w = size
     fh, fw = big_h // h, big_w // w
     exact = big_h == fh * h and big_w == fw * w and fh * fw <= 128 and not (fh & (fh - 1) or fw & (fw - 1))
+    if mask.dtype == bool and (fh, fw) == (4, 4) and exact and mask.flags.c_contiguous:
+        # The default 240x320 -> 60x80: a uint32 word holds a block row's 4 pixels (bytes of 0 or 1);
+        # multiplying by 0x01010101 sums them into its top byte. The same counts as the path below.
+        rows = (mask.view(np.uint32) * np.uint32(0x01010101)) >> np.uint32(24)
+        return rows.reshape(h, 4, w).sum(1, dtype=np.uint32).astype(np.float32) / np.float32(16)
     if mask.dtype == bool and exact:
         # Powers-of-two blocks: Pillow's 8-bit box filter counts a block's pixels exactly when each
         # pixel is worth fh * fw, and count / (fh * fw) is exact in float32: the same numbers as
@@ -115,18 +124,15 @@ def _composite_rgba(rgba: np.ndarray, foreground: np.ndarray, background: np.nda
     """:func:`composite` into 4-byte pixels: (H, W, 4) uint8 whose first three channels are
     ``composite(rgba[..., :3], foreground, background)``.
 
-    A background that is a view of 4-byte pixels (``backgrounds.upscale``'s) is composited a whole
-    pixel at a time (one 32-bit copy), several times faster than channel by channel.
+    A background that ``backgrounds.upscale`` made is 4-byte pixels already (``backgrounds.rgbx_frame``)
+    and is composited a whole pixel at a time (one 32-bit copy), several times faster than channel by
+    channel.
     """
-    base = background.base
-    if (
-        isinstance(base, np.ndarray)
-        and base.shape == rgba.shape
-        and base.dtype == np.uint8
-        and base.flags.c_contiguous
-        and background.__array_interface__["data"][0] == base.__array_interface__["data"][0]
-    ):
-        frame = base.copy()
+    from .backgrounds import rgbx_frame
+
+    four = rgbx_frame(background)
+    if four is not None and four.shape == rgba.shape:
+        frame = four.copy()
         np.copyto(frame.view(np.uint32)[..., 0], rgba.view(np.uint32)[..., 0], where=foreground)
         return frame
     frame = rgba.copy()
