@@ -10,7 +10,7 @@ Three sources, each a callable ``source(rng) -> (240, 320, 3) uint8``:
   above a darker floor, doors, shelves, desks, posters, lamps).
 
 :class:`MixedBackgrounds` (the default) draws from photos and rooms half and half.
-Everything is vectorised numpy or Pillow; a whole background costs about a millisecond.
+Everything is vectorised numpy or Pillow; a whole background costs one to two milliseconds.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from . import pixels
 
 H, W = 240, 320  # the camera's frame, where compositing happens
 # Backgrounds are drawn at half resolution, then smoothly upscaled: the data are area-averaged
-# down to 60x80 anyway, and this keeps a background at about a millisecond.
+# down to 60x80 anyway, and this keeps a background at one to two milliseconds.
 DRAW_H, DRAW_W = 120, 160
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg"}
 
