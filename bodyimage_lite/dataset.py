@@ -30,6 +30,7 @@ import numpy as np
 from PIL import Image
 
 from . import pixels
+from .backgrounds import rgbx_frame
 from .config import ARM, ArmConfig, SettingError, arm_for
 
 FORMAT = "bodyimage_lite.dataset/1"
@@ -128,8 +129,6 @@ def _composite_rgba(rgba: np.ndarray, foreground: np.ndarray, background: np.nda
     and is composited a whole pixel at a time (one 32-bit copy), several times faster than channel by
     channel.
     """
-    from .backgrounds import rgbx_frame
-
     four = rgbx_frame(background)
     if four is not None and four.shape == rgba.shape:
         frame = four.copy()

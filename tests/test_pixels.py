@@ -68,6 +68,5 @@ def test_area_coverage_counts_4x4_blocks_exactly():
         mask = rng.random((240, 320)) < p
         plain = np.clip(area_downsample(mask.astype(np.float32), (60, 80)), 0.0, 1.0)
         np.testing.assert_array_equal(area_coverage(mask), plain)
-        np.testing.assert_array_equal(
-            area_coverage(mask[::-1]), plain[::-1]
-        )  # not contiguous: the 8-bit path
+        # A mask that is not contiguous takes the 8-bit path.
+        np.testing.assert_array_equal(area_coverage(mask[::-1]), plain[::-1])
