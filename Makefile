@@ -1,20 +1,16 @@
 # bodyimage_lite: `make reproduce` (set up + main job) and `make test` (set up + all tests).
 PYTHON ?= python3.11
-VENV   := .venv
+# BIN is Linux and macOS's layout; on Windows use kit.py (README).
+VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
 .PHONY: setup pepper reproduce test lint lab bench pretrained notebooks notebooks-executed student explorer \
 	babbling time-to-quality ablation
 
-$(STAMP): environment.txt pyproject.toml
-	@$(PYTHON) -c 'import sys; assert sys.version_info[:2] == (3, 11)' 2>/dev/null || { \
-	  echo "error: bodyimage_lite needs Python 3.11 (pybullet has no wheels for newer ones)."; \
-	  echo "       Install it (e.g. pyenv install 3.11) or run: make PYTHON=/path/to/python3.11 ..."; exit 1; }
-	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r environment.txt
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps -e .
-	@touch $(STAMP)
+# kit.py makes the venv with $(PYTHON) (3.11, 3.12 or 3.13) and installs requirements/py3.X.txt.
+$(STAMP): requirements/py3.11.txt requirements/py3.12.txt requirements/py3.13.txt requirements/no-deps.txt pyproject.toml
+	$(PYTHON) kit.py setup --venv $(VENV)
 
 setup: $(STAMP) pepper
 

@@ -20,7 +20,16 @@ from .scenarios import SCENARIOS
 def _cmd_setup_pepper(args) -> None:
     from .pepper import setup_pepper
 
-    setup_pepper(accept_license=args.accept_license)
+    setup_pepper(accept_license=args.accept_license, install_python=args.install_python)
+
+
+def _cmd_check_render(args) -> None:
+    from .render_check import check_renders, summary
+
+    checks = check_renders()
+    print(summary(checks))
+    if not all(c.identical for c in checks):
+        raise SystemExit(1)
 
 
 def _cmd_generate(args) -> None:
@@ -177,7 +186,17 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="accept SoftBank's licence non-interactively (or set BODYIMAGE_ACCEPT_PEPPER_LICENSE=1)",
     )
+    p.add_argument(
+        "--install-python",
+        action="store_true",
+        help="if no Python 3.5-3.9 is found, let uv install one without asking (or BODYIMAGE_INSTALL_PYTHON=1)",
+    )
     p.set_defaults(func=_cmd_setup_pepper)
+
+    p = sub.add_parser(
+        "check-render", help="does this machine's pybullet draw the kit's reference pixels? (8 postures)"
+    )
+    p.set_defaults(func=_cmd_check_render)
 
     p = sub.add_parser("generate", help="synthesize a data set of motor states and composite images")
     p.add_argument(

@@ -2,7 +2,8 @@
 
 qibullet 1.4.6 ships the meshes encrypted; its unlocking installers are compiled for
 Python 2.7 and 3.5-3.9 only. On a newer Python we run qibullet's own installer with an
-older interpreter (from PATH, pyenv, or ``BODYIMAGE_INSTALLER_PYTHON``).
+older interpreter (``BODYIMAGE_INSTALLER_PYTHON``, PATH, pyenv, or one uv finds), and where there
+is none, with the user's consent, one that uv installs.
 """
 
 from __future__ import annotations
@@ -18,6 +19,9 @@ from pathlib import Path
 
 ACCEPT_ENV = "BODYIMAGE_ACCEPT_PEPPER_LICENSE"
 INTERPRETER_ENV = "BODYIMAGE_INSTALLER_PYTHON"
+INSTALL_ENV = "BODYIMAGE_INSTALL_PYTHON"  # consent to `uv python install 3.9` without a question
+UV_REQUEST = ">=3.5,<3.10"
+UV_INSTALL = "3.9"
 SUPPORTED = ((3, 5), (3, 6), (3, 7), (3, 8), (3, 9))
 
 
@@ -110,10 +114,51 @@ def _version_of(python: str) -> tuple[int, int] | None:
     return int(major), int(minor)
 
 
+def _uv() -> str | None:
+    """The uv executable: on PATH, or the one the ``uv`` package (a kit dependency) ships."""
+    found = shutil.which("uv")
+    if found:
+        return found
+    try:
+        from uv import find_uv_bin
+
+        return find_uv_bin()
+    except (ImportError, FileNotFoundError):
+        return None
+
+
+def _uv_find(uv: str) -> str | None:
+    """A 3.5-3.9 interpreter that ``uv python find`` knows (PATH, uv's own installs, Windows' registry)."""
+    try:
+        out = subprocess.run(
+            [uv, "python", "find", "--no-project", UV_REQUEST],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    found = out.stdout.strip().splitlines()
+    return found[-1] if out.returncode == 0 and found else None
+
+
+def _pyenv_pythons() -> list[str]:
+    """pyenv's (Linux, macOS) and pyenv-win's interpreters, newest minor first."""
+    roots = [Path(os.environ.get("PYENV_ROOT", Path.home() / ".pyenv"))]
+    roots.append(roots[0] / "pyenv-win")  # pyenv-win keeps its versions one folder down
+    found = []
+    for a, b in reversed(SUPPORTED):
+        for root in roots:
+            for exe in ("bin/python", "python.exe"):
+                found += sorted(glob.glob(str(root / "versions" / f"{a}.{b}*" / exe)), reverse=True)
+    return found
+
+
 def find_installer_python() -> str | None:
     """An interpreter that qibullet's installers support (3.5-3.9), or None.
 
-    Looks at ``BODYIMAGE_INSTALLER_PYTHON``, then python3.9..3.5 on PATH, then pyenv's versions.
+    Looks at ``BODYIMAGE_INSTALLER_PYTHON``, then python3.9..3.5 on PATH, then pyenv's versions, then
+    asks uv (``uv python find``), which also knows uv's own installs and, on Windows, the registry.
     """
     named = os.environ.get(INTERPRETER_ENV)
     if named:
@@ -124,15 +169,87 @@ def find_installer_python() -> str | None:
             "point it at one (e.g. ~/.pyenv/versions/3.9.18/bin/python) or unset it."
         )
     candidates = [shutil.which(f"python{a}.{b}") for a, b in reversed(SUPPORTED)]
-    pyenv_root = Path(os.environ.get("PYENV_ROOT", Path.home() / ".pyenv"))
-    for a, b in reversed(SUPPORTED):
-        candidates += sorted(
-            glob.glob(str(pyenv_root / "versions" / f"{a}.{b}*" / "bin" / "python")), reverse=True
-        )
-    for c in candidates:
+    for c in [*candidates, *_pyenv_pythons()]:
         if c and _version_of(c) in SUPPORTED:
             return c
+    uv = _uv()
+    found = _uv_find(uv) if uv else None
+    if found and _version_of(found) in SUPPORTED:
+        return found
     return None
+
+
+def _ask(question: str, stdin, stdout) -> bool:
+    """A y/N question on a terminal; False where there is no terminal to ask."""
+    if not (stdin is not None and hasattr(stdin, "isatty") and stdin.isatty()):
+        return False
+    stdout.write(question + " [y/N] ")
+    stdout.flush()
+    return stdin.readline().strip().lower() in ("y", "yes")
+
+
+def install_installer_python(consent: bool = False, stdin=None, stdout=None) -> str:
+    """Install a Python 3.9 with uv (after the user's consent); return its interpreter.
+
+    Consent: ``consent=True``, ``BODYIMAGE_INSTALL_PYTHON=1``, or "y" at the terminal's question.
+    """
+    stdin = stdin or sys.stdin
+    stdout = stdout or sys.stdout
+    uv = _uv()
+    if uv is None:
+        raise PepperSetupError(_no_interpreter_message("uv is not installed either (pip install uv)."))
+    where = subprocess.run([uv, "python", "dir"], capture_output=True, text=True).stdout.strip()
+    what = (
+        f"qibullet's mesh installer needs Python 3.5-3.9, and none was found. uv can install one:\n"
+        f"  {uv} python install {UV_INSTALL}\n"
+        f"downloads a standalone CPython {UV_INSTALL} build (the python-build-standalone project's release,\n"
+        f"from GitHub) into {where or 'uv python dir'}; it changes no other Python and can be removed with\n"
+        f"  uv python uninstall {UV_INSTALL}"
+    )
+    agreed = consent or os.environ.get(INSTALL_ENV, "") in ("1", "yes", "true", "y")
+    if not agreed:
+        stdout.write(what + "\n")
+        if not _ask("Install it?", stdin, stdout):
+            raise PepperSetupError(
+                _no_interpreter_message(
+                    f"To let the kit install one with uv: bodyimage setup-pepper --install-python "
+                    f"(or {INSTALL_ENV}=1)."
+                ),
+                "install_python",
+            )
+    else:
+        stdout.write(what.replace("uv can install one", "Installing one with uv") + "\n")
+    stdout.flush()
+    done = subprocess.run([uv, "python", "install", UV_INSTALL], capture_output=True, text=True)
+    found = _uv_find(uv) if done.returncode == 0 else None
+    if found is None:
+        tail = "\n".join((done.stdout + done.stderr).strip().splitlines()[-4:])
+        raise PepperSetupError(_no_interpreter_message(f"uv could not install Python {UV_INSTALL}:\n{tail}"))
+    return found
+
+
+def _no_interpreter_message(first: str) -> str:
+    """What to do on this platform when no 3.5-3.9 interpreter can be found or installed."""
+    if os.name == "nt":
+        ways = (
+            "  - install Python 3.9 from python.org (Windows installer), then run this again\n"
+            "  - or with uv:  uv python install 3.9"
+        )
+    elif sys.platform == "darwin":
+        ways = (
+            "  - with uv:  uv python install 3.9\n"
+            "  - with pyenv:  pyenv install 3.9  (Homebrew: brew install pyenv)"
+        )
+    else:
+        ways = (
+            "  - with uv:  uv python install 3.9\n"
+            "  - with pyenv:  pyenv install 3.9  (it is then found by itself)\n"
+            "  - or put python3.9 on PATH (your distribution's package, or conda)"
+        )
+    return (
+        f"{first}\nqibullet's mesh installer runs only on Python 3.5-3.9. Any one of these works:\n{ways}\n"
+        f"  - name one:  {INTERPRETER_ENV}=/path/to/python3.9 bodyimage setup-pepper"
+    )
 
 
 def _ask_acceptance(accept: bool, stdin=None, stdout=None) -> None:
@@ -148,12 +265,8 @@ def _ask_acceptance(accept: bool, stdin=None, stdout=None) -> None:
             f"Then, in a non-interactive run, call setup_pepper(accept_license=True) or set {ACCEPT_ENV}=1.",
             "accept_license",
         )
-    stdout.write(
-        f"Pepper's meshes are under SoftBank Robotics' end-user licence:\n  {where}\nDo you accept it? [y/N] "
-    )
-    stdout.flush()
-    answer = stdin.readline().strip().lower()
-    if answer not in ("y", "yes"):
+    question = f"Pepper's meshes are under SoftBank Robotics' end-user licence:\n  {where}\nDo you accept it?"
+    if not _ask(question, stdin, stdout):
         raise PepperSetupError("Licence not accepted: Pepper's meshes were not installed.")
 
 
@@ -184,10 +297,11 @@ def _run_installer(python: str | None, installers: Path, target: Path) -> bool:
     return True
 
 
-def setup_pepper(accept_license: bool = False, stdin=None, stdout=None) -> Path:
+def setup_pepper(accept_license: bool = False, install_python: bool = False, stdin=None, stdout=None) -> Path:
     """Install Pepper's meshes and URDFs where qibullet looks for them; return that folder.
 
-    Does nothing when they are already installed. Asks for SoftBank's licence first.
+    Does nothing when they are already installed. Asks for SoftBank's licence first; then finds a
+    Python 3.5-3.9 for qibullet's installer or, with consent (``install_python``), installs one with uv.
     """
     stdout = stdout or sys.stdout
     if meshes_installed():
@@ -201,13 +315,7 @@ def setup_pepper(accept_license: bool = False, stdin=None, stdout=None) -> Path:
     else:
         python = find_installer_python()
         if python is None:
-            raise PepperSetupError(
-                "qibullet's mesh installer runs only on Python 3.5-3.9, and none was found.\n"
-                "Any one of these works:\n"
-                "  - install one with pyenv:  pyenv install 3.9  (it is then found by itself)\n"
-                "  - put python3.9 on PATH (e.g. apt-get install python3.9, or conda)\n"
-                f"  - name one:  {INTERPRETER_ENV}=/path/to/python3.9 bodyimage setup-pepper"
-            )
+            python = install_installer_python(install_python, stdin=stdin, stdout=stdout)
     target = resources_folder()
     target.mkdir(parents=True, exist_ok=True)
     stdout.write(f"Installing Pepper's meshes into {target} ...\n")

@@ -1,5 +1,6 @@
 import io
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -71,3 +72,62 @@ def test_real_install_into_a_fresh_home(tmp_path):
     assert (folder / "pepper.urdf").exists() and (folder / "meshes").is_dir()
     again = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
     assert "already installed" in again.stdout
+
+
+def _no_interpreter_anywhere(monkeypatch, tmp_path):
+    """PATH with uv only, no pyenv, an empty uv folder: no 3.5-3.9 interpreter to be found."""
+    monkeypatch.setattr(pepper, "meshes_installed", lambda: False)
+    uv_dir = tmp_path / "bin"
+    uv_dir.mkdir()
+    (uv_dir / "uv").symlink_to(pepper._uv())
+    monkeypatch.setenv("PATH", str(uv_dir))
+    monkeypatch.setenv("PYENV_ROOT", str(tmp_path / "no-pyenv"))
+    monkeypatch.setenv("UV_PYTHON_INSTALL_DIR", str(tmp_path / "uv-pythons"))
+    monkeypatch.delenv(pepper.INTERPRETER_ENV, raising=False)
+    monkeypatch.delenv(pepper.INSTALL_ENV, raising=False)
+
+
+def test_an_interpreter_that_only_uv_knows_is_found(monkeypatch, tmp_path):
+    """A Python 3.9 among uv's own installs (PATH and pyenv empty) is found through `uv python find`."""
+    have = pepper.find_installer_python()
+    if have is None or pepper._version_of(have) != (3, 9):
+        pytest.skip("no Python 3.9 on this machine to lay out as uv's")
+    _no_interpreter_anywhere(monkeypatch, tmp_path)
+    prefix = Path(
+        subprocess.run(
+            [have, "-c", "import sys; print(sys.prefix)"], capture_output=True, text=True
+        ).stdout.strip()
+    )
+    managed = tmp_path / "uv-pythons" / "cpython-3.9.99-linux-x86_64-gnu"
+    try:  # uv's layout: <dir>/cpython-<version>-<platform>/bin/python3.9; hard links cost no space
+        shutil.copytree(prefix, managed, copy_function=os.link, symlinks=True)
+    except OSError:
+        pytest.skip("cannot hard-link the interpreter into a temporary folder here")
+    found = pepper.find_installer_python()
+    assert found is not None and Path(found).is_relative_to(managed)
+    assert pepper._version_of(found) == (3, 9)
+
+
+def test_no_interpreter_and_no_consent_says_what_uv_would_download(monkeypatch, tmp_path):
+    _no_interpreter_anywhere(monkeypatch, tmp_path)
+    assert pepper.find_installer_python() is None
+    out = io.StringIO()
+    with pytest.raises(PepperSetupError) as e:
+        setup_pepper(accept_license=True, stdin=FakeTerminal("n\n"), stdout=out)
+    said = out.getvalue()
+    assert "uv python install 3.9" in said and str(tmp_path / "uv-pythons") in said and "[y/N]" in said
+    assert e.value.setting == "install_python" and "BODYIMAGE_INSTALL_PYTHON=1" in str(e.value)
+    assert not (tmp_path / "uv-pythons").exists()  # nothing downloaded without consent
+
+
+def test_with_consent_uv_installs_one_or_says_why_not(monkeypatch, tmp_path):
+    """Where the download is reachable uv installs 3.9 into the temporary folder; where not, a clear error."""
+    _no_interpreter_anywhere(monkeypatch, tmp_path)
+    out = io.StringIO()
+    try:
+        found = pepper.install_installer_python(consent=True, stdout=out)
+    except PepperSetupError as e:
+        assert "uv could not install Python 3.9" in str(e) and "pyenv install 3.9" in str(e)
+    else:
+        assert pepper._version_of(found) == (3, 9) and Path(found).is_relative_to(tmp_path)
+    assert "Installing one with uv" in out.getvalue()

@@ -1,0 +1,72 @@
+"""Write the exact pins for every supported Python: ``python tools/pins.py`` (needs ``uv`` on PATH or
+in the running environment).
+
+For each Python in ``PYTHONS`` it runs ``uv pip compile pyproject.toml --extra dev --extra sim --universal`` into
+``requirements/py3.X.txt``: one file per Python, valid on Linux, macOS and Windows (environment markers
+choose the pybullet build, pywinpty, appnope, torch's CUDA libraries on Linux). An existing file's
+versions are kept where they still resolve (uv reads it as preferences), and a new Python starts from
+the oldest Python's pins, so the versions move only when someone passes ``--upgrade``.
+
+The files are used as *constraints* (``pip install -c requirements/py3.X.txt -e .[dev,sim]``, as
+``kit.py`` does): every installed package then has its exact version, and a package only some builds
+need (torch's CUDA libraries, which the CPU build of torch does not use) is not installed where it is
+not needed. ``requirements/no-deps.txt`` holds what is installed without its dependencies (qibullet,
+whose declared ``pybullet`` would pull an sdist build where the fork is used).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+REQUIREMENTS = ROOT / "requirements"
+PYTHONS = ("3.11", "3.12", "3.13")
+NO_DEPS = (
+    "# Installed with --no-deps, after the pins (kit.py): qibullet declares a dependency on the official\n"
+    "# `pybullet`, which would be built from source where the kit uses the fork `pybullet-arm64`.\n"
+    "# The marker is the union of the two pybullet markers in pyproject.toml: no simulator, no qibullet.\n"
+    "qibullet==1.4.6 ; (python_version == '3.11' and sys_platform == 'linux' and platform_machine == 'x86_64')"
+    " or (python_version >= '3.12' and python_version < '3.14' and sys_platform == 'linux' and platform_machine == 'x86_64')"
+    " or (python_version < '3.14' and sys_platform == 'darwin')"
+    " or (python_version < '3.14' and sys_platform == 'win32' and platform_machine == 'AMD64')\n"
+)
+
+
+def find_uv() -> str:
+    uv = shutil.which("uv")
+    if uv is None:
+        try:
+            from uv import find_uv_bin
+        except ImportError:
+            sys.exit("uv is needed: pip install uv (it is pinned in requirements/), then run this again.")
+        uv = find_uv_bin()
+    return uv
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--upgrade", action="store_true", help="take the newest versions, not the files' own")
+    args = ap.parse_args(argv)
+    uv = find_uv()
+    REQUIREMENTS.mkdir(exist_ok=True)
+    for version in PYTHONS:
+        out = REQUIREMENTS / f"py{version}.txt"
+        if not out.exists() and (REQUIREMENTS / f"py{PYTHONS[0]}.txt").exists():
+            shutil.copy(REQUIREMENTS / f"py{PYTHONS[0]}.txt", out)  # start from the oldest's versions
+        cmd = [uv, "pip", "compile", "pyproject.toml", "--extra", "dev", "--extra", "sim", "--universal"]
+        cmd += ["--python-version", version, "--quiet", "-o", str(out.relative_to(ROOT))]
+        cmd += ["--custom-compile-command", "python tools/pins.py"]
+        if args.upgrade:
+            cmd.append("--upgrade")
+        print("$", " ".join(cmd[1:]))
+        subprocess.run(cmd, cwd=ROOT, check=True)
+    (REQUIREMENTS / "no-deps.txt").write_text(NO_DEPS)
+    print(f"wrote {', '.join(f'requirements/py{v}.txt' for v in PYTHONS)} and requirements/no-deps.txt")
+
+
+if __name__ == "__main__":
+    main()
