@@ -8,7 +8,8 @@ macOS ``make reproduce`` and ``make test`` call it; on Windows::
     py -3.13 kit.py reproduce
     py -3.13 kit.py test
 
-Commands: ``setup`` (install only), ``reproduce``, ``test``, ``lint``. ``--venv DIR`` keeps one
+Commands: ``setup`` (install only), ``reproduce``, ``test``, ``lint``; ``install-here`` installs into the
+running Python with no venv (the lessons' Colab cell, ``notebooks/colab_cell.py``). ``--venv DIR`` keeps one
 environment per Python side by side (``--venv .venv-3.13``); ``--no-simulator`` installs the kit
 without pybullet and qibullet (for a platform without a pybullet wheel: the lessons that read data sets
 made elsewhere still run). A second run reinstalls nothing unless the pins changed.
@@ -105,17 +106,31 @@ def setup(venv_dir: Path, simulator: bool = True) -> Path:
     return python
 
 
+def install_here(simulator: bool = True) -> None:
+    """Install the kit and its pins into the running Python, no venv (a Colab runtime, a conda env)."""
+    pins = pins_for(sys.version_info[:2])
+    pip = [sys.executable, "-m", "pip", "install", "--disable-pip-version-check", "--progress-bar", "off"]
+    # The lessons' needs only (no test tools): a notebook front-end is already there.
+    extras = "[sim]" if simulator else ""
+    _run([*pip, "-c", pins, "--only-binary", "pybullet,pybullet-arm64", "-e", f"{ROOT}{extras}"])
+    if simulator:
+        _run([*pip, "--no-deps", "-r", ROOT / "requirements" / "no-deps.txt"])
+
+
 def _has_simulator(python: Path) -> bool:
     return subprocess.run([str(python), "-c", "import pybullet_data"], capture_output=True).returncode == 0
 
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog="kit.py", description="set up the kit, then reproduce or test")
-    ap.add_argument("command", choices=["setup", "reproduce", "test", "lint"])
+    ap.add_argument("command", choices=["setup", "reproduce", "test", "lint", "install-here"])
     ap.add_argument("--venv", default=".venv", help="the virtual environment (default .venv)")
     ap.add_argument("--no-simulator", action="store_true", help="install without pybullet and qibullet")
     ap.add_argument("pytest_args", nargs="*", help="for `test`: arguments passed on to pytest (after --)")
     args = ap.parse_args(argv)
+    if args.command == "install-here":
+        install_here(simulator=not args.no_simulator)
+        return
     python = setup(ROOT / args.venv, simulator=not args.no_simulator)
     cli = [python, "-m", "bodyimage_lite.cli"]
     if args.command == "setup":

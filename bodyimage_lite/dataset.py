@@ -32,6 +32,7 @@ from PIL import Image
 from . import pixels
 from .backgrounds import rgbx_frame
 from .config import ARM, ArmConfig, SettingError, arm_for
+from .pepper import require_simulator
 
 FORMAT = "bodyimage_lite.dataset/1"
 KEYS = ("motor", "images", "clean", "coverage", "meta")
@@ -262,6 +263,7 @@ def generate_arrays(
     from .scenarios import make_scenario
 
     kind = make_scenario(scenario)  # fails early on an unknown name
+    require_simulator("Generating a data set")  # before any worker starts
     arm = kind.arm
     extra_names = _EXTRA_OBJECTS.get(scenario, [])
     if int(n) < 1:

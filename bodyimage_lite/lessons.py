@@ -21,6 +21,7 @@ from pathlib import Path
 
 from . import runs
 from .config import ThresholdConfig, profile
+from .pepper import require_simulator, simulator_missing
 
 DATA_DIR = runs.REPO_ROOT / "data"
 DATA_CACHE = DATA_DIR / "lesson_cache"
@@ -62,6 +63,7 @@ def _cached_set(
                 return ds, False
         except DatasetError:
             pass  # a stale or broken cache file: make it again
+    require_simulator(f"Making the lesson's data set {path}")
     opts = {"backgrounds": backgrounds, "workers": workers, "progress": progress, "scenario": scenario}
     generate_dataset(path, n, seed, **opts)
     return load_dataset(path), True
@@ -89,14 +91,17 @@ def lesson_data(fast: bool | None = None, cache_dir=None, progress: bool = True,
 
     fast = is_fast() if fast is None else fast
     real = DATA_DIR / "pepper_train.npz", DATA_DIR / "pepper_test.npz"
-    if not fast and all(p.exists() for p in real):
+    cache = Path(cache_dir) if cache_dir is not None else DATA_CACHE
+    n_train, n_test = FAST_SIZES if fast else SMALL_SIZES
+    small = cache / f"train_n{n_train}_seed{TRAIN_SEED}.npz", cache / f"test_n{n_test}_seed{TEST_SEED}.npz"
+    # Without the simulator nothing can be made: the kit's data sets, copied from elsewhere, serve.
+    no_simulator = simulator_missing() is not None and not all(p.exists() for p in small)
+    if (not fast or no_simulator) and all(p.exists() for p in real):
         train, test = (load_dataset(p) for p in real)
         if verbose:
             a, b = real[0].name, real[1].name
             print(f"lesson data: the kit's data sets {a} ({len(train)}) and {b} ({len(test)})")
         return train, test
-    cache = Path(cache_dir) if cache_dir is not None else DATA_CACHE
-    n_train, n_test = FAST_SIZES if fast else SMALL_SIZES
     # One worker under FAST: no process pool inside a notebook kernel, and a few seconds anyway.
     workers = 1 if fast else min(2, os.cpu_count() or 1)
     sets = [

@@ -68,6 +68,46 @@ class PepperSetupError(RuntimeError):
         self.setting = setting
 
 
+class SimulatorMissingError(PepperSetupError):
+    """pybullet or qibullet is not installed here: what needs the simulator cannot run.
+
+    In a notebook it shows as its message alone (no traceback from inside the kit).
+    """
+
+    def _render_traceback_(self) -> list[str]:  # IPython's hook for a custom error display
+        return [f"SimulatorMissingError: {self}"]
+
+
+def simulator_missing() -> str | None:
+    """None when pybullet and qibullet import here; else which of them is missing."""
+    import importlib.util
+
+    def absent(name: str) -> bool:
+        try:
+            return importlib.util.find_spec(name) is None
+        except (ImportError, ValueError):  # a module blocked in sys.modules counts as absent
+            return True
+
+    return " and ".join(m for m in ("pybullet", "qibullet") if absent(m)) or None
+
+
+def require_simulator(what: str) -> None:
+    """Raise :class:`SimulatorMissingError` saying why ``what`` cannot run here and what to do instead."""
+    missing = simulator_missing()
+    if missing is None:
+        return
+    raise SimulatorMissingError(
+        f"{what} needs the simulator, and {missing} {'are' if ' and ' in missing else 'is'} not installed "
+        "in this environment "
+        f"(Python {sys.version_info[0]}.{sys.version_info[1]} on {sys.platform}; pybullet has wheels for "
+        "Linux x86-64, macOS and Windows x86-64 on Python 3.11-3.13, none for Linux ARM or newer Pythons).\n"
+        "What to do instead:\n"
+        "  - run it on a machine with the simulator (python kit.py setup, docs/platforms.md), or\n"
+        "  - copy data sets made there into data/ (data/pepper_train.npz, data/pepper_test.npz): lessons 03,\n"
+        "    04, 05 and 08, training, evaluation and the explorer (its truth panels from the test set) run from them."
+    )
+
+
 def _qibullet_paths() -> tuple[Path, Path]:
     with quiet_stdout_fd():
         import qibullet
@@ -90,7 +130,9 @@ def resources_folder() -> Path:
 
 
 def meshes_installed() -> bool:
-    """qibullet's own check that URDFs and meshes are installed (its chatter silenced)."""
+    """qibullet's own check that URDFs and meshes are installed (its chatter silenced); False without it."""
+    if simulator_missing():
+        return False
     with quiet_stdout_fd():
         from qibullet import tools
 
@@ -304,6 +346,7 @@ def setup_pepper(accept_license: bool = False, install_python: bool = False, std
     Python 3.5-3.9 for qibullet's installer or, with consent (``install_python``), installs one with uv.
     """
     stdout = stdout or sys.stdout
+    require_simulator("Installing Pepper's meshes")
     if meshes_installed():
         stdout.write(f"Pepper's meshes are already installed in {resources_folder()}\n")
         return resources_folder()
@@ -329,3 +372,33 @@ def setup_pepper(accept_license: bool = False, install_python: bool = False, std
         )
     stdout.write("Pepper's meshes are installed.\n")
     return target
+
+
+def setup_pepper_asking(ask=input, stdout=None) -> Path | None:
+    """:func:`setup_pepper` for a notebook, where there is no terminal: ``ask(question)`` gets each answer.
+
+    Asks for SoftBank's licence and, only where no Python 3.5-3.9 is found, whether uv may install one.
+    Returns the meshes' folder, or None when the user declined (and says what then does not run).
+    """
+    stdout = stdout or sys.stdout
+    if meshes_installed():
+        return setup_pepper(stdout=stdout)
+    require_simulator("Installing Pepper's meshes")
+    yes = ("y", "yes")
+    stdout.write(f"Pepper's meshes are under SoftBank Robotics' end-user licence:\n  {license_path()}\n")
+    if ask("Do you accept it? [y/N] ").strip().lower() not in yes:
+        stdout.write("Not accepted: Pepper's meshes are not installed (lessons 02, 06 and 07 need them).\n")
+        return None
+    install = False
+    if sys.version_info[:2] not in SUPPORTED and find_installer_python() is None:
+        stdout.write(
+            "qibullet's mesh installer needs Python 3.5-3.9, and none is here. uv can download a standalone\n"
+            f"CPython {UV_INSTALL} (python-build-standalone, from GitHub) for it; nothing else changes.\n"
+        )
+        install = ask(f"Install Python {UV_INSTALL} with uv? [y/N] ").strip().lower() in yes
+        if not install:
+            stdout.write(
+                "Not installed: " + _no_interpreter_message("no Python 3.5-3.9 for the installer.") + "\n"
+            )
+            return None
+    return setup_pepper(accept_license=True, install_python=install, stdout=stdout)

@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from .config import ARM, SCENE, ArmConfig, SceneConfig
-from .pepper import quiet_stdout_fd
+from .pepper import quiet_stdout_fd, require_simulator
 
 
 class PepperScene:
@@ -23,6 +23,7 @@ class PepperScene:
     """
 
     def __init__(self, scene: SceneConfig = SCENE, arm: ArmConfig = ARM):
+        require_simulator("The simulated scene (PepperScene)")
         with quiet_stdout_fd():  # pybullet prints its build time on import
             import pybullet as pb
             from qibullet import PepperVirtual

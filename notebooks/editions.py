@@ -83,6 +83,10 @@ class EditionError(ValueError):
 # Reading and writing
 
 
+COLAB_CELL = HERE / "colab_cell.py"
+COLAB_TAG = "colab-setup"
+
+
 def lesson_sources(directory: Path | str = HERE, only: tuple[str, ...] | list[str] = ()) -> list[Path]:
     """The lesson sources ``0N_name.py`` in ``directory``, sorted; ``only``: name prefixes (``"02"``)."""
     paths = sorted(Path(directory).glob(LESSON_GLOB))
@@ -134,9 +138,16 @@ def normalise(nb, id_prefix: str, *, keep_outputs: bool = True, pair: bool = Tru
 
 
 def read_source(path: Path | str):
-    """The notebook a percent-format source describes: no outputs, ids ``NN-ii``, fixed metadata."""
+    """The notebook a percent-format source describes: no outputs, ids ``NN-ii``, fixed metadata.
+
+    After the title cell comes the Colab set-up cell (``colab_cell.py``, one file for every lesson):
+    on Colab, or in a Python without the kit, it installs the kit; elsewhere it does nothing.
+    """
     path = Path(path)
     nb = jupytext.read(path, fmt=SOURCE_FORMAT)
+    cell = nbformat.v4.new_code_cell(COLAB_CELL.read_text().rstrip("\n"))
+    _set_tags(cell, [COLAB_TAG])
+    nb.cells.insert(1, cell)
     return normalise(nb, _id_prefix(path), keep_outputs=False)
 
 

@@ -299,13 +299,16 @@ def synthetic(tmp_path):
 
 def test_synthetic_instructor_edition(synthetic):
     nb = editions.instructor_notebook(synthetic)
-    assert [c.id for c in nb.cells] == [f"91-{i:02d}" for i in range(8)]
-    assert [c.cell_type for c in nb.cells] == ["markdown", "code", "markdown", "code", "markdown"] + [
+    assert [c.id for c in nb.cells] == [f"91-{i:02d}" for i in range(9)]
+    assert [c.cell_type for c in nb.cells] == ["markdown", "code", "code", "markdown", "code", "markdown"] + [
         "code"
     ] * 3
-    assert editions.tags_of(nb.cells[3]) == ["solution"]
-    assert editions.tags_of(nb.cells[5]) == ["nbval-check-output"]
-    assert nb.cells[5].source == "check_add(add)"
+    # after the title, the Colab set-up cell, the same in every notebook
+    assert editions.tags_of(nb.cells[1]) == [editions.COLAB_TAG]
+    assert nb.cells[1].source == editions.COLAB_CELL.read_text().rstrip("\n")
+    assert editions.tags_of(nb.cells[4]) == ["solution"]
+    assert editions.tags_of(nb.cells[6]) == ["nbval-check-output"]
+    assert nb.cells[6].source == "check_add(add)"
     assert nb.metadata.kernelspec.name == "python3"
     assert nb.metadata.jupytext == {"formats": "ipynb,py:percent"}
     assert all(set(c.metadata) <= {"tags"} for c in nb.cells)
@@ -334,8 +337,8 @@ def test_synthetic_keeps_outputs_of_unchanged_cells(synthetic):
     }
     assert outs["print('new')"] == ([], None)
     assert outs["check_add(add)  # edited"] == ([], None)
-    assert outs["# Exercise 9.1: add"][0][0]["text"] == "out of 91-03\n"
-    assert outs["assert double(halve(3.0)) == 3.0"][0][0]["text"] == "out of 91-07\n"
+    assert outs["# Exercise 9.1: add"][0][0]["text"] == "out of 91-04\n"
+    assert outs["assert double(halve(3.0)) == 3.0"][0][0]["text"] == "out of 91-08\n"
     assert outs["assert double(halve(3.0)) == 3.0"][1] == 1
 
 
@@ -347,8 +350,8 @@ def test_synthetic_student_edition(synthetic, tmp_path):
     assert ADD_STUB in sources and DOUBLE_STUB in sources
     assert not any("Instructor's note" in s or "instructors see this" in s for s in sources)
     assert len(student.cells) == len(instructor.cells) - 1
-    assert editions.tags_of(student.cells[4]) == ["nbval-check-output"]  # other tags are kept
-    assert [c.id for c in student.cells] == [c.id for c in instructor.cells if c.id != "91-04"]
+    assert editions.tags_of(student.cells[5]) == ["nbval-check-output"]  # other tags are kept
+    assert [c.id for c in student.cells] == [c.id for c in instructor.cells if c.id != "91-05"]
     # the stubs raise with their exercise's number
     namespace = {}
     exec(compile(ADD_STUB, "stub", "exec"), namespace)
@@ -373,7 +376,7 @@ def test_inject_solutions(synthetic):
     others = [i for i in range(len(student.cells)) if i not in stubs]
     assert [solved.cells[i].source for i in others] == [student.cells[i].source for i in others]
     assert student.cells[stubs[0]].source == ADD_STUB  # the student notebook itself is not changed
-    del instructor.cells[3]  # a solution missing
+    del instructor.cells[4]  # a solution missing
     with pytest.raises(editions.EditionError, match="do not match"):
         editions.inject_solutions(student, instructor)
 

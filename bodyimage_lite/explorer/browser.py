@@ -142,6 +142,10 @@ def _tail(path, n: int = 3000) -> str:
 def _stop(proc) -> None:
     if proc.poll() is not None:
         return
+    if os.name == "nt":  # no process groups: taskkill ends the server and its kernels (/T)
+        subprocess.run(["taskkill", "/PID", str(proc.pid), "/T", "/F"], capture_output=True)
+        proc.wait(10)
+        return
     with contextlib.suppress(ProcessLookupError):
         os.killpg(proc.pid, signal.SIGTERM)  # the group this Popen started (start_new_session)
     try:
