@@ -23,6 +23,24 @@ def _cmd_setup_pepper(args) -> None:
     setup_pepper(accept_license=args.accept_license, install_python=args.install_python)
 
 
+def _cmd_ceiling(args) -> None:
+    from .ceiling import run_ceiling
+    from .runs import load_threshold, model_path
+
+    record = load_threshold(model_path(args.model)) if args.model else None
+    t = record["threshold"] if record else None
+    r = run_ceiling(args.out, args.postures, args.k, args.backgrounds, args.pipeline, args.seed, t)
+    print(
+        f"the data's ceiling ({args.postures} postures, {args.k} backgrounds each; mean mask match of e* <= T):"
+    )
+    for protocol in ("kit", "authors"):
+        cells = ", ".join(f"T = {k}: {v:.1%}" for k, v in r[protocol]["table"].items())
+        print(f"  {protocol:7s} protocol: {cells}")
+    print(
+        f"  mean e* in the world {r['world_e_star_mean']:.3f}; wrote {Path(args.out) / 'ceiling.json'}, ceiling.png"
+    )
+
+
 def _cmd_check_render(args) -> None:
     from .render_check import check_renders, summary
 
@@ -192,6 +210,20 @@ def build_parser() -> argparse.ArgumentParser:
         help="if no Python 3.5-3.9 is found, let uv install one without asking (or BODYIMAGE_INSTALL_PYTHON=1)",
     )
     p.set_defaults(func=_cmd_setup_pepper)
+
+    p = sub.add_parser("ceiling", help="the best mask match the data allow: e* from K backgrounds a posture")
+    p.add_argument("--postures", type=int, default=100, help="random postures (default 100)")
+    p.add_argument("--k", type=int, default=64, help="backgrounds composited with each posture (default 64)")
+    p.add_argument("--backgrounds", default="mixed", help="mixed (default) | photos | rooms | a folder")
+    p.add_argument("--pipeline", default="kit", choices=["kit", "paper"], help="kit (area average) or paper")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--model",
+        default="pretrained",
+        help="mark this run's T on the curve (default pretrained; '' for none)",
+    )
+    p.add_argument("--out", default="runs/ceiling", help="where ceiling.json and ceiling.png go")
+    p.set_defaults(func=_cmd_ceiling)
 
     p = sub.add_parser(
         "check-render", help="does this machine's pybullet draw the kit's reference pixels? (8 postures)"

@@ -811,6 +811,33 @@ def threshold_curve_figure(curve: dict, marks: dict, title: str = ""):
     return legible(fig)
 
 
+def ceiling_figure(curve: dict, marks: dict, world_maps: dict):
+    """The data's ceiling: mask match of e* <= T against T (left), and where the world is predictable
+    (right, one map a threshold: per pixel, the share of postures whose world component has e* <= T).
+
+    curve, marks: as :func:`threshold_curve_figure`; world_maps {T: (h, w) float in [0, 1], NaN where
+    a pixel is never world}. Returns the Figure.
+    """
+    n = len(world_maps)
+    fig, axes = plt.subplots(1, 1 + n, figsize=(6.5 + 3.2 * n, 3.9), width_ratios=[2] + [1] * n)
+    ax = axes[0]
+    ax.plot(curve["threshold"], curve["mean"], "k.-", label="mask match of e* ≤ T (kit protocol)")
+    styles, colours = ["-", "--", ":", "-."], ["tab:red", "tab:blue", "tab:green", "tab:purple"]
+    for i, (label, t) in enumerate(marks.items()):
+        ax.axvline(t, color=colours[i % 4], ls=styles[i % 4], lw=1.5, label=f"{label}: T = {t:.3f}")
+    ax.set(xlabel="threshold T on e* (image units)", ylabel="mean mask match (IoU)", ylim=(0, 1.02))
+    ax.set_xlim(curve["threshold"].min(), curve["threshold"].max())
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2, fontsize=10, frameon=False)
+    for mx, (t, world_map) in zip(axes[1:], world_maps.items()):
+        im = mx.imshow(world_map, cmap="magma", vmin=0, vmax=1)
+        mx.set_xticks([])
+        mx.set_yticks([])
+        mx.set_title(f"world with e* ≤ {t:.3f}", fontsize=10)
+    fig.colorbar(im, ax=list(axes[1:]), label="share of postures", location="bottom", shrink=0.8)
+    return legible(fig)
+
+
 def dispersion_figure(
     images, knn_dev, e_hat, true_mask, vmax: float = 0.3, n_points: int = 4000, seed: int = 0
 ):
