@@ -41,6 +41,14 @@ def _cmd_ceiling(args) -> None:
     )
 
 
+def _cmd_decompose(args) -> None:
+    from .decomposition import run_decomposition
+
+    run_decomposition(args.run, args.out, args.postures, args.k, args.seed)
+    print((Path(args.out) / "decomposition.md").read_text())
+    print(f"wrote {Path(args.out) / 'decomposition.json'}, decomposition.md, decomposition.png")
+
+
 def _cmd_check_render(args) -> None:
     from .render_check import check_renders, summary
 
@@ -224,6 +232,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", default="runs/ceiling", help="where ceiling.json and ceiling.png go")
     p.set_defaults(func=_cmd_ceiling)
+
+    p = sub.add_parser(
+        "decompose", help="which components a model gets wrong, and whether the data allowed better"
+    )
+    p.add_argument("--run", default="pretrained", help="run folder, model.pt, or `pretrained` (default)")
+    p.add_argument("--postures", type=int, default=200, help="random postures (default 200)")
+    p.add_argument("--k", type=int, default=64, help="backgrounds a posture for e* (default 64)")
+    p.add_argument("--seed", type=int, default=2, help="posture seed (default 2, the validation seed)")
+    p.add_argument("--out", default="runs/decomposition", help="where decomposition.json/.md/.png go")
+    p.set_defaults(func=_cmd_decompose)
 
     p = sub.add_parser(
         "check-render", help="does this machine's pybullet draw the kit's reference pixels? (8 postures)"

@@ -838,6 +838,37 @@ def ceiling_figure(curve: dict, marks: dict, world_maps: dict):
     return legible(fig)
 
 
+def error_vs_ceiling_figure(e_hat, e_star, coverage, threshold: float, bins: int = 60, top: float = 0.4):
+    """The network's ê against the data's e*, component by component: one 2-D histogram for the body
+    (coverage 1), the outline (0 < coverage < 1) and the world (coverage 0), T marked on both axes.
+
+    e_hat, e_star (N, h, w, 3) float in image units; coverage (N, h, w). Returns the Figure.
+    """
+    from matplotlib.colors import LogNorm
+
+    cov = np.broadcast_to(np.asarray(coverage)[..., None], np.shape(e_hat)).ravel()
+    x, y = np.asarray(e_star).ravel(), np.asarray(e_hat).ravel()
+    groups = (
+        ("body (coverage 1)", cov >= 1),
+        ("outline (0 < coverage < 1)", (cov > 0) & (cov < 1)),
+        ("world (coverage 0)", cov == 0),
+    )
+    fig, axes = plt.subplots(1, 3, figsize=(12, 4.2), sharex=True, sharey=True)
+    edges = np.linspace(0, top, bins + 1)
+    for ax, (name, sel) in zip(axes, groups):
+        h, _, _ = np.histogram2d(x[sel], y[sel], bins=(edges, edges))
+        im = ax.pcolormesh(edges, edges, h.T, cmap="viridis", norm=LogNorm(vmin=1, vmax=max(h.max(), 2)))
+        ax.plot([0, top], [0, top], "w:", lw=1)
+        ax.axvline(threshold, color="tab:red", lw=1)
+        ax.axhline(threshold, color="tab:red", lw=1)
+        ax.set_title(f"{name}\n{int(sel.sum()):,} components", fontsize=10)
+        ax.set_xlabel("data's e* (image units)")
+        fig.colorbar(im, ax=ax, label="components", location="bottom", shrink=0.8)
+    axes[0].set_ylabel("network's ê")
+    fig.suptitle(f"red lines: the model's T = {threshold:.3f}; dotted: ê = e*", fontsize=10, y=1.02)
+    return legible(fig)
+
+
 def dispersion_figure(
     images, knn_dev, e_hat, true_mask, vmax: float = 0.3, n_points: int = 4000, seed: int = 0
 ):

@@ -361,7 +361,8 @@ def setup_pepper(accept_license: bool = False, install_python: bool = False, std
             python = install_installer_python(install_python, stdin=stdin, stdout=stdout)
     target = resources_folder()
     target.mkdir(parents=True, exist_ok=True)
-    stdout.write(f"Installing Pepper's meshes into {target} ...\n")
+    how = f"qibullet's installer under {python}" if python else "qibullet's installer"
+    stdout.write(f"Installing Pepper's meshes into {target} ({how}) ...\n")
     if not _run_installer(python, installers, target):
         raise PepperSetupError("qibullet's installer did not extract the meshes (see its output above).")
     for urdf in data.glob("*.urdf"):

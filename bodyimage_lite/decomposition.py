@@ -1,0 +1,150 @@
+"""The gap decomposed: which components a model gets wrong, and whether the data allowed better.
+
+At the same postures as :mod:`bodyimage_lite.ceiling` (e* from K composites of each render), the
+model predicts ê; both are thresholded at the model's own T (from training states, never from these
+postures) and scored against the kit's ground truth. Each wrong component (a pixel's R, G or B) falls in
+one class:
+
+- ``body interior``: a component the arm covers fully (coverage 1) with ê > T: missed body;
+- ``body outline``: covered at least half but not fully (a mixed pixel counted as body), ê > T;
+- ``world outline``: covered less than half but more than nothing, ê <= T;
+- ``world``: not covered at all, ê <= T: the world predicted too well.
+
+Each class is split again by whether e* <= T gets that component right: where it does, the data
+allowed it and the network has not learnt it (the learning gap); where it does not, no predictor of
+the image from the motor state could (the data's limit). Mask match is also tabled by arm size.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from bodyimage_lite import figures
+from bodyimage_lite.ceiling import ceiling_samples
+from bodyimage_lite.config import arm_for
+from bodyimage_lite.inference import predict
+from bodyimage_lite.metrics import mask_match
+from bodyimage_lite.runs import load_model, load_threshold, model_path, write_json, write_text
+from bodyimage_lite.threshold import body_mask
+
+CLASSES = ("body interior", "body outline", "world outline", "world")
+# Arm sizes: the share of the image's pixels that are body in the ground truth.
+ARM_SIZES = ((0.0, 0.0, "no arm"), (0.0, 0.02, "up to 2 %"), (0.02, 0.10, "2-10 %"), (0.10, 1.0, "over 10 %"))
+
+
+def classify(coverage: np.ndarray, pred: np.ndarray) -> dict[str, np.ndarray]:
+    """The wrong components of a predicted mask, by class.
+
+    coverage (N, h, w) float in [0, 1]; pred (N, h, w, 3) bool -> {class: (N, h, w, 3) bool}.
+    """
+    cov = np.broadcast_to(np.asarray(coverage)[..., None], pred.shape)
+    truth = cov >= 0.5
+    return {
+        "body interior": truth & ~pred & (cov >= 1.0),
+        "body outline": truth & ~pred & (cov < 1.0),
+        "world outline": ~truth & pred & (cov > 0.0),
+        "world": ~truth & pred & (cov == 0.0),
+    }
+
+
+def decompose(coverage, e_hat, e_star, threshold: float) -> dict:
+    """Counts of each class (share of all components), split by whether e* <= T was right there.
+
+    coverage (N, h, w); e_hat, e_star (N, h, w, 3) -> {class: {"share", "ceiling_right", "ceiling_wrong"}}
+    plus "total_wrong" for the network and for the ceiling (shares of all components).
+    """
+    net = body_mask(e_hat, threshold)
+    best = body_mask(e_star, threshold)
+    net_wrong, best_wrong = classify(coverage, net), classify(coverage, best)
+    n = net.size
+    out = {}
+    for name in CLASSES:
+        wrong = net_wrong[name]
+        out[name] = {
+            "share": float(wrong.sum() / n),
+            "ceiling_right": float((wrong & ~best_wrong[name]).sum() / n),
+            "ceiling_wrong": float((wrong & best_wrong[name]).sum() / n),
+        }
+    out["total_wrong"] = {
+        "network": float(sum(v.sum() for v in net_wrong.values()) / n),
+        "ceiling": float(sum(v.sum() for v in best_wrong.values()) / n),
+    }
+    return out
+
+
+def by_arm_size(coverage, e_hat, e_star, threshold: float) -> list[dict]:
+    """Mean mask match of the network and of the ceiling in each arm-size bin (:data:`ARM_SIZES`)."""
+    truth = np.asarray(coverage) >= 0.5
+    share = truth.mean((1, 2))
+    net = mask_match(body_mask(e_hat, threshold), truth)
+    best = mask_match(body_mask(e_star, threshold), truth)
+    rows = []
+    for lo, hi, label in ARM_SIZES:
+        sel = share == 0 if hi == 0 else (share > lo) & (share <= hi)
+        rows.append(
+            {
+                "arm size": label,
+                "n": int(sel.sum()),
+                "network": float(net[sel].mean()) if sel.any() else None,
+                "ceiling": float(best[sel].mean()) if sel.any() else None,
+            }
+        )
+    return rows
+
+
+def _table(result: dict) -> str:
+    d, t = result["classes"], result["threshold"]
+    lines = [
+        f"Wrong components at the model's T = {t:.3f}, as a share of all components "
+        f"({result['settings']['postures']} postures, e* from {result['settings']['k']} backgrounds each):",
+        "",
+        "| class | network wrong | of which the ceiling gets right (learnable) | of which the ceiling gets wrong too |",
+        "|---|---|---|---|",
+    ]
+    for name in CLASSES:
+        c = d[name]
+        lines.append(f"| {name} | {c['share']:.2%} | {c['ceiling_right']:.2%} | {c['ceiling_wrong']:.2%} |")
+    tw = d["total_wrong"]
+    lines += [f"| **all** | **{tw['network']:.2%}** | | ceiling's own: {tw['ceiling']:.2%} |", ""]
+    lines += ["| arm size | postures | network mask match | ceiling mask match |", "|---|---|---|---|"]
+    for r in result["arm_sizes"]:
+        net = "" if r["network"] is None else f"{r['network']:.1%}"
+        best = "" if r["ceiling"] is None else f"{r['ceiling']:.1%}"
+        lines.append(f"| {r['arm size']} | {r['n']} | {net} | {best} |")
+    return "\n".join(lines) + "\n"
+
+
+def run_decomposition(
+    model_name, out, n_postures: int = 200, k: int = 64, seed: int = 2, progress=True
+) -> dict:
+    """``bodyimage decompose``: e* at ``n_postures`` random postures (seed 2: validation postures,
+    not the test set's), the model's ê there, the classes and arm sizes; writes ``decomposition.json``,
+    ``decomposition.md`` and ``decomposition.png`` (ê against e*) into ``out``. Returns the JSON's dict."""
+    path = model_path(model_name)
+    model, _ = load_model(path)
+    record = load_threshold(path)
+    if record is None:
+        raise FileNotFoundError(
+            f"no threshold.json beside {path}: evaluate the run first (bodyimage evaluate)"
+        )
+    t = float(record["threshold"])
+    ds, _, e_star = ceiling_samples(
+        n_postures, k, seed=seed, arm=arm_for(model.config.joints), progress=progress
+    )
+    _, e_hat = predict(model, ds.motor)
+    result = {
+        "model": str(path),
+        "threshold": t,
+        "settings": {"postures": n_postures, "k": k, "seed": seed, "backgrounds": "mixed"},
+        "classes": decompose(ds.coverage, e_hat, e_star, t),
+        "arm_sizes": by_arm_size(ds.coverage, e_hat, e_star, t),
+    }
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / "decomposition.json", result)
+    write_text(out / "decomposition.md", _table(result))
+    fig = figures.error_vs_ceiling_figure(e_hat, e_star, ds.coverage, t)
+    figures.save_figure(fig, out / "decomposition.png")
+    return result

@@ -1,0 +1,47 @@
+"""The gap decomposed: wrong components by class, and whether the data's e* gets them right."""
+
+import numpy as np
+import pytest
+
+from bodyimage_lite import decomposition
+
+
+def _case():
+    # One sample of 1 x 5 pixels: coverage 1, 0.75, 0.25, 0, 0 (interior, outline body, outline world, world x2).
+    coverage = np.array([[[1.0, 0.75, 0.25, 0.0, 0.0]]], np.float32)
+    e_star = np.broadcast_to(
+        np.array([0.0, 0.05, 0.15, 0.2, 0.02], np.float32)[None, None, :, None], (1, 1, 5, 3)
+    )
+    # The network misses the interior, gets the outline body right, calls the outline world and the
+    # first world pixel body; the last world pixel (which the data make predictable) it also calls body.
+    e_hat = np.broadcast_to(
+        np.array([0.2, 0.05, 0.05, 0.05, 0.05], np.float32)[None, None, :, None], (1, 1, 5, 3)
+    )
+    return coverage, e_hat, e_star
+
+
+def test_each_wrong_component_lands_in_its_class():
+    coverage, e_hat, _ = _case()
+    wrong = decomposition.classify(coverage, e_hat <= 0.1)
+    counts = {k: int(v.sum()) for k, v in wrong.items()}
+    assert counts == {"body interior": 3, "body outline": 0, "world outline": 3, "world": 6}
+
+
+def test_learnable_and_data_limited_parts_add_up():
+    coverage, e_hat, e_star = _case()
+    d = decomposition.decompose(coverage, e_hat, e_star, 0.1)
+    n = 15
+    assert d["body interior"] == pytest.approx({"share": 3 / n, "ceiling_right": 3 / n, "ceiling_wrong": 0.0})
+    # world: pixel 4 the ceiling gets right (e* 0.2 > T), pixel 5 it gets wrong too (e* 0.02 <= T)
+    assert d["world"] == pytest.approx({"share": 6 / n, "ceiling_right": 3 / n, "ceiling_wrong": 3 / n})
+    assert d["total_wrong"] == pytest.approx({"network": 12 / n, "ceiling": 3 / n})
+
+
+def test_mask_match_by_arm_size():
+    coverage, e_hat, e_star = _case()
+    rows = decomposition.by_arm_size(coverage, e_hat, e_star, 0.1)
+    big = next(r for r in rows if r["arm size"] == "over 10 %")  # 2 of 5 pixels are body: 40 %
+    assert big["n"] == 1
+    assert big["network"] == pytest.approx(3 / 15)  # 1 body pixel right of 5 predicted or true (x3)
+    assert big["ceiling"] == pytest.approx(6 / 9)  # body 2 pixels right, pixel 5 extra
+    assert all(r["n"] == 0 for r in rows if r is not big)
