@@ -21,7 +21,7 @@ from bodyimage_lite.backgrounds import make_backgrounds
 from bodyimage_lite.config import ARM, PAPER_RESULTS, ArmConfig
 from bodyimage_lite.dataset import PIPELINES, Dataset, sample_rng, synthesize
 from bodyimage_lite.metrics import score_predictions
-from bodyimage_lite.runs import save_npz, write_json
+from bodyimage_lite.runs import write_json
 from bodyimage_lite.scene import PepperScene
 
 
@@ -56,8 +56,8 @@ class _RenderOnce:
         return self._scene.object_mask(seg, body_id)
 
 
-def ceiling_samples(
-    n_postures: int = 100,
+def revisit(
+    motor,
     k: int = 64,
     backgrounds: str = "mixed",
     pipeline: str = "kit",
@@ -65,23 +65,24 @@ def ceiling_samples(
     size=(60, 80),
     arm: ArmConfig = ARM,
     progress: bool = True,
-) -> tuple[Dataset, np.ndarray, np.ndarray]:
-    """For ``n_postures`` random postures: their data (one composite each), the median image and e*.
+) -> dict:
+    """Revisit each posture K times: render it once, composite it with K backgrounds (drawn as
+    :func:`dataset.synthesize` draws them), downsample, and take the statistics over the K images.
 
-    Returns ``(ds, median, e_star)``: ``ds`` a :class:`Dataset` of the postures (the first of the K
-    composites as ``images``, ``clean`` and ``coverage`` as in any data set), ``median`` and ``e_star``
-    (P, h, w, 3) float32 in image units [0, 1].
+    motor (P, n_joints) rad. Returns {"ds": a :class:`Dataset` of the postures (the first composite as
+    ``images``), "median", "e_star" (mean |x - median|), "variance" (the exact Var(s_i | m) over the
+    backgrounds, Eq. 1)}: arrays (P, h, w, 3) float32 in image units [0, 1] (variance in their square).
     """
     if pipeline not in PIPELINES:
         raise ValueError(f"pipeline must be one of {', '.join(PIPELINES)}; got {pipeline!r}")
-    if n_postures < 1 or k < 2:
-        raise ValueError(f"need at least 1 posture and 2 backgrounds; got {n_postures} and {k}")
+    if k < 2:
+        raise ValueError(f"need at least 2 backgrounds a posture; got {k}")
+    motor = arm.check_motor(motor).astype(np.float32)
     source = make_backgrounds(backgrounds)
-    motor = arm.sample(np.random.default_rng(seed), n_postures).astype(np.float32)
-    firsts, cleans, covers, medians, stars = [], [], [], [], []
+    firsts, cleans, covers, medians, stars, variances = [], [], [], [], [], []
     with PepperScene(arm=arm) as real:
         scene = _RenderOnce(real)
-        for p in tqdm(range(n_postures), desc=f"ceiling ({k} backgrounds a posture)", disable=not progress):
+        for p in tqdm(range(len(motor)), desc=f"{k} backgrounds a posture", disable=not progress):
             images = []
             for j in range(k):
                 s = synthesize(scene, source, motor[p], sample_rng(seed, p * k + j), size, pipeline)
@@ -93,10 +94,29 @@ def ceiling_samples(
             covers.append(s["coverage"])
             medians.append(median)
             stars.append(e_star)
-    meta = {"n": n_postures, "seed": seed, "backgrounds": backgrounds, "pipeline": pipeline, "k": k}
+            variances.append(stack.var(0))
+    meta = {"n": len(motor), "seed": seed, "backgrounds": backgrounds, "pipeline": pipeline, "k": k}
     meta["joint_names"] = list(arm.joint_names)
     ds = Dataset(motor, np.stack(firsts), np.stack(cleans), np.stack(covers), meta)
-    return ds, np.stack(medians), np.stack(stars)
+    return {"ds": ds, "median": np.stack(medians), "e_star": np.stack(stars), "variance": np.stack(variances)}
+
+
+def ceiling_samples(
+    n_postures: int = 100,
+    k: int = 64,
+    backgrounds: str = "mixed",
+    pipeline: str = "kit",
+    seed: int = 0,
+    size=(60, 80),
+    arm: ArmConfig = ARM,
+    progress: bool = True,
+) -> tuple[Dataset, np.ndarray, np.ndarray]:
+    """:func:`revisit` at ``n_postures`` random postures (drawn from ``seed``): ``(ds, median, e_star)``."""
+    if n_postures < 1:
+        raise ValueError(f"need at least 1 posture; got {n_postures}")
+    motor = arm.sample(np.random.default_rng(seed), n_postures)
+    r = revisit(motor, k, backgrounds, pipeline, seed, size, arm, progress)
+    return r["ds"], r["median"], r["e_star"]
 
 
 def ceiling_curve(ds: Dataset, median, e_star, thresholds, protocol: str = "kit") -> dict:
@@ -140,8 +160,7 @@ def run_ceiling(
 ) -> dict:
     """``bodyimage ceiling``: the samples, the curve for both protocols, the map; written into ``out``.
 
-    Writes ``ceiling.json`` (the table and the curves), ``ceiling.png`` (curve and map) and
-    ``ceiling_samples.npz`` (motor, median, e_star, coverage, clean: what the decomposition reads).
+    Writes ``ceiling.json`` (the table and the curves) and ``ceiling.png`` (curve and maps).
     Returns the JSON's dict.
     """
     out = Path(out)
@@ -179,13 +198,5 @@ def run_ceiling(
     out.mkdir(parents=True, exist_ok=True)
     fig = figures.ceiling_figure(kit_curve, marks, world_maps)
     figures.save_figure(fig, out / "ceiling.png")
-    save_npz(
-        out / "ceiling_samples.npz",
-        motor=ds.motor,
-        median=median,
-        e_star=e_star,
-        coverage=ds.coverage,
-        clean=ds.clean,
-    )
     write_json(out / "ceiling.json", result)
     return result

@@ -555,27 +555,36 @@ def posture_truth_figure(render, true_mask, s_hat, pred_mask, title: str = "", z
 # --- lessons 01 and 02: Eq. 1's variance maps; images side by side with a zoomed window -------------
 
 
-def variance_maps_figure(images, variance_maps, true_mask, vmax: float = 0.08):
+def variance_maps_figure(images, variance_maps, true_mask, vmax: float = 0.08, exact_maps=None):
     """Eq. 1 on images, one column a sample: the image, its kNN conditional variance, its true body.
 
     images (n, h, w, 3) uint8 or float in [0, 1]; variance_maps (n, h, w, 3) float, Var(s_i | m) in
     (image units in [0, 1])^2, drawn as the mean over R, G and B in viridis from 0 to ``vmax``, with
-    a colour bar; true_mask (n, h, w) bool. Returns the Figure.
+    a colour bar; true_mask (n, h, w) bool. ``exact_maps`` (n, h, w, 3), if given: the exact variance
+    at the same postures (each revisited with many backgrounds, :func:`bodyimage_lite.ceiling.revisit`),
+    drawn as a row below the kNN one on the same scale. Returns the Figure.
     """
     images = np.asarray(images)
     images = images if images.dtype == np.uint8 else np.clip(images, 0, 1)
     n = len(images)
-    fig, axes = plt.subplots(3, n, figsize=(1.5 * n + 2.2, 4.0), squeeze=False, layout="constrained")
+    maps = [("kNN variance\n(mean of R, G, B)", variance_maps)]
+    if exact_maps is not None:
+        maps.append(("exact variance\n(revisited)", exact_maps))
+    rows = 2 + len(maps)
+    fig, axes = plt.subplots(
+        rows, n, figsize=(1.5 * n + 2.2, 1.33 * rows), squeeze=False, layout="constrained"
+    )
     for c in range(n):
         axes[0, c].imshow(images[c])
-        im = axes[1, c].imshow(np.asarray(variance_maps[c]).mean(-1), cmap="viridis", vmin=0, vmax=vmax)
-        axes[2, c].imshow(np.asarray(true_mask[c], np.float32), cmap="gray", vmin=0, vmax=1)
+        for r, (_, m) in enumerate(maps, start=1):
+            im = axes[r, c].imshow(np.asarray(m[c]).mean(-1), cmap="viridis", vmin=0, vmax=vmax)
+        axes[rows - 1, c].imshow(np.asarray(true_mask[c], np.float32), cmap="gray", vmin=0, vmax=1)
     for ax in axes.ravel():
         ax.set_xticks([])
         ax.set_yticks([])
-    for r, label in enumerate(("image", "kNN variance\n(mean of R, G, B)", "true body")):
+    for r, label in enumerate(("image", *(m[0] for m in maps), "true body")):
         axes[r, 0].set_ylabel(label, fontsize=10)
-    fig.colorbar(im, ax=axes[1, :], fraction=0.04, pad=0.02, label="Var(s | m)")
+    fig.colorbar(im, ax=axes[1 : 1 + len(maps), :], fraction=0.04, pad=0.02, label="Var(s | m)")
     return legible(fig)
 
 
@@ -788,15 +797,18 @@ def error_histograms_figure(errors: dict, high: float = 0.4, bins: int = 80, pap
 # --- lesson 04: mask match against T (for insight), kNN dispersion beside e_hat ---------------------
 
 
-def threshold_curve_figure(curve: dict, marks: dict, title: str = ""):
+def threshold_curve_figure(curve: dict, marks: dict, title: str = "", others: dict | None = None):
     """Mean mask match against the threshold, with chosen thresholds marked.
 
     curve: :func:`bodyimage_lite.analysis.mask_match_vs_threshold`'s {"threshold", "mean", "std"};
     marks: {label: T} drawn as vertical lines (e.g. the GMM's T, the paper's 0.056); the legend
-    sits below the axes. Returns the Figure.
+    sits below the axes. others: {label: curve} drawn beside it (e.g. the data's ceiling, from
+    :mod:`bodyimage_lite.ceiling`). Returns the Figure.
     """
     fig, ax = plt.subplots(figsize=(7, 3.6))
     ax.plot(curve["threshold"], curve["mean"], "k.-", label="mean mask match")
+    for (label, other), colour in zip((others or {}).items(), ("tab:orange", "tab:purple", "tab:brown")):
+        ax.plot(other["threshold"], other["mean"], ".-", color=colour, label=label)
     styles = ["-", ":", "--", "-."]
     colours = ["tab:red", "tab:red", "tab:blue", "tab:green"]
     for i, (label, t) in enumerate(marks.items()):

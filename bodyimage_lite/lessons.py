@@ -239,3 +239,24 @@ def training_stages(name: str = "tool") -> list[dict]:
             }
         )
     return rows
+
+
+def shipped_fidelity() -> dict:
+    """What lesson 05 reads of the fidelity study: the data's ceiling and the shipped model's
+    decomposition, as ``bodyimage ceiling --out data/pretrained/ceiling`` and ``bodyimage decompose
+    --out data/pretrained/decomposition`` wrote them: {"ceiling": ..., "decomposition": ..., "table": str}.
+    """
+    folder = runs.PRETRAINED
+    out = {
+        "ceiling": runs.read_json(folder / "ceiling" / "ceiling.json"),
+        "decomposition": runs.read_json(folder / "decomposition" / "decomposition.json"),
+    }
+    missing = [k for k, v in out.items() if v is None]
+    if missing:
+        raise FileNotFoundError(
+            f"data/pretrained/ lacks the {' and '.join(missing)} results: restore it from git, or make them "
+            "with `bodyimage ceiling --out data/pretrained/ceiling` and `bodyimage decompose --out "
+            "data/pretrained/decomposition`"
+        )
+    out["table"] = (folder / "decomposition" / "decomposition.md").read_text()
+    return out

@@ -37,7 +37,7 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-from bodyimage_lite import analysis, checks, figures, lessons, metrics, variance
+from bodyimage_lite import analysis, ceiling, checks, figures, lessons, metrics, variance
 from bodyimage_lite.config import ARM
 
 plt.rcParams["figure.dpi"] = 90
@@ -188,6 +188,30 @@ print(f"{len(train_ds)} training samples, k = 5: mean kNN variance body {body:.3
 #
 # > **Think! 1.2** In the variance maps the arm is calmest inside and brighter along its outline. Give two reasons
 # > why the outline is less predictable than the inside of the arm.
+
+# %% [markdown]
+# ### 3.3 The exact answer: revisit the posture
+# A simulator can do what a robot cannot: return to exactly the same posture and look again. Render each of the six
+# postures once, composite it with many backgrounds (drawn as the data set draws them), and take the variance over
+# those images: that is Var(s_i | m) itself, with no neighbour's motion mixed in (`ceiling.revisit`, about a second a
+# posture). The row "exact variance" is on the same colour scale as the kNN row above it.
+
+# %%
+exact = ceiling.revisit(train_ds.motor[idx], k=16 if lessons.is_fast() else 64, progress=False)
+fig = figures.variance_maps_figure(
+    train_ds.images[idx], var_maps, true_mask, vmax=0.08, exact_maps=exact["variance"]
+)
+body_x, world_x = variance.body_world_variance(exact["variance"], true_mask[..., None])
+print(
+    f"exact (revisited) variance: body {body_x:.4f}, world {world_x:.3f}; kNN: body {body:.3f}, world {world:.3f}"
+)
+
+# %% [markdown]
+# Inside the arm the exact variance is zero: the same posture draws the same pixels under any background, so those
+# components are perfectly predictable from m. What is left of the body's variance sits on its outline, where a
+# 60 × 80 pixel mixes arm and background. So the kNN estimate's calm-but-not-zero arm (about 0.04) is the neighbours'
+# motion, not the body; and the world's exact variance is the backgrounds' own, what the network's error branch has to
+# learn to predict. (The same revisiting gives the best mask any network could reach: `bodyimage ceiling`, lesson 5.)
 
 # %% [markdown]
 # ## 4. Symmetrising the implication (Sec. II-A)

@@ -256,6 +256,43 @@ fig = figures.agreement_figure(scores.true_mask[worst], scores.pred_mask[worst],
 # > out, and why may the best-on-test number not be reported as the model's score?
 
 # %% [markdown]
+# ## 6. The network beside the data's ceiling
+# How good could any network be on these data? Revisit postures in the simulator: render each once, composite it
+# with 64 backgrounds, and take each component's median and its mean absolute deviation e* over them. Under the L1
+# loss the median is the best possible ŝ and e* the best possible ê (lesson 1's Eq. 1, without neighbours). The mask
+# e* ≤ T, scored like a model, is the **ceiling** of the data (`bodyimage ceiling`, 100 postures). Below, the network's
+# mask match on the test set against T, with the ceiling's beside it:
+
+# %%
+fid = lessons.shipped_fidelity()
+best = {k: np.asarray(v) for k, v in fid["ceiling"]["kit"]["curve"].items()}
+mine = analysis.mask_match_vs_threshold(scores.e_hat, scores.true_mask, best["threshold"])
+fig = figures.threshold_curve_figure(
+    mine, {"the model's GMM": T, "paper": 0.056}, others={"the data's ceiling (e* ≤ T)": best}
+)
+print(
+    f"at T = {T:.3f}: network {np.interp(T, mine['threshold'], mine['mean']):.1%}, "
+    f"ceiling {np.interp(T, best['threshold'], best['mean']):.1%}"
+)
+
+# %% [markdown]
+# Where does the network lose the difference? `bodyimage decompose` sorts the wrong components of the shipped model
+# (200 validation postures, at its own T) into four classes, and asks of each whether e* ≤ T gets it right. Where it
+# does, the data allowed it: the network has not learnt it yet.
+
+# %%
+display(Markdown(fid["table"]))
+
+# %% [markdown]
+# Almost every wrong component is one the ceiling gets right: the gap is in what the network has learnt, not in the
+# data. Missed body inside the arm, outline pixels either way, and world components whose ê fell under T all count;
+# small arms (up to 2 % of the image) score far below the ceiling.
+#
+# > **Think! 5.4** Which class of wrong components would you attack first, and with what change to the training
+# > (longer schedule, another loss, more filters, other backgrounds)? How would you check, without touching the test
+# > set, that the change helped?
+
+# %% [markdown]
 # ## Summary
 # - Mask match (Eq. 5) is an IoU over components, R, G and B separately; appearance match (Eq. 6) is 1 − mean |ŝ − s|
 #   inside the intersection of the two masks. Empty union or intersection: 1.

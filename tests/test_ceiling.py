@@ -43,8 +43,8 @@ def test_area_averaged_outlines_mix_and_the_map_is_a_share(tmp_path):
     assert all(0.0 <= v <= 1.0 for v in r["kit"]["table"].values())
     shares = r["world_predictable_share"]
     assert 0.0 <= shares["0.090"] <= shares["0.150"] <= 1.0
-    saved = np.load(tmp_path / "ceiling_samples.npz")
-    mixed = (saved["coverage"] > 0) & (saved["coverage"] < 1)
-    assert mixed.any() and saved["e_star"][mixed].max() > 0  # outline components mix arm and world
+    ds, _, e_star = ceiling.ceiling_samples(3, 4, seed=1, progress=False)
+    mixed = (ds.coverage > 0) & (ds.coverage < 1)
+    assert mixed.any() and e_star[mixed].max() > 0  # outline components mix arm and world
     assert json.loads((tmp_path / "ceiling.json").read_text())["settings"]["k"] == 4
     assert (tmp_path / "ceiling.png").stat().st_size > 10_000
