@@ -15,6 +15,7 @@ from .inference import predict
 from .metrics import PROTOCOLS, score_predictions, summarise
 from .runs import load_model, model_path, save_npz, write_json
 from .threshold import body_mask, threshold_for_model
+from .training import checkpoint_model
 
 
 def evaluate(
@@ -39,9 +40,20 @@ def evaluate(
     """
     from tqdm.auto import tqdm
 
-    mfile = model_path(model_name)
     h, w = test_ds.size
-    model, extra = load_model(mfile, expect=ModelConfig(height=h, width=w))
+    folder = Path(str(model_name))
+    if folder.is_dir() and not (folder / "model.pt").exists() and (folder / "checkpoint.pt").exists():
+        # A run still training: its latest checkpoint, named in the record (a look half-way).
+        mfile = folder / "checkpoint.pt"
+        model, iteration = checkpoint_model(folder, with_iteration=True)
+        if (model.config.height, model.config.width) != (h, w):
+            raise ValueError(
+                f"{folder} predicts {model.config.height}x{model.config.width}, the data are {h}x{w}"
+            )
+        extra = {"checkpoint_iteration": iteration}
+    else:
+        mfile = model_path(model_name)
+        model, extra = load_model(mfile, expect=ModelConfig(height=h, width=w))
     if train_ds.size != test_ds.size:
         raise ValueError(f"the training data are {train_ds.size}, the test data {test_ds.size}: use one size")
     out = Path(out) if out else mfile.parent

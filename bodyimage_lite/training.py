@@ -420,8 +420,9 @@ def _progress_figure(model, data, index: int, path: Path, it: int, device) -> No
         save_figure(progress_figure(data.images[index] / 255.0, s_hat, e_hat, it), path)
 
 
-def checkpoint_model(run) -> BodyImageNet:
-    """The network as a run's ``checkpoint.pt`` holds it (mid-training), in eval mode on the CPU."""
+def checkpoint_model(run, with_iteration: bool = False):
+    """The network as a run's ``checkpoint.pt`` holds it (mid-training), in eval mode on the CPU;
+    with ``with_iteration``, ``(model, iteration)``."""
     run = Path(run)
     record = read_json(run / "config.json")
     ck_path = run / "checkpoint.pt"
@@ -432,4 +433,4 @@ def checkpoint_model(run) -> BodyImageNet:
     ck = torch.load(ck_path, map_location="cpu", weights_only=True)
     model = BodyImageNet(ModelConfig(**record["model"]))
     model.load_state_dict(ck["model"])
-    return model.eval()
+    return (model.eval(), int(ck["iteration"])) if with_iteration else model.eval()

@@ -164,3 +164,22 @@ def test_library_errors_get_their_flag_on_the_command_line(small_dataset_path, t
         text=True,
     )
     assert r.returncode == 2 and "multiple of 4" in r.stderr and "(command line: --filters)" in r.stderr
+
+
+def test_a_run_still_training_is_evaluated_from_its_checkpoint(small_dataset, tmp_path):
+    """Half-way through a run (checkpoint.pt, no model.pt) evaluate scores the checkpoint's weights,
+    and says which iteration: at LR 0 from the pretrained weights, exactly the pretrained scores."""
+    from bodyimage_lite.config import profile
+    from bodyimage_lite.training import train
+
+    still = profile("ci", filters=32, lr_start=0.0, lr_end=0.0, start_from="pretrained", iterations=20)
+    result = train(small_dataset, tmp_path / "run", still, progress=False, until=5)
+    assert not result.finished and not (tmp_path / "run" / "model.pt").exists()
+    half = evaluate(
+        tmp_path / "run", small_dataset, small_dataset, out=tmp_path / "half", figures=False, progress=False
+    )
+    ref = evaluate(
+        "pretrained", small_dataset, small_dataset, out=tmp_path / "ref", figures=False, progress=False
+    )
+    assert half["training"] == {"checkpoint_iteration": 5}
+    assert half["mask_match"] == ref["mask_match"] and half["appearance_match"] == ref["appearance_match"]
