@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import glob
+import importlib.util
 import io
 import os
 import shutil
@@ -80,7 +81,6 @@ class SimulatorMissingError(PepperSetupError):
 
 def simulator_missing() -> str | None:
     """None when pybullet and qibullet import here; else which of them is missing."""
-    import importlib.util
 
     def absent(name: str) -> bool:
         try:
