@@ -248,12 +248,20 @@ class RoomBackgrounds:
     _yy, _xx = np.mgrid[0:DRAW_H, 0:DRAW_W].astype(np.float32)
     _grad_x, _grad_y = _xx / DRAW_W - 0.5, _yy / DRAW_H - 0.5
 
+    def __init__(self, floor=(0.1, 0.5), horizon=(0.35, 0.85)):
+        # floor: the range of the floor's colour channels; horizon: of the horizon's height (share of
+        # the image from the top). ``rooms-varied`` widens both so that no part of the image is
+        # predictable from nothing (docs/fidelity.md: the default's floor is, at T >= 0.12).
+        self.floor, self.horizon = tuple(floor), tuple(horizon)
+        if self.floor != (0.1, 0.5) or self.horizon != (0.35, 0.85):
+            self.name = "rooms-varied"
+
     def __call__(self, rng: np.random.Generator) -> np.ndarray:
         h, w = self.h, self.w
         u = rng.uniform
         wall = u(0.55, 0.95, 3) * u(0.8, 1.0)
-        floor = u(0.1, 0.5, 3) * u(0.5, 1.0)
-        horizon = int(h * u(0.35, 0.85))
+        floor = u(*self.floor, 3) * u(0.5, 1.0)
+        horizon = int(h * u(*self.horizon))
         img = np.empty((h, w, 3), np.float32)
         img[:horizon] = wall
         img[horizon:] = floor
@@ -311,25 +319,37 @@ class MixedBackgrounds:
 
     name = "mixed"
 
-    def __init__(self):
+    def __init__(self, rooms=None):
         self.photos = PhotoBackgrounds()
-        self.rooms = RoomBackgrounds()
+        self.rooms = rooms or RoomBackgrounds()
+        if rooms is not None:
+            self.name = f"mixed-{rooms.name.split('-', 1)[-1]}"
 
     def __call__(self, rng: np.random.Generator) -> np.ndarray:
         return self.photos(rng) if rng.random() < 0.5 else self.rooms(rng)
 
 
+# Beyond the default (a candidate of docs/fidelity.md): rooms whose floor and horizon vary widely.
+VARIED = ("rooms-varied", "mixed-varied")
+VARIED_ROOMS = ((0.05, 0.95), (0.15, 1.0))
+
+
 def make_backgrounds(spec: str = "mixed"):
-    """``mixed`` | ``photos`` | ``rooms`` | a folder path -> a background source."""
+    """``mixed`` | ``photos`` | ``rooms`` | ``mixed-varied`` | ``rooms-varied`` | a folder path -> a source."""
     if spec == "mixed":
         return MixedBackgrounds()
     if spec == "photos":
         return PhotoBackgrounds()
     if spec == "rooms":
         return RoomBackgrounds()
+    if spec in VARIED:
+        rooms = RoomBackgrounds(*VARIED_ROOMS)
+        return rooms if spec == "rooms-varied" else MixedBackgrounds(rooms)
     if Path(spec).exists() or "/" in spec or "\\" in spec:
         return FolderBackgrounds(spec)
-    raise ValueError(f"unknown backgrounds {spec!r}: use mixed, photos, rooms, or a folder of images")
+    raise ValueError(
+        f"unknown backgrounds {spec!r}: use mixed, photos, rooms, mixed-varied, rooms-varied, or a folder of images"
+    )
 
 
 def background_samples(spec: str = "mixed", n: int = 2000, size=(60, 80), seed: int = 0) -> np.ndarray:

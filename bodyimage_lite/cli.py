@@ -199,6 +199,9 @@ def _add_train_overrides(p) -> None:
             p.add_argument(flag, type=kind, default=None, help=f"override the profile's {f.name}")
 
 
+BACKGROUNDS_HELP = "mixed (default) | photos | rooms | mixed-varied | rooms-varied | a folder of images"
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="bodyimage",
@@ -222,7 +225,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("ceiling", help="the best mask match the data allow: e* from K backgrounds a posture")
     p.add_argument("--postures", type=int, default=100, help="random postures (default 100)")
     p.add_argument("--k", type=int, default=64, help="backgrounds composited with each posture (default 64)")
-    p.add_argument("--backgrounds", default="mixed", help="mixed (default) | photos | rooms | a folder")
+    p.add_argument("--backgrounds", default="mixed", help=BACKGROUNDS_HELP)
     p.add_argument("--pipeline", default="kit", choices=["kit", "paper"], help="kit (area average) or paper")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
@@ -254,9 +257,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0; use another for a test set)")
     p.add_argument("--out", required=True, help="output .npz, e.g. data/pepper_train.npz")
-    p.add_argument(
-        "--backgrounds", default="mixed", help="mixed (default) | photos | rooms | a folder of images"
-    )
+    p.add_argument("--backgrounds", default="mixed", help=BACKGROUNDS_HELP)
     p.add_argument("--size", default="60x80", help="output HEIGHTxWIDTH (default 60x80, as the paper)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
     p.add_argument(
@@ -280,7 +281,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_figure_data)
 
     p = sub.add_parser("figure-backgrounds", help="mean and standard-deviation maps of a background source")
-    p.add_argument("--backgrounds", default="mixed", help="mixed (default) | photos | rooms | a folder")
+    p.add_argument("--backgrounds", default="mixed", help=BACKGROUNDS_HELP)
     p.add_argument("--n", type=int, default=2000, help="how many backgrounds (default 2000)")
     p.add_argument("--size", default="60x80")
     p.add_argument("--seed", type=int, default=0)

@@ -68,5 +68,25 @@ def test_folder_errors_are_clear(tmp_path):
 
 
 def test_unknown_source_name():
-    with pytest.raises(ValueError, match="use mixed, photos, rooms, or a folder"):
+    with pytest.raises(ValueError, match="use mixed, photos, rooms, mixed-varied, rooms-varied, or a folder"):
         make_backgrounds("sunset")
+
+
+def test_varied_rooms_keep_the_default_and_widen_the_floor():
+    """`rooms-varied` draws the same kinds of rooms with floors and horizons from wider ranges (the
+    fidelity candidate); the default rooms are drawn exactly as before."""
+    from bodyimage_lite.backgrounds import MixedBackgrounds, RoomBackgrounds, make_backgrounds
+
+    a, b = RoomBackgrounds(), RoomBackgrounds(floor=(0.1, 0.5), horizon=(0.35, 0.85))
+    assert a.name == b.name == "rooms"
+    assert np.array_equal(a(np.random.default_rng(4)), b(np.random.default_rng(4)))
+    varied = make_backgrounds("rooms-varied")
+    assert varied.name == "rooms-varied" and make_backgrounds("mixed-varied").name == "mixed-varied"
+    assert isinstance(make_backgrounds("mixed-varied"), MixedBackgrounds)
+    # The bottom rows: always a dark floor by default, anything from dark to bright when varied.
+    bottom = {
+        name: np.array([src(np.random.default_rng(i))[-20:].mean() for i in range(60)]) / 255
+        for name, src in (("default", a), ("varied", varied))
+    }
+    assert bottom["default"].max() < 0.6 < bottom["varied"].max()
+    assert bottom["varied"].std() > 1.5 * bottom["default"].std()
