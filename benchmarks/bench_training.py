@@ -16,6 +16,7 @@ import time
 
 import torch
 
+from bodyimage_lite import hardware
 from bodyimage_lite.config import ModelConfig, profile
 from bodyimage_lite.model import BodyImageNet
 from bodyimage_lite.training import autocast, paper_losses, resolve_precision
@@ -62,8 +63,22 @@ def main() -> None:
     args = ap.parse_args()
     quick = profile("quick")
     precision = resolve_precision("auto", torch.device("cpu"))
-    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, kit precision: {precision}")
+    info, threads = hardware.cpu(), torch.get_num_threads()
+    why = "the CPU has AVX512_BF16 or AMX-BF16" if info.has_bf16 else "no AVX512_BF16 or AMX-BF16 on this CPU"
+    print(
+        f"CPU: {info.model}; {info.cores} cores at {info.mhz or float('nan'):.0f} MHz; "
+        f"{', '.join(info.features) or 'none of AVX2, AVX-512, AMX'}"
+    )
+    print(
+        f"torch {torch.__version__} (kernels: {torch.backends.cpu.get_cpu_capability()}), {threads} threads, "
+        f"kit precision: {precision} ({why})"
+    )
+    peaks = {p: hardware.peak_flops(info, threads, p) for p in ("fp32", precision)}
+    for p, (peak, how) in peaks.items():
+        print(f"peak {p}: {peak / 1e9:.0f} GFLOP/s ({how})" if peak else f"peak {p}: unknown ({how})")
     for batch, filters in ((100, 32), (quick.batch_size, quick.filters)):
+        flops = hardware.training_step_flops(BodyImageNet(ModelConfig(filters=filters)), batch, paper_losses)
+        per_image = flops["total"] / batch
         ref = kit = 0.0
         for _ in range(2):  # alternate, keep the best: shared machines are noisy
             ref = max(ref, images_per_second(plain_network(filters), batch, False, "fp32", args.steps))
@@ -75,7 +90,17 @@ def main() -> None:
             )
         print(
             f"batch {batch:3d}, {filters} filters: plain reference {ref:6.1f} images/s, kit {kit:6.1f} images/s, "
-            f"ratio {kit / ref:.2f}x  (target >= 4x)"
+            f"ratio {kit / ref:.2f}x"
+        )
+
+        def share(rate, p, per_image=per_image):
+            peak = peaks[p][0]
+            return f"{rate * per_image / peak:.1%}" if peak else "n/a"
+
+        print(
+            f"    one step {flops['total'] / 1e9:.2f} GFLOP ({per_image / 1e6:.1f} MFLOP an image, backward "
+            f"{flops['backward'] / flops['forward']:.1f}x forward; torch's FlopCounterMode); of peak: plain "
+            f"{share(ref, 'fp32')} (fp32), kit {share(kit, precision)} ({precision})"
         )
     import json
     from pathlib import Path

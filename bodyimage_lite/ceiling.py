@@ -23,6 +23,7 @@ from bodyimage_lite.dataset import PIPELINES, Dataset, sample_rng, synthesize
 from bodyimage_lite.metrics import score_predictions
 from bodyimage_lite.runs import write_json
 from bodyimage_lite.scene import PepperScene
+from bodyimage_lite.threshold import body_mask
 
 
 def dispersion(stack: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -139,7 +140,7 @@ def predictable_world_map(ds: Dataset, e_star, threshold: float) -> np.ndarray:
     e* <= T (any of R, G, B), among the postures where that pixel is world. (h, w) float, NaN where a
     pixel is never world."""
     world = ~ds.body_mask()
-    below = (np.asarray(e_star) <= threshold).any(-1) & world
+    below = body_mask(e_star, threshold).any(-1) & world
     n = world.sum(0)
     return np.where(n > 0, below.sum(0) / np.maximum(n, 1), np.nan)
 

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from . import hardware
 from .config import ModelConfig, SettingError, ThresholdConfig, TrainConfig, profile
 from .model import BodyImageNet
 from .runs import read_json, save_model, save_torch, write_json, write_losses
@@ -72,11 +73,7 @@ def paper_losses(s_hat, e_hat, s, detach_error_target: bool = False):
 
 
 def _cpu_has_bf16() -> bool:
-    try:
-        flags = Path("/proc/cpuinfo").read_text()
-    except OSError:
-        return False
-    return "avx512_bf16" in flags or "amx_bf16" in flags
+    return hardware.cpu().has_bf16
 
 
 def resolve_device(device: str = "auto") -> torch.device:

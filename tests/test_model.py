@@ -99,3 +99,30 @@ def test_glorot_init_is_the_authors():
     assert float(default.image_branch.deconv[1].bias.abs().max()) == 0
     with pytest.raises(ValueError, match="init must be"):
         BodyImageNet(ModelConfig(init="he"))
+
+
+def test_the_step_flops_are_counted_from_the_network():
+    """FlopCounterMode's forward count equals the layer table's by hand (2 x multiply-adds of every
+    convolution and linear layer), and the backward pass costs about twice the forward."""
+    from bodyimage_lite import hardware
+    from bodyimage_lite.training import paper_losses
+
+    net = BodyImageNet(ModelConfig())
+    flops = hardware.training_step_flops(net, 4, paper_losses)
+    assert flops["forward"] == 4 * hardware.forward_flops_by_hand(net)
+    assert 1.5 < flops["backward"] / flops["forward"] < 2.1
+    assert flops["total"] == flops["forward"] + flops["backward"]
+
+
+def test_peak_rate_follows_the_vector_unit():
+    from bodyimage_lite.hardware import CPU, peak_flops
+
+    avx2 = CPU("test", ("AVX2",), 2, 2000.0)
+    assert peak_flops(avx2, 2, "fp32") == (
+        2 * 2.0e9 * 32,
+        "2 cores x 2.00 GHz x AVX2 2 FMA x 8 fp32 = 32 FLOP/cycle",
+    )
+    amx = CPU("test", ("AVX2", "AVX-512", "AVX512_BF16", "AMX-BF16"), 2, 2000.0)
+    assert amx.has_bf16 and not avx2.has_bf16
+    assert peak_flops(amx, 1, "bf16")[0] == 1024 * 2.0e9 and peak_flops(amx, 8, "fp32")[0] == 2 * 64 * 2.0e9
+    assert peak_flops(CPU("test", (), 2, None), 2, "fp32") == (None, "clock unknown")
