@@ -42,3 +42,13 @@ def test_a_notebook_shows_the_message_not_a_traceback():
     )
     assert r.returncode == 0, r.stderr
     assert r.stdout.startswith("['SimulatorMissingError: Lesson 02 needs the simulator")
+
+
+def test_the_explorers_truth_panel_says_there_is_no_simulator():
+    r = _run(
+        "from bodyimage_lite.explorer.truth import make_truth\n"
+        "t = make_truth('auto', test_set=None)\n"
+        "print(type(t).__name__, '|', t.note)"
+    )
+    assert r.returncode == 0, r.stderr
+    assert "pybullet and qibullet are not installed here, so there is no simulator" in r.stdout

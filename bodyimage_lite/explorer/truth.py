@@ -146,9 +146,15 @@ def make_truth(truth="auto", test_set="auto", size=(60, 80), arm: ArmConfig = AR
         return NearestSampleTruth(truth, "the truth is a data set", arm)
     if truth != "auto":  # a PepperScene (or anything with its render method)
         return SceneTruth(truth, size, arm)
-    from ..pepper import PepperSetupError, meshes_installed
+    from ..pepper import PepperSetupError, meshes_installed, simulator_missing
 
-    reason = "Pepper's meshes are not installed (`bodyimage setup-pepper`)"
+    missing = simulator_missing()
+    reason = (
+        f"{missing} {'are' if ' and ' in missing else 'is'} not installed here, so there is no simulator "
+        "(docs/platforms.md)"
+        if missing
+        else "Pepper's meshes are not installed (`bodyimage setup-pepper`)"
+    )
     if meshes_installed():
         try:
             return SceneTruth(size=size, arm=arm)
