@@ -102,21 +102,13 @@ def revisit(
     return {"ds": ds, "median": np.stack(medians), "e_star": np.stack(stars), "variance": np.stack(variances)}
 
 
-def ceiling_samples(
-    n_postures: int = 100,
-    k: int = 64,
-    backgrounds: str = "mixed",
-    pipeline: str = "kit",
-    seed: int = 0,
-    size=(60, 80),
-    arm: ArmConfig = ARM,
-    progress: bool = True,
-) -> tuple[Dataset, np.ndarray, np.ndarray]:
-    """:func:`revisit` at ``n_postures`` random postures (drawn from ``seed``): ``(ds, median, e_star)``."""
+def ceiling_samples(n_postures: int = 100, seed: int = 0, arm: ArmConfig = ARM, **options):
+    """:func:`revisit` at ``n_postures`` random postures drawn from ``seed`` (``options``: ``k``,
+    ``backgrounds``, ``pipeline``, ``size``, ``progress``, as there): ``(ds, median, e_star)``."""
     if n_postures < 1:
         raise ValueError(f"need at least 1 posture; got {n_postures}")
     motor = arm.sample(np.random.default_rng(seed), n_postures)
-    r = revisit(motor, k, backgrounds, pipeline, seed, size, arm, progress)
+    r = revisit(motor, seed=seed, arm=arm, **options)
     return r["ds"], r["median"], r["e_star"]
 
 
@@ -165,7 +157,9 @@ def run_ceiling(
     Returns the JSON's dict.
     """
     out = Path(out)
-    ds, median, e_star = ceiling_samples(n_postures, k, backgrounds, pipeline, seed, progress=progress)
+    ds, median, e_star = ceiling_samples(
+        n_postures, seed, k=k, backgrounds=backgrounds, pipeline=pipeline, progress=progress
+    )
     grid = np.round(np.linspace(0.0, 0.3, 61), 4)
     marks = {"paper": PAPER_RESULTS["threshold"]}
     if model_threshold is not None:

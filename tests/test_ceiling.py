@@ -17,7 +17,7 @@ def test_dispersion_is_the_median_and_the_mean_absolute_deviation_around_it():
 
 @pytest.fixture(scope="module")
 def paper_pipeline():
-    return ceiling.ceiling_samples(4, 6, backgrounds="photos", pipeline="paper", seed=3, progress=False)
+    return ceiling.ceiling_samples(4, 3, k=6, backgrounds="photos", pipeline="paper", progress=False)
 
 
 def test_the_body_is_exactly_predictable_and_the_world_is_not(paper_pipeline):
@@ -43,7 +43,7 @@ def test_area_averaged_outlines_mix_and_the_map_is_a_share(tmp_path):
     assert all(0.0 <= v <= 1.0 for v in r["kit"]["table"].values())
     shares = r["world_predictable_share"]
     assert 0.0 <= shares["0.090"] <= shares["0.150"] <= 1.0
-    ds, _, e_star = ceiling.ceiling_samples(3, 4, seed=1, progress=False)
+    ds, _, e_star = ceiling.ceiling_samples(3, 1, k=4, progress=False)
     mixed = (ds.coverage > 0) & (ds.coverage < 1)
     assert mixed.any() and e_star[mixed].max() > 0  # outline components mix arm and world
     assert json.loads((tmp_path / "ceiling.json").read_text())["settings"]["k"] == 4
