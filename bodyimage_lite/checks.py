@@ -220,9 +220,29 @@ def _fmt(value) -> str:
     if isinstance(value, (bool, np.bool_)):
         return str(bool(value))
     if isinstance(value, (int, np.integer)):
-        return str(int(value))
+        return f"{int(value):,}" if abs(int(value)) >= 10_000 else str(int(value))
     value = float(value)
     return f"{value:,.0f}" if 1e4 <= abs(value) < 1e15 else f"{value:.4g}"
+
+
+def _fmt_pair(expected, got) -> tuple[str, str]:
+    """Both numbers as :func:`_fmt` writes them, with more digits where those would print the same:
+    a message never reads "should be 715,542, got 715,542"."""
+    a, b = _fmt(expected), _fmt(got)
+    if isinstance(expected, (bool, np.bool_)) or isinstance(got, (bool, np.bool_)):
+        return a, b
+    x, y = float(expected), float(got)
+
+    def shown(text: str) -> float:
+        return float(text.replace(",", ""))
+
+    if x == y or shown(a) != shown(b):  # they print differently already
+        return a, b
+    for digits in range(6, 18):
+        more = f"{x:,.{digits}g}", f"{y:,.{digits}g}"
+        if more[0] != more[1]:
+            return more
+    return a, b
 
 
 def _kind(value) -> str:
@@ -346,14 +366,13 @@ class _Exercise:
         if hint is None and diagnose is not None:
             hint = diagnose(arr)
         if expected.ndim == 0:
-            self.fail(f"on {case}, {what} should be {_fmt(expected)}, got {_fmt(arr)}.{_hint(hint)}")
+            want, have = _fmt_pair(expected[()], arr[()])
+            self.fail(f"on {case}, {what} should be {want}, got {have}.{_hint(hint)}")
         bad = ~np.isclose(arr.astype(np.float64), expected.astype(np.float64), rtol, atol, equal_nan=True)
         index = tuple(int(i) for i in np.argwhere(bad)[0])
         where = str(index[0]) if len(index) == 1 else str(index)
-        self.fail(
-            f"on {case}, {what} at index {where} should be {_fmt(expected[index])}, "
-            f"got {_fmt(arr[index])}.{_hint(hint)}"
-        )
+        want, have = _fmt_pair(expected[index], arr[index])
+        self.fail(f"on {case}, {what} at index {where} should be {want}, got {have}.{_hint(hint)}")
 
 
 def _correct(text: str) -> None:

@@ -248,6 +248,8 @@ WRONG = [
     ("body_from_variance", lambda v, t: v.mean(axis=0) > t, "reversed"),
     ("samples_needed", lambda n, dr, d: n * d / dr, "not a product"),
     ("samples_needed", lambda n, dr, d: n ** (dr / d), "upside down"),
+    # rounded up: the two values are printed with enough digits to differ (not "715,542, got 715,542")
+    ("samples_needed", lambda n, dr, d: math.ceil(n ** (d / dr)), "should be 715,541.8, got 715,542."),
     ("composite", lambda r, m, b: np.where(m[..., None], b, r), "inverted"),
     ("composite", lambda r, m, b: r * m[..., None] + b * (1.0 - m[..., None]), "uint8"),
     ("composite", _one_channel, "only some colour channels"),
