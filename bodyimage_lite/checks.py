@@ -955,6 +955,7 @@ def equal_posterior_threshold(student) -> None:
     w1 N(T; m1, s1) = w2 N(T; m2, s2). Compared with a brute-force scan between the means.
     """
     ex = _Exercise("4.1")
+    imprecise = 0.0  # the largest deviation a grid search left, as a share of the means' distance
     rng = np.random.default_rng(41)
     rand = (np.r_[0.35, 0.65], rng.uniform(0.0, 1.0, 2) + np.r_[0.0, 0.6], rng.uniform(0.05, 0.2, 2))
     cases = [
@@ -1001,7 +1002,23 @@ def equal_posterior_threshold(student) -> None:
                 "solve w1 N(T; m1, s1) = w2 N(T; m2, s2).",
             )
         ]
+        # A grid search (the authors' code scans 1000 points) is right to within its step: accepted,
+        # and said so below, where the closed form would be exact.
+        try:
+            off = abs(float(got) - expected) if np.ndim(got) == 0 else np.inf
+        except (TypeError, ValueError):
+            off = np.inf  # not a number: compare() says what came back
+        if 1e-6 * (hi - lo) < off <= (hi - lo) / 500:
+            imprecise = max(imprecise, off / (hi - lo))
+            continue
         ex.compare(got, expected, case, "T", mistakes=mistakes, rtol=0.0, atol=1e-6 * (hi - lo))
+    if imprecise:
+        _correct(
+            "equal_posterior_threshold finds the crossing, to within "
+            f"{imprecise:.1e} of the distance between the means: the precision of a grid search. "
+            "The closed form (the quadratic) gives it exactly; a finer grid or a root finder gets closer."
+        )
+        return
     _correct(
         "equal_posterior_threshold finds the point between the means where the weighted densities are equal."
     )

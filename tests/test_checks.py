@@ -432,3 +432,22 @@ def test_exercises_signatures_and_checks_agree():
         assert callable(getattr(checks, name)) and description
         assert f"exercise {number}" in getattr(checks, name).__doc__.lower()
         assert "raise NotImplementedError" in checks.SIGNATURES[number]
+
+
+def _grid_crossing(points):
+    def solve(weights, means, stds):
+        lo, hi = sorted(means)
+        t = np.linspace(lo, hi, points)
+        dens = [w / s * np.exp(-((t - m) ** 2) / (2 * s * s)) for w, m, s in zip(weights, means, stds)]
+        return float(t[np.argmin(np.abs(dens[0] - dens[1]))])
+
+    return solve
+
+
+def test_a_grid_search_is_right_but_imprecise_and_told_so(capsys):
+    """The authors' 1000-point grid passes, with a note that the closed form is exact; 50 points fail."""
+    checks.equal_posterior_threshold(_grid_crossing(1000))
+    said = capsys.readouterr().out
+    assert said.startswith("Correct:") and "precision of a grid search" in said and "closed form" in said
+    with pytest.raises(ExerciseFailed, match="should be"):
+        checks.equal_posterior_threshold(_grid_crossing(50))
