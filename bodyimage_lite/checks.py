@@ -525,14 +525,14 @@ def samples_needed(student) -> None:
         mistakes = [
             (
                 n * d / d_ref,
-                "keeping n ** (-1 / d) equal to n_ref ** (-1 / d_ref) gives a power, "
-                "n_ref ** (d / d_ref), not a product.",
+                "the neighbour distance scales as n ** (-1 / d): keeping it equal between d_ref and d "
+                "gives a power of n_ref, not a product.",
             ),
             (
                 n ** (d_ref / d),
-                "the exponent is upside down: more joints need more samples, n_ref ** (d / d_ref).",
+                "the exponent is upside down: more joints must need more samples, not fewer.",
             ),
-            (n**d / d_ref, "mind the brackets: n_ref ** (d / d_ref)."),
+            (n**d / d_ref, "mind the brackets: the whole ratio of the dimensions is the exponent."),
         ]
         ex.compare(got, n ** (d / d_ref), case, "the number of samples", mistakes=mistakes, rtol=1e-9)
     _correct("samples_needed grows as n_ref ** (d / d_ref): each extra joint multiplies the data needed.")
@@ -608,8 +608,8 @@ def composite(student) -> None:
             mistakes=mistakes,
             dtype="uint8",
             diagnose=channels,
-            dtype_hint="keep the images' uint8 (np.where(mask[..., None], render, background) does); "
-            "multiplying by a float mask gives floats.",
+            dtype_hint="keep the images' uint8: choosing each pixel from one image or the other keeps the "
+            "dtype, while multiplying by a float mask makes floats.",
         )
     _correct("composite keeps the arm's pixels and takes the background everywhere else.")
 
