@@ -82,7 +82,8 @@ def setup(venv_dir: Path, simulator: bool = True) -> Path:
             raise KitError(
                 f"{venv_dir} holds Python {'.'.join(map(str, have)) if have else '(broken)'}, "
                 f"not {version[0]}.{version[1]}.\n"
-                f"Remove it, or keep both:  python{version[0]}.{version[1]} kit.py ... --venv {venv_dir}-{version[0]}.{version[1]}"
+                f"Remove it, or keep both:  python{version[0]}.{version[1]} kit.py ... --venv {venv_dir.name}-{version[0]}.{version[1]}"
+                f"  (with make: make PYTHON=python{version[0]}.{version[1]} VENV={venv_dir.name}-{version[0]}.{version[1]} ...)"
             )
     else:
         print(f"making {venv_dir} with Python {version[0]}.{version[1]} ({sys.executable})", flush=True)

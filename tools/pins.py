@@ -44,28 +44,76 @@ def find_uv() -> str:
         except ImportError:
             sys.exit("uv is needed: pip install uv (it is pinned in requirements/), then run this again.")
         uv = find_uv_bin()
-    return uv
+    return str(Path(uv).resolve())
+
+
+def compile_command(uv: str, version: str) -> list[str]:
+    """uv's command for one Python's file, run in the repository root."""
+    cmd = [uv, "pip", "compile", "pyproject.toml", "--extra", "dev", "--extra", "sim", "--universal"]
+    cmd += ["--python-version", version, "--quiet", "-o", f"requirements/py{version}.txt"]
+    return cmd + ["--custom-compile-command", "python tools/pins.py"]
 
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--upgrade", action="store_true", help="take the newest versions, not the files' own")
+    ap.add_argument(
+        "--check", action="store_true", help="write nothing; fail if a file is not what it would be"
+    )
     args = ap.parse_args(argv)
+    if args.check:
+        sys.exit(check())
     uv = find_uv()
     REQUIREMENTS.mkdir(exist_ok=True)
     for version in PYTHONS:
         out = REQUIREMENTS / f"py{version}.txt"
         if not out.exists() and (REQUIREMENTS / f"py{PYTHONS[0]}.txt").exists():
             shutil.copy(REQUIREMENTS / f"py{PYTHONS[0]}.txt", out)  # start from the oldest's versions
-        cmd = [uv, "pip", "compile", "pyproject.toml", "--extra", "dev", "--extra", "sim", "--universal"]
-        cmd += ["--python-version", version, "--quiet", "-o", str(out.relative_to(ROOT))]
-        cmd += ["--custom-compile-command", "python tools/pins.py"]
+        cmd = compile_command(uv, version)
         if args.upgrade:
             cmd.append("--upgrade")
         print("$", " ".join(cmd[1:]))
         subprocess.run(cmd, cwd=ROOT, check=True)
     (REQUIREMENTS / "no-deps.txt").write_text(NO_DEPS)
     print(f"wrote {', '.join(f'requirements/py{v}.txt' for v in PYTHONS)} and requirements/no-deps.txt")
+
+
+def check() -> int:
+    """0 when every pin file is what this command writes from pyproject.toml (compiled into a temporary
+    copy, the files' own versions as preferences); else 1, naming the files that differ."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        copy = Path(tmp)
+        shutil.copy(ROOT / "pyproject.toml", copy / "pyproject.toml")
+        (copy / "requirements").mkdir()
+        for f in REQUIREMENTS.glob("*.txt"):
+            shutil.copy(f, copy / "requirements" / f.name)
+        uv = find_uv()
+        for version in PYTHONS:
+            out = f"requirements/py{version}.txt"
+            cmd = [uv, "pip", "compile", "pyproject.toml", "--extra", "dev", "--extra", "sim", "--universal"]
+            cmd += [
+                "--python-version",
+                version,
+                "--quiet",
+                "-o",
+                out,
+                "--custom-compile-command",
+                "python tools/pins.py",
+            ]
+            subprocess.run(cmd, cwd=copy, check=True)
+        (copy / "requirements" / "no-deps.txt").write_text(NO_DEPS)
+        differ = [
+            f.name
+            for f in REQUIREMENTS.glob("*.txt")
+            if f.read_text() != (copy / "requirements" / f.name).read_text()
+        ]
+    if differ:
+        print(f"not what `python tools/pins.py` writes: {', '.join(differ)} (run it, then commit the files)")
+        return 1
+    print(f"the pins are what `python tools/pins.py` writes ({len(PYTHONS)} Pythons)")
+    return 0
 
 
 if __name__ == "__main__":
