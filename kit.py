@@ -88,34 +88,33 @@ def setup(venv_dir: Path, simulator: bool = True) -> Path:
     else:
         print(f"making {venv_dir} with Python {version[0]}.{version[1]} ({sys.executable})", flush=True)
         venv.create(venv_dir, with_pip=True)
-    no_deps = ROOT / "requirements" / "no-deps.txt"
     stamp = venv_dir / ".installed-stamp"
     digest = hashlib.sha256()
-    for f in (pins, no_deps, ROOT / "pyproject.toml"):
+    for f in (pins, ROOT / "requirements" / "no-deps.txt", ROOT / "pyproject.toml"):
         digest.update(f.read_bytes())
     digest.update(b"simulator" if simulator else b"no simulator")
     if stamp.exists() and stamp.read_text() == digest.hexdigest():
         stamp.touch()  # make compares its date with the pins'
         return python
-    pip = [python, "-m", "pip", "install", "--disable-pip-version-check", "--progress-bar", "off"]
-    # A pybullet build from source takes 15 minutes and fails on recent macOS: wheels only.
-    extras = "dev,sim" if simulator else "dev"
-    _run([*pip, "-c", pins, "--only-binary", "pybullet,pybullet-arm64", "-e", f".[{extras}]"])
-    if simulator:
-        _run([*pip, "--no-deps", "-r", no_deps])
+    _install(python, pins, ["dev", "sim"] if simulator else ["dev"])
     stamp.write_text(digest.hexdigest())
     return python
 
 
-def install_here(simulator: bool = True) -> None:
-    """Install the kit and its pins into the running Python, no venv (a Colab runtime, a conda env)."""
-    pins = pins_for(sys.version_info[:2])
-    pip = [sys.executable, "-m", "pip", "install", "--disable-pip-version-check", "--progress-bar", "off"]
-    # The lessons' needs only (no test tools): a notebook front-end is already there.
-    extras = "[sim]" if simulator else ""
-    _run([*pip, "-c", pins, "--only-binary", "pybullet,pybullet-arm64", "-e", f"{ROOT}{extras}"])
-    if simulator:
+def _install(python, pins: Path, extras: list[str]) -> None:
+    """The kit, editable, with ``extras`` under the pins; then qibullet without its dependencies."""
+    pip = [python, "-m", "pip", "install", "--disable-pip-version-check", "--progress-bar", "off"]
+    target = f"{ROOT}[{','.join(extras)}]" if extras else str(ROOT)
+    # A pybullet build from source takes 15 minutes and fails on recent macOS: wheels only.
+    _run([*pip, "-c", pins, "--only-binary", "pybullet,pybullet-arm64", "-e", target])
+    if "sim" in extras:
         _run([*pip, "--no-deps", "-r", ROOT / "requirements" / "no-deps.txt"])
+
+
+def install_here(simulator: bool = True) -> None:
+    """Install the kit and its pins into the running Python, no venv (a Colab runtime, a conda env).
+    The lessons' needs only, no test tools: a notebook front-end is already there."""
+    _install(sys.executable, pins_for(sys.version_info[:2]), ["sim"] if simulator else [])
 
 
 def _has_simulator(python: Path) -> bool:
