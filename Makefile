@@ -52,7 +52,7 @@ explorer: $(STAMP)
 	-@$(BIN)/bodyimage setup-pepper
 	$(BIN)/python -m bodyimage_lite.explorer.app --port $(PORT) --model $(MODEL)
 
-# The experiments of the README (each continues where it stopped; see its section for the cost).
+# The experiments of docs/experiments.md (each continues where it stopped; see its section for the cost).
 ablation: setup
 	$(BIN)/bodyimage ablate
 babbling: setup

@@ -10,7 +10,7 @@ Run:  .venv/bin/python benchmarks/bench_explorer.py [--changes 20] [--no-browser
    image and true render are decoded (the page's own clock). Target: median under 0.2 s.
 
 Prints the figures and writes them to build/browser/bench_explorer.json; ``--screenshot`` saves a
-picture of the app (the README's: docs/figures/explorer.png). The browser test
+picture of the app (docs/explorer.md's: docs/figures/explorer.png). The browser test
 (tests/test_browser.py) makes the same measurement and writes build/browser/round_trip.json;
 its last figure is printed too when present.
 """
@@ -26,7 +26,10 @@ import time
 from pathlib import Path
 
 from bodyimage_lite import runs
-from bodyimage_lite.explorer import browser as B
+
+# The browser harness is the tests' (tests/browser_harness.py): the benchmark drives the same pages.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+import browser_harness as B
 
 OUT = runs.REPO_ROOT / "build" / "browser"
 

@@ -18,8 +18,9 @@ import torch
 
 from bodyimage_lite import hardware
 from bodyimage_lite.config import ModelConfig, profile
+from bodyimage_lite.losses import paper_losses
 from bodyimage_lite.model import BodyImageNet
-from bodyimage_lite.training import autocast, paper_losses, resolve_precision
+from bodyimage_lite.training import autocast, resolve_precision
 
 
 def plain_network(filters: int = 32) -> BodyImageNet:

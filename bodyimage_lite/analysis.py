@@ -1,19 +1,24 @@
-"""Where and why the masks fail: the analyses behind the README's and lesson 05's limits.
+"""Where and why the masks fail: the analyses behind docs/experiments.md and lessons 01-06.
 
 All take :class:`bodyimage_lite.metrics.Scores` (per-sample predictions, masks and measures).
 """
 
 from __future__ import annotations
 
-import numpy as np
+import itertools
 
-from .metrics import Scores
+import numpy as np
+from scipy import ndimage
+
+from bodyimage_lite.config import SettingError
+from bodyimage_lite.inference import model_arm, predict
+from bodyimage_lite.masks import TRUE_MASK_COVERAGE, body_mask, true_mask
+from bodyimage_lite.metrics import Scores, mask_match
+from bodyimage_lite.pixels import area_coverage, area_downsample
 
 
 def boundary_band(true_mask: np.ndarray, width: int = 1) -> np.ndarray:
     """Pixels within ``width`` pixels of the edge of the body, (N, h, w) bool (inside or outside)."""
-    from scipy import ndimage
-
     m = np.asarray(true_mask, bool)
     st = np.zeros((1, 3, 3), bool)
     st[0] = ndimage.generate_binary_structure(2, 1)
@@ -78,7 +83,7 @@ def mask_match_by_arm_size(ev: Scores, bins=(0, 0.01, 0.05, 0.1, 0.2, 1.0)) -> l
     """
     area = ev.true_mask.mean((1, 2))
     edges = [(0.0, 0.0, area == 0)] + [
-        (lo, hi, (area > lo) & (area <= hi)) for lo, hi in zip(bins[:-1], bins[1:])
+        (lo, hi, (area > lo) & (area <= hi)) for lo, hi in itertools.pairwise(bins)
     ]
     return [
         {
@@ -91,49 +96,32 @@ def mask_match_by_arm_size(ev: Scores, bins=(0, 0.01, 0.05, 0.1, 0.2, 1.0)) -> l
     ]
 
 
-# --- lesson 05: agreement per pixel; lesson 06: a sweep scored against the true render ---------------
-
-# Categories of :func:`pixel_agreement`, in the order of their codes 0-3.
-AGREEMENT = ("right: world", "right: body", "missed", "extra")
-
-
-def pixel_agreement(true_mask: np.ndarray, pred_mask: np.ndarray) -> np.ndarray:
-    """Each pixel's agreement of the predicted and the true mask, (N, h, w) uint8 codes of :data:`AGREEMENT`.
-
-    true_mask (N, h, w) bool; pred_mask (N, h, w, 3) bool (R, G, B components). 0: world, no
-    component predicted; 1: body, all three predicted; 2 (missed): body, at least one component
-    not predicted; 3 (extra): world, at least one component predicted.
-    """
-    true = np.asarray(true_mask, bool)
-    pred = np.asarray(pred_mask, bool)
-    code = np.zeros(true.shape, np.uint8)
-    code[true & pred.all(-1)] = 1
-    code[true & ~pred.all(-1)] = 2
-    code[~true & pred.any(-1)] = 3
-    return code
+# --- a sweep scored against the true render (lesson 06) -------------------------------------------
 
 
 def sweep_against_truth(model, threshold: float, scene, motors, size=(60, 80)) -> dict:
     """Score the network's mask against the true render for each posture (a Fig. 7 sweep, say).
 
-    ``motors`` (n, 4) radians; ``scene`` a :class:`bodyimage_lite.scene.PepperScene` (its 240x320
+    ``motors`` (n, n_joints) radians in the model's joints; ``scene`` a
+    :class:`bodyimage_lite.scene.PepperScene` babbling the same joints (its 240x320
     render and segmentation); ``size`` (h, w) the network's output size. The ground truth is made
     as :func:`bodyimage_lite.dataset.synthesize` makes it: the segmentation's body mask
-    area-averaged to ``size``, body where the coverage is >= 0.5. Returns a dict:
+    area-averaged to ``size``, :func:`bodyimage_lite.masks.true_mask`. Returns a dict:
 
-    - "motor" (n, 4) float64 rad; "iou" (n,) float (:func:`metrics.mask_match`, 1 where both are empty);
+    - "motor" (n, n_joints) float64 rad; "iou" (n,) float (:func:`metrics.mask_match`, 1 where both are empty);
     - "pred_fraction" (n,): share of the R, G, B components predicted as body (e_hat <= T);
     - "true_fraction" (n,): share of the pixels that are body (the same share of components);
     - "pred_mask" (n, h, w, 3) bool, "true_mask" (n, h, w) bool, "s_hat" (n, h, w, 3) float32 in
       [0, 1], "clean" (n, h, w, 3) uint8 (the render area-averaged to ``size``).
     """
-    from .config import ARM
-    from .dataset import area_coverage, area_downsample
-    from .inference import predict
-    from .metrics import mask_match
-    from .threshold import body_mask
-
-    motor = ARM.check_motor(motors)
+    arm = model_arm(model)
+    if tuple(scene.arm.joint_names) != tuple(arm.joint_names):
+        raise SettingError(
+            f"the model moves {', '.join(arm.joint_names)} but the scene babbles "
+            f"{', '.join(scene.arm.joint_names)}; make the scene with PepperScene(arm=arm_for(model.config.joints))",
+            "scene",
+        )
+    motor = arm.check_motor(motors)
     s_hat, e_hat = predict(model, motor)
     if s_hat.shape[1:3] != tuple(size):
         raise ValueError(
@@ -142,51 +130,22 @@ def sweep_against_truth(model, threshold: float, scene, motors, size=(60, 80)) -
     true, clean = [], []
     for m in motor:
         render, mask = scene.render(m)
-        true.append(area_coverage(mask, size) >= 0.5)
+        true.append(true_mask(area_coverage(mask, size)))
         clean.append(area_downsample(render, size))
-    true_mask, pred_mask = np.stack(true), body_mask(e_hat, threshold)
+    truth, pred_mask = np.stack(true), body_mask(e_hat, threshold)
     return {
         "motor": motor,
-        "iou": mask_match(pred_mask, true_mask),
+        "iou": mask_match(pred_mask, truth),
         "pred_fraction": pred_mask.mean((1, 2, 3)),
-        "true_fraction": true_mask.mean((1, 2)),
+        "true_fraction": truth.mean((1, 2)),
         "pred_mask": pred_mask,
-        "true_mask": true_mask,
+        "true_mask": truth,
         "s_hat": s_hat,
         "clean": np.stack(clean),
     }
 
 
-# --- lesson 01: a kNN-variance function at a few samples; lesson 02: a window on the arm's outline --
-
-
-def local_knn_variance(knn_variance, motor, sensors, k: int, query, pool: int = 200, ranges=None):
-    """Run a kNN conditional-variance function (``knn_variance(motor, sensors, k) -> (N, S)``, e.g. a
-    student's) at the samples ``query`` only, each over the whole data set.
-
-    For each query sample its ``pool`` nearest samples in normalised motor space (itself first) are
-    found with :func:`bodyimage_lite.variance.knn_indices`; ``knn_variance`` is run on them alone and
-    its first row kept. The query's k nearest neighbours among all N are among its ``pool`` nearest,
-    so that row is the estimate over all N samples (for k <= pool), at the cost of a pool-sized problem.
-
-    motor (N, d) in radians (normalised to [-1, 1] by ``ranges`` [(lo, hi), ...], else by the data's
-    min/max, as ``variance.knn_conditional_variance`` does); sensors (N, ...) float, or uint8 images
-    scaled to [0, 1]; query (Q,) indices. Returns (Q, ...) float32, in the sensors' unit squared.
-    """
-    from .variance import knn_indices, normalise_motor
-
-    sensors = np.asarray(sensors)
-    scale = np.float32(1 / 255 if sensors.dtype == np.uint8 else 1)
-    pool = min(int(pool), len(sensors))
-    if not 2 <= k <= pool:
-        raise ValueError(f"k must be between 2 and pool ({pool}); got {k}")
-    _, nearest = knn_indices(motor, pool, query, ranges)
-    unit = normalise_motor(motor, ranges)
-    rows = []
-    for idx in nearest:
-        block = sensors[idx].reshape(len(idx), -1).astype(np.float32) * scale
-        rows.append(np.asarray(knn_variance(unit[idx], block, k), np.float32)[0])
-    return np.stack(rows).reshape((len(nearest),) + sensors.shape[1:])
+# --- a window on the arm's outline (lesson 02) ------------------------------------------------------
 
 
 def outline_window(coverage, size=(15, 20)) -> tuple[int, int, int, int]:
@@ -202,7 +161,7 @@ def outline_window(coverage, size=(15, 20)) -> tuple[int, int, int, int]:
     h, w = min(size[0], big_h), min(size[1], big_w)
     edge = (cov > 0) & (cov < 1)
     if not edge.any():
-        body = cov >= 0.5
+        body = true_mask(cov)
         edge = boundary_band(body[None])[0] & body
     if edge.any():
         pts = np.argwhere(edge)
@@ -214,82 +173,9 @@ def outline_window(coverage, size=(15, 20)) -> tuple[int, int, int, int]:
     return r0, r0 + h, c0, c0 + w
 
 
-# --- lessons 03 and 04: a run's errors mid-training, mask match against T, kNN absolute deviation ---
-
-
-def run_errors(run, motor) -> np.ndarray:
-    """The predicted errors e_hat of a run folder's latest weights at motor states (N, n_joints) rad.
-
-    The weights are those of ``checkpoint.pt`` (written whenever ``training.train`` stops, also
-    with ``until=``: the run can be looked at half-way and resumed), else of ``model.pt``; the
-    network's size comes from the run's ``config.json``. Returns (N, h, w, 3) float32, >= 0.
-    """
-    from pathlib import Path
-
-    import torch
-
-    from .config import ModelConfig
-    from .inference import predict
-    from .model import BodyImageNet
-    from .runs import load_model, read_json
-
-    run = Path(run)
-    ckpt = run / "checkpoint.pt"
-    if ckpt.exists():
-        record = read_json(run / "config.json") or {}
-        if "model" not in record:
-            raise ValueError(f"{run} has a checkpoint but no config.json with the model's settings")
-        model = BodyImageNet(ModelConfig(**record["model"]))
-        model.load_state_dict(torch.load(ckpt, map_location="cpu", weights_only=True)["model"])
-    elif (run / "model.pt").exists():
-        model, _ = load_model(run / "model.pt")
-    else:
-        raise FileNotFoundError(f"{run} holds neither checkpoint.pt nor model.pt: train into it first")
-    return predict(model, motor)[1]
-
-
-def mask_match_vs_threshold(e_hat, true_mask, thresholds) -> dict:
-    """Mean and std of the mask match (IoU, :func:`bodyimage_lite.metrics.mask_match`) at each threshold.
-
-    e_hat (N, h, w, 3) float predicted errors; true_mask (N, h, w) bool ground truth; thresholds
-    (n_T,) float. It needs ground truth, so it is for insight only: T itself never comes from it.
-    Returns {"threshold", "mean", "std"}, (n_T,) float arrays.
-    """
-    from .metrics import mask_match
-    from .threshold import body_mask
-
-    ts = np.asarray(thresholds, np.float64).ravel()
-    scores = np.stack([mask_match(body_mask(e_hat, t), true_mask) for t in ts])  # (n_T, N)
-    return {"threshold": ts, "mean": scores.mean(1), "std": scores.std(1)}
-
-
-def knn_abs_deviation(motor, sensors, k: int, query=None, ranges=None, chunk_bytes: int = 64 * 2**20):
-    """Lesson 01's kNN estimate in e_hat's units: the mean absolute deviation from the median over the
-    k nearest samples in motor space (each sample its own first neighbour).
-
-    An L1-trained e_hat tends to a conditional median absolute deviation, not a variance
-    (docs/losses.md); this is the kNN counterpart, in the sensors' unit (uint8 images scaled to
-    [0, 1]) like e_hat. motor (N, d) rad (normalised by ``ranges`` [(lo, hi), ...], else the data's
-    min/max, as in :func:`bodyimage_lite.variance.knn_indices`); sensors (N, ...); query (Q,) indices
-    (default all). Returns (Q, ...) float32.
-    """
-    from .variance import knn_indices
-
-    sensors = np.asarray(sensors)
-    if len(sensors) != len(motor):
-        raise ValueError(f"motor has {len(motor)} samples but sensors has {len(sensors)}")
-    scale = np.float32(1 / 255 if sensors.dtype == np.uint8 else 1)
-    _, idx = knn_indices(motor, k, query, ranges)
-    flat = sensors.reshape(len(sensors), -1)
-    out = np.empty((len(idx), flat.shape[1]), np.float32)
-    rows = max(1, int(chunk_bytes // max(k * flat.shape[1] * 4, 1)))
-    for start in range(0, len(idx), rows):
-        block = flat[idx[start : start + rows]].astype(np.float32) * scale  # (rows, k, C)
-        out[start : start + rows] = np.abs(block - np.median(block, axis=1, keepdims=True)).mean(1)
-    return out.reshape((len(idx),) + sensors.shape[1:])
-
-
-def object_in_mask(pred_mask: np.ndarray, object_coverage: np.ndarray, min_coverage: float = 0.5) -> dict:
+def object_in_mask(
+    pred_mask: np.ndarray, object_coverage: np.ndarray, min_coverage: float = TRUE_MASK_COVERAGE
+) -> dict:
     """How much of a scenario's object (a held tool, a distractor) the body mask takes.
 
     pred_mask (N, h, w, 3) bool (e_hat <= T); object_coverage (N, h, w) float in [0, 1], the
@@ -298,7 +184,7 @@ def object_in_mask(pred_mask: np.ndarray, object_coverage: np.ndarray, min_cover
     body, "per_sample": (N,) that fraction per sample (NaN where the object is not in view),
     "n_components": how many object components there were}.
     """
-    obj = np.broadcast_to((np.asarray(object_coverage) >= min_coverage)[..., None], pred_mask.shape)
+    obj = np.broadcast_to(true_mask(object_coverage, min_coverage)[..., None], pred_mask.shape)
     inside = (obj & pred_mask).sum((1, 2, 3))
     total = obj.sum((1, 2, 3))
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -18,10 +18,14 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
+import matplotlib
 import numpy as np
+import skimage.data
+import sklearn.datasets
 from PIL import Image, ImageFilter
 
-from . import pixels
+from bodyimage_lite import pixels
+from bodyimage_lite.pixels import area_downsample
 
 H, W = 240, 320  # the camera's frame, where compositing happens
 # Backgrounds are drawn at half resolution, then smoothly upscaled: the data are area-averaged
@@ -126,10 +130,6 @@ def _to_uint8(x: np.ndarray) -> np.ndarray:
 
 def package_photos() -> list[tuple[str, np.ndarray]]:
     """Real photographs shipped inside installed packages: [(name, (h, w, 3) uint8), ...]."""
-    import matplotlib
-    import skimage.data
-    import sklearn.datasets
-
     paths: list[Path] = []
     sk_names = [
         "astronaut.png",
@@ -334,8 +334,12 @@ VARIED = ("rooms-varied", "mixed-varied")
 VARIED_ROOMS = ((0.05, 0.95), (0.15, 1.0))
 
 
+# The named sources, in the order the command line lists them (or a folder of images).
+SOURCES = ("mixed", "photos", "rooms", *reversed(VARIED))
+
+
 def make_backgrounds(spec: str = "mixed"):
-    """``mixed`` | ``photos`` | ``rooms`` | ``mixed-varied`` | ``rooms-varied`` | a folder path -> a source."""
+    """One of :data:`SOURCES` or a folder path -> a source."""
     if spec == "mixed":
         return MixedBackgrounds()
     if spec == "photos":
@@ -347,9 +351,7 @@ def make_backgrounds(spec: str = "mixed"):
         return rooms if spec == "rooms-varied" else MixedBackgrounds(rooms)
     if Path(spec).exists() or "/" in spec or "\\" in spec:
         return FolderBackgrounds(spec)
-    raise ValueError(
-        f"unknown backgrounds {spec!r}: use mixed, photos, rooms, mixed-varied, rooms-varied, or a folder of images"
-    )
+    raise ValueError(f"unknown backgrounds {spec!r}: use {', '.join(SOURCES)}, or a folder of images")
 
 
 def background_samples(spec: str = "mixed", n: int = 2000, size=(60, 80), seed: int = 0) -> np.ndarray:
@@ -357,8 +359,6 @@ def background_samples(spec: str = "mixed", n: int = 2000, size=(60, 80), seed: 
 
     Their per-component standard deviation (``.std(0)``) is what the method needs to be high.
     """
-    from .dataset import area_downsample
-
     source = make_backgrounds(spec)
     rng = np.random.default_rng(seed)
     return np.stack([area_downsample(source(rng), size) for _ in range(n)]).astype(np.float32) / 255.0

@@ -13,20 +13,42 @@ import os
 import sys
 from pathlib import Path
 
-from .config import PROFILES, SettingError, TrainConfig
-from .scenarios import SCENARIOS
+import numpy as np
+
+from bodyimage_lite.backgrounds import SOURCES, background_samples
+from bodyimage_lite.config import PROFILES, VALIDATION_SEED, SettingError, TrainConfig, profile
+from bodyimage_lite.dataset import (
+    PIPELINES,
+    DatasetError,
+    drawn_backgrounds,
+    ensure_dataset,
+    generate_dataset,
+    load_dataset,
+    parse_size,
+)
+from bodyimage_lite.evaluation import evaluate
+from bodyimage_lite.experiments.ablation import run_ablation
+from bodyimage_lite.experiments.ceiling import run_ceiling
+from bodyimage_lite.experiments.decomposition import run_decomposition
+from bodyimage_lite.experiments.sample_efficiency import SCENARIO_OF_DIMENSION, run_sample_efficiency
+from bodyimage_lite.experiments.time_to_quality import SCHEDULES, run_time_to_quality
+from bodyimage_lite.figures import background_stats_figure, dataset_figure, save_figure
+from bodyimage_lite.inference import predict_file
+from bodyimage_lite.metrics import PROTOCOLS
+from bodyimage_lite.pepper import PepperSetupError, setup_pepper
+from bodyimage_lite.render_check import check_renders, summary
+from bodyimage_lite.report import reproduce, results_table
+from bodyimage_lite.runs import ModelFileError, load_threshold, model_path
+from bodyimage_lite.scenarios import SCENARIOS
+from bodyimage_lite.threshold import METHODS, ThresholdError
+from bodyimage_lite.training import run_training
 
 
 def _cmd_setup_pepper(args) -> None:
-    from .pepper import setup_pepper
-
     setup_pepper(accept_license=args.accept_license, install_python=args.install_python)
 
 
 def _cmd_ceiling(args) -> None:
-    from .ceiling import run_ceiling
-    from .runs import load_threshold, model_path
-
     record = load_threshold(model_path(args.model)) if args.model else None
     t = record["threshold"] if record else None
     r = run_ceiling(args.out, args.postures, args.k, args.backgrounds, args.pipeline, args.seed, t)
@@ -42,16 +64,12 @@ def _cmd_ceiling(args) -> None:
 
 
 def _cmd_decompose(args) -> None:
-    from .decomposition import run_decomposition
-
     run_decomposition(args.run, args.out, args.postures, args.k, args.seed)
     print((Path(args.out) / "decomposition.md").read_text())
     print(f"wrote {Path(args.out) / 'decomposition.json'}, decomposition.md, decomposition.png")
 
 
 def _cmd_check_render(args) -> None:
-    from .render_check import check_renders, summary
-
     checks = check_renders()
     print(summary(checks))
     if not all(c.identical for c in checks):
@@ -59,8 +77,6 @@ def _cmd_check_render(args) -> None:
 
 
 def _cmd_generate(args) -> None:
-    from .dataset import generate_dataset, parse_size
-
     path = generate_dataset(
         args.out,
         n=args.n,
@@ -78,18 +94,11 @@ def _cmd_generate(args) -> None:
 
 
 def _cmd_figure_data(args) -> None:
-    from .dataset import load_dataset
-    from .figures import dataset_figure, save_figure
-
-    print(f"wrote {save_figure(dataset_figure(load_dataset(args.data), n=args.samples), args.out)}")
+    ds = load_dataset(args.data)
+    print(f"wrote {save_figure(dataset_figure(ds, drawn_backgrounds(ds, args.samples)), args.out)}")
 
 
 def _cmd_figure_backgrounds(args) -> None:
-    import numpy as np
-
-    from .backgrounds import background_samples
-    from .dataset import parse_size
-    from .figures import background_stats_figure, save_figure
 
     size = parse_size(args.size)
     frames = background_samples(args.backgrounds, args.n, size, args.seed)
@@ -102,10 +111,6 @@ def _cmd_figure_backgrounds(args) -> None:
 
 
 def _cmd_train(args) -> None:
-    from .config import profile
-    from .dataset import load_dataset
-    from .training import run_training
-
     overrides = {f.name: getattr(args, f.name) for f in dataclasses.fields(TrainConfig)}
     ds = load_dataset(args.data)
     ds = ds.subset(args.samples) if args.samples else ds
@@ -114,10 +119,6 @@ def _cmd_train(args) -> None:
 
 
 def _cmd_evaluate(args) -> None:
-    from .dataset import load_dataset
-    from .evaluation import evaluate
-    from .report import results_table
-
     metrics = evaluate(
         args.run,
         load_dataset(args.test),
@@ -132,8 +133,6 @@ def _cmd_evaluate(args) -> None:
 
 
 def _cmd_predict(args) -> None:
-    from .inference import predict_file
-
     arrays = predict_file(args.model, args.motor, args.out, batch_size=args.batch_size)
     t = float(arrays["threshold"])
     note = (
@@ -143,14 +142,10 @@ def _cmd_predict(args) -> None:
 
 
 def _cmd_reproduce(args) -> None:
-    from .report import reproduce
-
     reproduce(args.profile, Path(args.data_dir), Path(args.runs_dir), args.n_train, args.n_test, args.workers)
 
 
 def _cmd_ablate(args) -> None:
-    from .ablation import run_ablation
-
     results = run_ablation(
         args.out, args.iterations, args.data_dir, args.n_train, args.n_test, args.workers, only=args.only
     )
@@ -159,8 +154,6 @@ def _cmd_ablate(args) -> None:
 
 
 def _cmd_babbling(args) -> None:
-    from .babbling import run_sample_efficiency
-
     run_sample_efficiency(
         args.out, args.sizes, args.dims, args.iterations, args.k, args.n_test, args.data_dir, args.workers
     )
@@ -169,16 +162,11 @@ def _cmd_babbling(args) -> None:
 
 
 def _cmd_time_to_quality(args) -> None:
-    from .dataset import generate_dataset, load_dataset
-    from .time_to_quality import SCHEDULES, run_time_to_quality
-
     if not Path(args.val).exists():
-        print(f"{args.val} is missing: generating the validation set (500 samples, seed 2)")
-        generate_dataset(args.val, n=500, seed=2, workers=args.workers)
+        print(f"{args.val} is missing: generating the validation set (500 samples, seed {VALIDATION_SEED})")
+    val_ds = ensure_dataset(args.val, 500, VALIDATION_SEED, workers=args.workers)
     only = [s for s in SCHEDULES if s.key in args.only] if args.only else SCHEDULES
-    run_time_to_quality(
-        load_dataset(args.data), load_dataset(args.val), args.out, args.images, args.points, only
-    )
+    run_time_to_quality(load_dataset(args.data), val_ds, args.out, args.images, args.points, only)
     print(f"wrote {Path(args.out) / 'time_to_quality.json'} and {Path(args.out) / 'time_to_quality.png'}")
 
 
@@ -199,7 +187,7 @@ def _add_train_overrides(p) -> None:
             p.add_argument(flag, type=kind, default=None, help=f"override the profile's {f.name}")
 
 
-BACKGROUNDS_HELP = "mixed (default) | photos | rooms | mixed-varied | rooms-varied | a folder of images"
+BACKGROUNDS_HELP = " | ".join(SOURCES).replace("mixed", "mixed (default)", 1) + " | a folder of images"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -226,7 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--postures", type=int, default=100, help="random postures (default 100)")
     p.add_argument("--k", type=int, default=64, help="backgrounds composited with each posture (default 64)")
     p.add_argument("--backgrounds", default="mixed", help=BACKGROUNDS_HELP)
-    p.add_argument("--pipeline", default="kit", choices=["kit", "paper"], help="kit (area average) or paper")
+    p.add_argument("--pipeline", default="kit", choices=PIPELINES, help="kit (area average) or paper")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
         "--model",
@@ -263,7 +251,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--pipeline",
         default="kit",
-        choices=("kit", "paper"),
+        choices=PIPELINES,
         help="kit (default): composite at 240x320, area-average; paper: the authors' nearest-neighbour resize",
     )
     p.add_argument(
@@ -313,13 +301,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--threshold",
         default="auto",
-        choices=("auto", "gmm", "gmm-log"),
+        choices=METHODS,
         help="auto (default): the paper's GMM when it finds a body mode, else gmm-log",
     )
     p.add_argument(
         "--protocol",
         default="kit",
-        choices=("kit", "authors"),
+        choices=PROTOCOLS,
         help="the headline's ground truth: kit (segmentation, default) or authors (their test_network.py)",
     )
     p.add_argument("--out", default=None, help="where metrics.json and figures go (default: the run folder)")
@@ -332,7 +320,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("predict", help="predicted images and errors for joint angles in a .npy file")
     p.add_argument("--model", default="pretrained", help="run folder, model.pt, or `pretrained` (default)")
-    p.add_argument("--motor", required=True, help=".npy of shape (N, 4): radians, paper joint order")
+    p.add_argument(
+        "--motor",
+        required=True,
+        help=".npy of shape (N, n_joints): radians, in the model's joint order (the paper's four for pretrained)",
+    )
     p.add_argument("--out", required=True, help="output .npz with s_hat, e_hat, mask and threshold")
     p.add_argument("--batch-size", type=int, default=500)
     p.set_defaults(func=_cmd_predict)
@@ -368,7 +360,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--sizes", type=int, nargs="+", default=[1000, 2000, 4000, 8000, 16000], help="numbers of samples"
     )
     p.add_argument(
-        "--dims", type=int, nargs="+", default=[4, 6], choices=(4, 6), help="4: the arm; 6: arm and head"
+        "--dims",
+        type=int,
+        nargs="+",
+        default=[4, 6],
+        choices=sorted(SCENARIO_OF_DIMENSION),
+        help="4: the arm; 6: arm and head",
     )
     p.add_argument(
         "--iterations", type=int, default=2000, help="optimiser steps per run, the same for every size"
@@ -380,8 +377,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--workers", type=int, default=None)
     p.set_defaults(func=_cmd_babbling)
-
-    from .time_to_quality import SCHEDULES
 
     p = sub.add_parser(
         "time-to-quality", help="validation mask match against CPU minutes for a few schedules"
@@ -411,10 +406,6 @@ def _with_flag(e: Exception) -> str:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    from .dataset import DatasetError
-    from .pepper import PepperSetupError
-    from .runs import ModelFileError
-    from .threshold import ThresholdError
 
     try:
         args.func(args)

@@ -46,7 +46,7 @@ class ArmConfig:
         return np.array([r[1] for r in self.joint_ranges], dtype=np.float64)
 
     def check_motor(self, motor) -> np.ndarray:
-        """Validate motor states in radians, shape (4,) or (N, 4); return them as float64 (N, 4).
+        """Validate motor states in radians, shape (n_joints,) or (N, n_joints); return float64 (N, n_joints).
 
         Raises ValueError naming the joint and its range when a value is NaN or out of range.
         """
@@ -69,7 +69,7 @@ class ArmConfig:
         return m
 
     def sample(self, rng: np.random.Generator, n: int | None = None) -> np.ndarray:
-        """Uniform, independent motor babbling: (4,) or (n, 4) float64 in radians."""
+        """Uniform, independent motor babbling: (n_joints,) or (n, n_joints) float64 in radians."""
         size = (self.n_joints,) if n is None else (n, self.n_joints)
         return rng.uniform(self.low, self.high, size=size)
 
@@ -155,7 +155,7 @@ class TrainConfig:
 
 
 # Named training profiles. "quick" fits a class's CPU: the paper's network and losses, batches of
-# 32 and an LR peak of 2e-3 (why: the README's "Choosing the quick profile").
+# 32 and an LR peak of 2e-3 (why: docs/experiments.md, "Choosing the quick profile").
 PROFILES: dict[str, TrainConfig] = {
     "paper": TrainConfig(),
     "quick": TrainConfig(iterations=11_000, batch_size=32, lr_start=2e-3, checkpoint_every=500),
@@ -222,9 +222,16 @@ def arm_for(joint_names) -> ArmConfig:
     return ARM if names == ARM.joint_names else ArmConfig(names, tuple(JOINT_RANGES[j] for j in names))
 
 
+# The kit's data sets (docs/data.md): the training set is seed 0, the test set seed 1, the validation set
+# (for choosing, never the test set) seed 2; sample i of seed s draws from dataset.sample_rng(s, i).
+TRAIN_SEED, TEST_SEED, VALIDATION_SEED = 0, 1, 2
+
+# The paper's threshold T on the predicted error (Sec. IV), for the kit's comparisons at a fixed T.
+PAPER_THRESHOLD = 0.056
+
 # Paper's reported numbers, for side-by-side tables (these are the paper's, not ours).
 PAPER_RESULTS = {
-    "threshold": 0.056,
+    "threshold": PAPER_THRESHOLD,
     "mask_match_mean": 0.888,
     "mask_match_std": 0.133,
     "appearance_match_mean": 0.983,

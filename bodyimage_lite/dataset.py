@@ -4,7 +4,7 @@ One sample = a random right-arm posture m (radians), Pepper's view of its arm ov
 wall, the green replaced by a background, composited at the camera's 240x320 and then
 area-averaged down to the output size (anti-aliased). Per sample we keep:
 
-- ``motor``    (N, 4) float64, radians, paper order;
+- ``motor``    (N, n_joints) float64, radians, in ``meta['joint_names']``'s order (the paper's four by default);
 - ``images``   (N, h, w, 3) uint8, the composite the network must predict;
 - ``clean``    (N, h, w, 3) uint8, the arm over green (the image before composition);
 - ``coverage`` (N, h, w) float32 in [0, 1], the fraction of each output pixel that is body.
@@ -16,6 +16,7 @@ files whatever the number of worker processes.
 from __future__ import annotations
 
 import contextlib
+import importlib.metadata as md
 import json
 import multiprocessing as mp
 import os
@@ -27,12 +28,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from PIL import Image
+from tqdm.auto import tqdm
 
-from . import pixels
-from .backgrounds import rgbx_frame
-from .config import ARM, ArmConfig, SettingError, arm_for
-from .pepper import require_simulator
+from bodyimage_lite import __version__, pixels
+from bodyimage_lite.backgrounds import make_backgrounds, rgbx_frame
+from bodyimage_lite.config import ARM, ArmConfig, SettingError, arm_for
+from bodyimage_lite.masks import true_mask
+from bodyimage_lite.pepper import require_simulator
+from bodyimage_lite.runs import atomic_path
+from bodyimage_lite.scenarios import make_scenario
+from bodyimage_lite.scene import PepperScene
 
 FORMAT = "bodyimage_lite.dataset/1"
 KEYS = ("motor", "images", "clean", "coverage", "meta")
@@ -57,62 +62,17 @@ def sample_rng(seed: int, index: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([int(seed), int(index)]))
 
 
-def area_downsample(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
-    """Area-average (box filter) ``image`` (H, W, 3) uint8 or (H, W) float to ``size`` (h, w)."""
-    h, w = size
-    if image.dtype == np.uint8:
-        return np.asarray(Image.fromarray(image).resize((w, h), Image.BOX))
-    return np.asarray(Image.fromarray(image.astype(np.float32), mode="F").resize((w, h), Image.BOX))
-
-
-def _area_downsample_rgba(rgba: np.ndarray, size: tuple[int, int]) -> np.ndarray:
-    """:func:`area_downsample` of ``rgba[..., :3]`` for a (H, W, 4) uint8 C-contiguous frame: the
-    same bytes, a few times faster, because Pillow keeps 4-byte pixels as they are."""
-    h, w = size
-    big_h, big_w = rgba.shape[:2]
-    if (big_h, big_w) == (4 * h, 4 * w):  # the default 240x320 -> 60x80: Pillow's box, byte for byte
-        small = pixels.box4(pixels.words(rgba))
-        return np.ascontiguousarray(small.view(np.uint8).reshape(h, w, 4)[..., :3])
-    img = Image.frombuffer("RGBX", (big_w, big_h), rgba, "raw", "RGBX", 0, 1)
-    return np.ascontiguousarray(np.asarray(img.resize((w, h), Image.BOX))[..., :3])
-
-
-def nearest_downsample(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
-    """Pick pixels as ``cv2.resize(image, (w, h), interpolation=cv2.INTER_NEAREST)`` does.
-
-    Output pixel (i, j) is source pixel (floor(i * H / h), floor(j * W / w)): for 240x320 to
-    60x80, rows 0, 4, ..., 236 and columns 0, 4, ..., 316 (docs/authors_pipeline.md). Any
-    (H, W[, C]) array; no pixel mixes two source pixels.
-    """
-    big_h, big_w = image.shape[:2]
-    h, w = size
-    rows = np.floor(np.arange(h) * (big_h / h)).astype(int)
-    cols = np.floor(np.arange(w) * (big_w / w)).astype(int)
-    return image[rows][:, cols]
-
-
-def area_coverage(mask: np.ndarray, size=(60, 80)) -> np.ndarray:
-    """The share of each output pixel a full-size (H, W) bool mask covers: (h, w) float32 in [0, 1].
-
-    The kit's ground truth is body where this is >= 0.5 (:meth:`Dataset.body_mask`).
-    """
-    big_h, big_w = mask.shape
-    h, w = size
-    fh, fw = big_h // h, big_w // w
-    exact = big_h == fh * h and big_w == fw * w and fh * fw <= 128 and not (fh & (fh - 1) or fw & (fw - 1))
-    if mask.dtype == bool and (fh, fw) == (4, 4) and exact and mask.flags.c_contiguous:
-        # The default 240x320 -> 60x80: a uint32 word holds a block row's 4 pixels (bytes of 0 or 1);
-        # multiplying by 0x01010101 sums them into its top byte. The same counts as the path below.
-        rows = (mask.view(np.uint32) * np.uint32(0x01010101)) >> np.uint32(24)
-        return rows.reshape(h, 4, w).sum(1, dtype=np.uint32).astype(np.float32) / np.float32(16)
-    if mask.dtype == bool and exact:
-        # Powers-of-two blocks: Pillow's 8-bit box filter counts a block's pixels exactly when each
-        # pixel is worth fh * fw, and count / (fh * fw) is exact in float32: the same numbers as
-        # the float path below, three times faster (data synthesis does this for every object).
-        worth = np.multiply(mask, fh * fw, dtype=np.uint8)
-        img = Image.frombuffer("L", (big_w, big_h), worth, "raw", "L", 0, 1)
-        return np.asarray(img.resize((w, h), Image.BOX)).astype(np.float32) / np.float32(fh * fw)
-    return np.clip(area_downsample(mask.astype(np.float32), size), 0.0, 1.0)
+def drawn_backgrounds(ds, n: int) -> np.ndarray:
+    """The backgrounds the first ``n`` samples of ``ds`` were made with, (n, h, w, 3) uint8: drawn
+    again from each sample's own random stream (:func:`sample_rng`) and area-averaged, so they are
+    the very ones used when the data set was made (Fig. 3's second row)."""
+    source = make_backgrounds(ds.meta["backgrounds"])
+    out = []
+    for i in range(n):
+        rng = sample_rng(ds.meta["seed"], i)
+        ds.arm.sample(rng)  # the motor state comes first in the stream
+        out.append(pixels.area_downsample(source(rng), ds.size))
+    return np.stack(out)
 
 
 def composite(render: np.ndarray, body_mask: np.ndarray, background: np.ndarray) -> np.ndarray:
@@ -179,17 +139,17 @@ def synthesize(
     if pipeline == "paper":
 
         def cover(m):
-            return nearest_downsample(m, size).astype(np.float32)
+            return pixels.nearest_downsample(m, size).astype(np.float32)
 
-        clean, keep = nearest_downsample(render, size), nearest_downsample(foreground, size)
-        image = composite(clean, keep, nearest_downsample(background, size))
+        clean, keep = pixels.nearest_downsample(render, size), pixels.nearest_downsample(foreground, size)
+        image = composite(clean, keep, pixels.nearest_downsample(background, size))
     else:
 
         def cover(m):
-            return area_coverage(m, size)
+            return pixels.area_coverage(m, size)
 
-        clean = _area_downsample_rgba(rgba, size)
-        image = _area_downsample_rgba(_composite_rgba(rgba, foreground, background), size)
+        clean = pixels.area_downsample_rgba(rgba, size)
+        image = pixels.area_downsample_rgba(_composite_rgba(rgba, foreground, background), size)
     out.update(
         image=image, clean=clean, coverage=cover(mask), extra_coverage={k: cover(v) for k, v in extra.items()}
     )
@@ -203,10 +163,6 @@ _WORKER: dict = {}
 def _init_worker(
     backgrounds_spec: str, seed: int, size: tuple[int, int], pipeline: str = "kit", scenario: str = "paper"
 ) -> None:
-    from .backgrounds import make_backgrounds
-    from .scenarios import make_scenario
-    from .scene import PepperScene
-
     if mp.current_process().name != "MainProcess":
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
     chosen = make_scenario(scenario)
@@ -231,13 +187,10 @@ def _make_sample(index: int):
 
 
 def _versions() -> dict:
-    import importlib.metadata as md
-
     out = {"python": platform.python_version()}
     for pkg in ("numpy", "pybullet", "qibullet", "pillow", "scikit-image", "scikit-learn"):
         with contextlib.suppress(md.PackageNotFoundError):
             out[pkg] = md.version(pkg)
-    from . import __version__
 
     out["bodyimage_lite"] = __version__
     return out
@@ -260,8 +213,6 @@ def generate_arrays(
     ``scenario``: ``paper`` (default) or one of ``bodyimage_lite.scenarios.SCENARIOS``; a
     scenario's objects get ``<name>_coverage`` arrays (N, h, w) float32 beside ``coverage``.
     """
-    from .scenarios import make_scenario
-
     kind = make_scenario(scenario)  # fails early on an unknown name
     require_simulator("Generating a data set")  # before any worker starts
     arm = kind.arm
@@ -272,7 +223,6 @@ def generate_arrays(
         raise SettingError(f"pipeline must be one of {', '.join(PIPELINES)}; got {pipeline!r}", "pipeline")
     size = parse_size(size)
     workers = max(1, min(int(workers or os.cpu_count() or 1), n))
-    from .backgrounds import make_backgrounds
 
     make_backgrounds(backgrounds)  # fail early, in this process, on a bad folder
     h, w = size
@@ -283,7 +233,6 @@ def generate_arrays(
         "coverage": np.empty((n, h, w), np.float32),
     }
     out.update({f"{name}_coverage": np.empty((n, h, w), np.float32) for name in extra_names})
-    from tqdm.auto import tqdm
 
     bar = tqdm(
         total=n,
@@ -353,8 +302,6 @@ def save_dataset(arrays: dict, path) -> Path:
     but the composites is deflated: ``images`` (the varied backgrounds) would shrink by only a third
     for half the time of the whole save, so it is stored as it is (np.load reads both alike).
     """
-    from .runs import atomic_path
-
     path = Path(path)
     if path.suffix != ".npz":
         raise ValueError(f"data sets are .npz files; got {path}")
@@ -422,9 +369,10 @@ class Dataset:
             self.motor[:n], self.images[:n], self.clean[:n], self.coverage[:n], meta, self.path, extra
         )
 
-    def body_mask(self, min_coverage: float = 0.5) -> np.ndarray:
-        """Ground-truth body mask (N, h, w) bool: pixels at least half covered by the body."""
-        return self.coverage >= min_coverage
+    def body_mask(self) -> np.ndarray:
+        """Ground-truth body mask (N, h, w) bool: pixels at least half covered by the body
+        (:func:`bodyimage_lite.masks.true_mask`)."""
+        return true_mask(self.coverage)
 
 
 class DatasetError(ValueError):
@@ -484,3 +432,46 @@ def load_dataset(path, arm: ArmConfig | None = None) -> Dataset:
         raise DatasetError(f"{path}: joints {meta.get('joint_names')} are not {list(arm.joint_names)}")
     arm.check_motor(arrays["motor"]) if n else None
     return Dataset(arrays["motor"], arrays["images"], arrays["clean"], arrays["coverage"], meta, path, extra)
+
+
+def ensure_dataset(path, n: int, seed: int, remake_stale: bool = False, **options) -> Dataset:
+    """The data set at ``path`` if it holds ``n`` samples of ``seed`` made with these ``options``;
+    otherwise it is generated there first (:func:`generate_dataset`; ``options`` as there).
+
+    A file that holds something else (another size, seed, background source, pipeline or
+    scenario, or a file that is not a data set) is an error saying what it holds, unless
+    ``remake_stale``: then it is made again (the lessons' caches).
+    """
+    path = Path(path)
+    if path.exists():
+        try:
+            ds = load_dataset(path)
+            differs = _differences(ds, n, seed, options)
+        except DatasetError as e:
+            differs = [str(e)]
+        if not differs:
+            return ds
+        if not remake_stale:
+            raise DatasetError(
+                f"{path} is not the data set asked for ({'; '.join(differs)}); "
+                "move it away or use another data folder"
+            )
+    generate_dataset(path, n, seed, **options)
+    return load_dataset(path)
+
+
+def _differences(ds: Dataset, n: int, seed: int, options: dict) -> list[str]:
+    """What in ``ds`` differs from n samples of ``seed`` made with ``options``, in words."""
+    want = {"seed": int(seed), "backgrounds": "mixed", "pipeline": "kit", "scenario": "paper"}
+    want.update({k: str(v) for k, v in options.items() if k in ("backgrounds", "pipeline", "scenario")})
+    out = [] if len(ds) == n else [f"it holds {len(ds)} samples, not {n}"]
+    for key, value in want.items():
+        have = ds.meta.get(key, "paper" if key == "scenario" else None)
+        if have != value:
+            out.append(f"its {key} is {have!r}, not {value!r}")
+    params = make_scenario(want["scenario"]).params  # a set made with another geometry is stale
+    if ds.meta.get("scenario_params", {}) != dict(params):
+        out.append("it was made with other scenario settings")
+    if "size" in options and tuple(ds.size) != parse_size(options["size"]):
+        out.append(f"its size is {ds.size[0]}x{ds.size[1]}")
+    return out

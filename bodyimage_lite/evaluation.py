@@ -9,13 +9,29 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from scipy import ndimage
+from tqdm.auto import tqdm
 
-from .config import PAPER_RESULTS, ModelConfig, ThresholdConfig
-from .inference import predict
-from .metrics import PROTOCOLS, score_predictions, summarise
-from .runs import load_model, model_path, save_npz, write_json
-from .threshold import body_mask, threshold_for_model
-from .training import checkpoint_model
+from bodyimage_lite.analysis import object_in_mask
+from bodyimage_lite.config import PAPER_RESULTS, PAPER_THRESHOLD, ModelConfig, ThresholdConfig
+from bodyimage_lite.figures import (
+    evaluation_figure,
+    histogram_figure,
+    results_figure,
+    save_figure,
+    sweep_figure,
+)
+from bodyimage_lite.inference import joint_sweeps, predict
+from bodyimage_lite.masks import body_mask, true_mask
+from bodyimage_lite.metrics import PROTOCOLS, Scores, score_predictions, summarise
+from bodyimage_lite.runs import load_checkpoint_model, load_model, model_path, save_npz, write_json
+from bodyimage_lite.threshold import threshold_for_model
+
+
+def score_model(model, threshold: float, test_ds) -> Scores:
+    """Predict every test sample's image and error, then :func:`bodyimage_lite.metrics.score_predictions` (no files)."""
+    s_hat, e_hat = predict(model, test_ds.motor)
+    return score_predictions(s_hat, e_hat, threshold, test_ds)
 
 
 def evaluate(
@@ -34,18 +50,16 @@ def evaluate(
     ``model_name``: ``"pretrained"``, a run folder or a model.pt. ``method`` picks which threshold
     the headline numbers use (``auto``, ``gmm``, ``gmm-log``); both are reported. ``protocol``
     picks the headline's ground truth (``kit`` or ``authors``, ``metrics.score_predictions``);
-    both are reported, each also at the paper's fixed T = 0.056. ``require_body_mode=False``: a
+    both are reported, each also at the paper's fixed T (``config.PAPER_THRESHOLD``). ``require_body_mode=False``: a
     model whose errors show no body mode is still scored, at its mixture's crossing, and the
     record says so (``threshold_reason``). Returns the metrics dict.
     """
-    from tqdm.auto import tqdm
-
     h, w = test_ds.size
     folder = Path(str(model_name))
     if folder.is_dir() and not (folder / "model.pt").exists() and (folder / "checkpoint.pt").exists():
         # A run still training: its latest checkpoint, named in the record (a look half-way).
         mfile = folder / "checkpoint.pt"
-        model, iteration = checkpoint_model(folder, with_iteration=True)
+        model, iteration = load_checkpoint_model(folder)
         if (model.config.height, model.config.width) != (h, w):
             raise ValueError(
                 f"{folder} predicts {model.config.height}x{model.config.width}, the data are {h}x{w}"
@@ -84,8 +98,8 @@ def evaluate(
     authors = score_predictions(raw, e_hat, choice.threshold, test_ds, "authors")
     summaries = {"kit": head.summary(), "authors": authors.summary()}
     at_paper_t = {
-        "kit": score_predictions(s_hat, e_hat, PAPER_RESULTS["threshold"], test_ds).summary(),
-        "authors": score_predictions(raw, e_hat, PAPER_RESULTS["threshold"], test_ds, "authors").summary(),
+        "kit": score_predictions(s_hat, e_hat, PAPER_THRESHOLD, test_ds).summary(),
+        "authors": score_predictions(raw, e_hat, PAPER_THRESHOLD, test_ds, "authors").summary(),
     }
     if protocol == "authors":
         head = authors
@@ -118,9 +132,6 @@ def evaluate(
 
 def _object_metrics(head, test_ds) -> dict:
     """Per scenario object: its share inside the body mask; the arm's mask match where it touches the arm."""
-    from scipy import ndimage
-
-    from .analysis import object_in_mask
 
     out = {}
     arm_near = ndimage.binary_dilation(test_ds.coverage > 0, np.ones((1, 5, 5), bool))
@@ -128,15 +139,13 @@ def _object_metrics(head, test_ds) -> dict:
         touching = ((cov > 0) & arm_near).any((1, 2))
         apart = ~touching & head.arm_visible  # arm in view, object away from it: the fair comparison
         out[name] = {"share_in_body_mask": object_in_mask(head.pred_mask, cov)["share"]}
-        out[name]["in_view"] = int((cov >= 0.5).any((1, 2)).sum())
+        out[name]["in_view"] = int(true_mask(cov).any((1, 2)).sum())
         for key, sel in (("where_it_touches_the_arm", touching), ("arm_in_view_not_touching", apart)):
             out[name][f"mask_match_{key}"] = summarise(head.mask_match[sel]) if sel.any() else None
     return out
 
 
 def _evaluation_figures(model, train_ds, test_ds, errors, fit, head, folder: Path) -> None:
-    from .figures import evaluation_figure, histogram_figure, results_figure, save_figure, sweep_figure
-
     rng = np.random.default_rng(0)
     idx = rng.choice(len(train_ds), 11, replace=False)
     s_tr, e_tr = predict(model, train_ds.motor[idx])
@@ -152,4 +161,4 @@ def _evaluation_figures(model, train_ds, test_ds, errors, fit, head, folder: Pat
         head.appearance_match[t_idx],
     )
     save_figure(fig6, folder / "fig6_evaluation.png")
-    save_figure(sweep_figure(model, fit.threshold), folder / "fig7_sweep.png")
+    save_figure(sweep_figure(joint_sweeps(model), fit.threshold), folder / "fig7_sweep.png")

@@ -7,6 +7,7 @@ measured on one says little about another unless it is given as a fraction of th
 
 from __future__ import annotations
 
+import contextlib
 import os
 import platform
 import subprocess
@@ -39,10 +40,8 @@ class CPU:
 def cpu() -> CPU:
     """The CPU this process runs on (Linux: /proc/cpuinfo; macOS: sysctl; else what ``platform`` says)."""
     text = ""
-    try:
+    with contextlib.suppress(OSError):
         text = Path("/proc/cpuinfo").read_text()
-    except OSError:
-        pass
     fields: dict[str, str] = {}
     for line in text.splitlines():
         key, _, value = line.partition(":")

@@ -7,7 +7,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .config import SettingError, arm_for
+from bodyimage_lite.config import ARM, ArmConfig, SettingError, arm_for
+from bodyimage_lite.masks import body_mask
+from bodyimage_lite.runs import latest_model, load_model, load_threshold, model_path, save_npz
 
 
 def predict(
@@ -33,14 +35,41 @@ def predict(
     return np.concatenate(s_out), np.concatenate(e_out)
 
 
+def model_arm(model) -> ArmConfig:
+    """The joints (names, ranges) a model's motor input means: ``model.config.joints`` (the
+    paper's four arm joints for a model that does not record them)."""
+    joints = getattr(getattr(model, "config", None), "joints", None)
+    return ARM if joints is None else arm_for(joints)
+
+
+def sweep_views(model, joint: str, n_steps: int = 9) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One joint swept over its whole sampling range from the reference posture (the middle of
+    every range; normalised [0, ..., 0]), the others held: the motor states (n_steps, n_joints) rad
+    in the model's joints, and s_hat, e_hat (n_steps, h, w, 3) for them (one pair of rows of Fig. 7)."""
+    arm = model_arm(model)
+    if joint not in arm.joint_names:
+        raise SettingError(
+            f"there is no joint {joint!r}; the model's joints are {', '.join(arm.joint_names)}", "joint"
+        )
+    unit = np.zeros((n_steps, arm.n_joints))
+    unit[:, arm.joint_names.index(joint)] = np.linspace(-1, 1, n_steps)
+    motor = arm.denormalise(unit)
+    s_hat, e_hat = predict(model, motor)
+    return motor, s_hat, e_hat
+
+
+def joint_sweeps(model, n_steps: int = 9, joints=None) -> dict:
+    """:func:`sweep_views` of each joint (default: all the model's), the numbers of Fig. 7:
+    ``{joint: (motor, s_hat, e_hat)}`` in the order given."""
+    return {j: sweep_views(model, j, n_steps) for j in (joints or model_arm(model).joint_names)}
+
+
 def predict_file(model_name, motor_file, out, batch_size: int = 500) -> dict:
-    """Predict for the joint angles in a ``.npy`` file (N, 4) rad; write ``out`` (.npz) atomically.
+    """Predict for the joint angles in a ``.npy`` file (N, n_joints) rad (the model's joints); write ``out`` (.npz) atomically.
 
     The file holds ``motor``, ``s_hat``, ``e_hat`` (N, h, w, 3) float32, ``threshold`` (NaN when
     the model has none stored) and, with a threshold, ``mask`` (N, h, w, 3) bool. Returns the arrays.
     """
-    from .runs import load_model, load_threshold, model_path, save_npz
-
     motor_file = Path(motor_file)
     if not motor_file.exists():
         raise SettingError(f"the motor file {motor_file} does not exist", "motor")
@@ -62,6 +91,12 @@ def predict_file(model_name, motor_file, out, batch_size: int = 500) -> dict:
     arrays = {"motor": motor.astype(np.float64), "s_hat": s_hat, "e_hat": e_hat}
     arrays["threshold"] = np.float64(np.nan if t is None else t)
     if t is not None:
-        arrays["mask"] = e_hat <= t
+        arrays["mask"] = body_mask(e_hat, t)
     save_npz(out, **arrays)
     return arrays
+
+
+def run_errors(run, motor) -> np.ndarray:
+    """The predicted errors e_hat of a run folder's latest weights (:func:`bodyimage_lite.runs.latest_model`)
+    at motor states (N, n_joints) rad. Returns (N, h, w, 3) float32, >= 0."""
+    return predict(latest_model(run), motor)[1]

@@ -13,15 +13,19 @@ Every setup cell calls :func:`lesson_data` and, from lesson 03 on, :func:`lesson
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import runs
-from .config import ThresholdConfig, profile
-from .pepper import require_simulator, simulator_missing
+from bodyimage_lite import runs
+from bodyimage_lite.config import TEST_SEED, TRAIN_SEED, ThresholdConfig, profile
+from bodyimage_lite.dataset import DatasetError, ensure_dataset, load_dataset
+from bodyimage_lite.pepper import require_simulator, simulator_missing
+from bodyimage_lite.threshold import threshold_for_model
+from bodyimage_lite.training import json_roundtrip, run_training
 
 DATA_DIR = runs.REPO_ROOT / "data"
 DATA_CACHE = DATA_DIR / "lesson_cache"
@@ -30,7 +34,6 @@ RUN_CACHE = runs.REPO_ROOT / "runs" / "lesson_cache"
 # (n_train, n_test) of the generated lesson sets; seeds are the kit's: 0 for training, 1 for test.
 FAST_SIZES = (240, 120)
 SMALL_SIZES = (2000, 500)
-TRAIN_SEED, TEST_SEED = 0, 1
 # "A few minutes" on a 2-core CPU when no pretrained model is there and FAST is off.
 SMALL_PROFILE = dict(iterations=1200, batch_size=32, lr_start=2e-3, checkpoint_every=300)
 
@@ -50,23 +53,12 @@ def _cached_set(
     path: Path, n: int, seed: int, backgrounds: str, workers: int, progress: bool, scenario="paper"
 ):
     """Load ``path`` if it holds ``n`` samples of ``seed``; else (re)generate it. Returns (Dataset, made?)."""
-    from .dataset import DatasetError, generate_dataset, load_dataset
-    from .scenarios import make_scenario
-
-    want = {"seed": seed, "backgrounds": backgrounds, "scenario": scenario}
-    params = make_scenario(scenario).params  # a set made with another geometry is stale
+    opts = {"backgrounds": backgrounds, "scenario": scenario}
     if path.exists():
-        try:
-            ds = load_dataset(path)
-            same = all(ds.meta.get(k, "paper") == v for k, v in want.items())
-            if len(ds) == n and same and ds.meta.get("scenario_params", {}) == params:
-                return ds, False
-        except DatasetError:
-            pass  # a stale or broken cache file: make it again
+        with contextlib.suppress(DatasetError):  # a stale or broken cache file: made again below
+            return ensure_dataset(path, n, seed, **opts), False
     require_simulator(f"Making the lesson's data set {path}")
-    opts = {"backgrounds": backgrounds, "workers": workers, "progress": progress, "scenario": scenario}
-    generate_dataset(path, n, seed, **opts)
-    return load_dataset(path), True
+    return ensure_dataset(path, n, seed, remake_stale=True, workers=workers, progress=progress, **opts), True
 
 
 def scenario_lesson(name: str, fast: bool | None = None, cache_dir=None, progress: bool = True):
@@ -87,8 +79,6 @@ def scenario_lesson(name: str, fast: bool | None = None, cache_dir=None, progres
 def lesson_data(fast: bool | None = None, cache_dir=None, progress: bool = True, verbose: bool = True):
     """(train_ds, test_ds) for the lessons (the module docstring says which). ``fast`` defaults to
     ``BODYIMAGE_FAST=1``; ``cache_dir`` to ``data/lesson_cache/`` (``train_n{n}_seed{seed}.npz``, ...)."""
-    from .dataset import load_dataset
-
     fast = is_fast() if fast is None else fast
     real = DATA_DIR / "pepper_train.npz", DATA_DIR / "pepper_test.npz"
     cache = Path(cache_dir) if cache_dir is not None else DATA_CACHE
@@ -138,8 +128,6 @@ LENIENT = ThresholdConfig(require_body_mode=False)
 
 def _threshold_of(model, model_file: Path, train_motor) -> tuple[float, str, dict]:
     """T stored beside the model, else fitted now from ``train_motor`` (not written anywhere)."""
-    from .threshold import threshold_for_model
-
     record = runs.load_threshold(model_file)
     if not (record and record.get("threshold") is not None):
         record = threshold_for_model(model, train_motor, LENIENT)[0].as_dict()
@@ -155,8 +143,6 @@ def lesson_model(train_ds=None, fast=None, run_dir=None, prefer_pretrained=True,
     ``train_ds``: the training set a model would be trained on and T fitted from (default:
     :func:`lesson_data`'s). ``run_dir`` defaults to ``runs/lesson_cache/<ci|small>_n<N>``.
     """
-    from .training import run_training
-
     fast = is_fast() if fast is None else fast
     pretrained = runs.PRETRAINED / "model.pt"
     if prefer_pretrained and pretrained.exists():
@@ -195,8 +181,6 @@ def lesson_model(train_ds=None, fast=None, run_dir=None, prefer_pretrained=True,
 
 def _same_training(run: Path, cfg, train_ds) -> bool:
     """Does the cached run use these settings and a training set of this size and seed?"""
-    from .training import json_roundtrip
-
     rec = runs.read_json(run / "config.json") or {}
     data = rec.get("data", {})
     return (

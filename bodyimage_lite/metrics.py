@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bodyimage_lite.masks import body_mask
+
 
 def _three_channels(mask: np.ndarray, like: np.ndarray) -> np.ndarray:
     """Repeat an (N, h, w) pixel mask over the channels of ``like`` (N, h, w, 3)."""
@@ -111,8 +113,6 @@ def score_predictions(s_hat, e_hat, threshold: float, test_ds, protocol: str = "
     ``protocol``: ``kit`` (ground truth: pixels at least half covered by the body, from the
     segmentation) or ``authors`` (:func:`authors_ground_truth`; pass s_hat unclipped, as they did).
     """
-    from .threshold import body_mask
-
     if protocol not in PROTOCOLS:
         raise ValueError(f"protocol must be one of {', '.join(PROTOCOLS)}; got {protocol!r}")
     pred = body_mask(e_hat, threshold)
@@ -130,9 +130,13 @@ def score_predictions(s_hat, e_hat, threshold: float, test_ds, protocol: str = "
     )
 
 
-def score_model(model, threshold: float, test_ds) -> Scores:
-    """Predict every test sample's image and error, then :func:`score_predictions` (no files)."""
-    from .inference import predict
+def mask_match_vs_threshold(e_hat, true_mask, thresholds) -> dict:
+    """Mean and std of the mask match (IoU, :func:`bodyimage_lite.metrics.mask_match`) at each threshold.
 
-    s_hat, e_hat = predict(model, test_ds.motor)
-    return score_predictions(s_hat, e_hat, threshold, test_ds)
+    e_hat (N, h, w, 3) float predicted errors; true_mask (N, h, w) bool ground truth; thresholds
+    (n_T,) float. It needs ground truth, so it is for insight only: T itself never comes from it.
+    Returns {"threshold", "mean", "std"}, (n_T,) float arrays.
+    """
+    ts = np.asarray(thresholds, np.float64).ravel()
+    scores = np.stack([mask_match(body_mask(e_hat, t), true_mask) for t in ts])  # (n_T, N)
+    return {"threshold": ts, "mean": scores.mean(1), "std": scores.std(1)}

@@ -13,7 +13,7 @@ import math
 import torch
 from torch import nn
 
-from .config import ModelConfig
+from bodyimage_lite.config import ModelConfig
 
 
 class Branch(nn.Module):
@@ -46,7 +46,7 @@ class Branch(nn.Module):
 
 
 class BodyImageNet(nn.Module):
-    """Motor state (N, 4) in [-1, 1] -> (s_hat, e_hat), each (N, 3, h, w) float, >= 0."""
+    """Motor state (N, n_joints) in [-1, 1] -> (s_hat, e_hat), each (N, 3, h, w) float, >= 0."""
 
     def __init__(self, config: ModelConfig = ModelConfig()):
         super().__init__()

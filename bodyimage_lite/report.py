@@ -10,8 +10,11 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from .config import PAPER_RESULTS, TrainConfig, profile
-from .runs import read_json, write_text
+from bodyimage_lite.config import PAPER_RESULTS, TEST_SEED, TRAIN_SEED, TrainConfig, profile
+from bodyimage_lite.dataset import ensure_dataset
+from bodyimage_lite.evaluation import evaluate
+from bodyimage_lite.runs import read_json, write_text
+from bodyimage_lite.training import train_or_resume
 
 
 def _pct(summary: dict) -> str:
@@ -99,33 +102,19 @@ def reproduce(
     Data sets are ``data_dir/pepper_{train,test}.npz`` (seeds 0 and 1); the run is
     ``runs_dir/<profile_name>``, resumed when a checkpoint is there. Returns the report's path.
     """
-    from .dataset import generate_dataset, load_dataset
-    from .evaluation import evaluate
-    from .training import run_training
-
     t0 = time.perf_counter()
     sets = {}
-    for name, n, seed in (("train", n_train, 0), ("test", n_test, 1)):
+    for name, n, seed in (("train", n_train, TRAIN_SEED), ("test", n_test, TEST_SEED)):
         path = Path(data_dir) / f"pepper_{name}.npz"
-        if path.exists():
-            ds = load_dataset(path)
-            if len(ds) != n or ds.meta["seed"] != seed:
-                raise ValueError(
-                    f"{path} holds {len(ds)} samples of seed {ds.meta['seed']}, not {n} of seed {seed}; "
-                    "move it away or use another data folder"
-                )
-            print(f"[1/4] using {path} ({n} samples, seed {seed})")
-        else:
-            print(f"[1/4] generating {path} ({n} samples, seed {seed})")
-            generate_dataset(path, n=n, seed=seed, workers=workers)
-        sets[name] = load_dataset(path)
+        print(f"[1/4] {'using' if path.exists() else 'generating'} {path} ({n} samples, seed {seed})")
+        sets[name] = ensure_dataset(path, n, seed, workers=workers)
     run = Path(runs_dir) / profile_name
     cfg = profile(profile_name)
     if (run / "model.pt").exists():
         print(f"[2/4] {run} is already trained; using it (delete the folder to train again)")
     else:
         print(f"[2/4] training the {profile_name!r} profile: {cfg.iterations} iterations of {cfg.batch_size}")
-        run_training(sets["train"], run, cfg, resume=(run / "checkpoint.pt").exists())
+    train_or_resume(sets["train"], run, cfg)
     print("[3/4] evaluating on the test set")
     metrics = evaluate(run, sets["test"], sets["train"])
     report = write_report(run, metrics, cfg, time.perf_counter() - t0, profile_name)

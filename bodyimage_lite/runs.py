@@ -24,8 +24,10 @@ import os
 from pathlib import Path
 
 import numpy as np
+import torch
 
-from .config import ModelConfig
+from bodyimage_lite.config import ModelConfig
+from bodyimage_lite.model import BodyImageNet
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 PRETRAINED = REPO_ROOT / "data" / "pretrained"
@@ -91,8 +93,6 @@ def save_npz(path, **arrays) -> Path:
 
 def save_torch(path, payload) -> Path:
     """``torch.save`` a payload of plain tensors and containers atomically; return the path."""
-    import torch
-
     with atomic_path(path) as tmp:
         torch.save(payload, tmp)
     return Path(path)
@@ -148,9 +148,6 @@ def load_model(path, expect: ModelConfig | None = None, device="cpu"):
     Only plain tensors are read (``weights_only=True``): a file that is anything else is refused
     with a ModelFileError, never unpickled. ``expect``: refuse a model of another image size.
     """
-    import torch
-
-    from .model import BodyImageNet
 
     path = Path(path)
     if not path.exists():
@@ -184,3 +181,28 @@ def load_model(path, expect: ModelConfig | None = None, device="cpu"):
         )
     model.load_state_dict(theirs)
     return model.to(device).eval(), payload.get("extra", {})
+
+
+def load_checkpoint_model(run):
+    """The network as a run's ``checkpoint.pt`` holds it (mid-training): (model in eval mode on the
+    CPU, the iteration it was saved at). The network's size comes from the run's ``config.json``."""
+    run = Path(run)
+    record = read_json(run / "config.json")
+    ck_path = run / "checkpoint.pt"
+    if record is None or "model" not in record or not ck_path.exists():
+        raise ModelFileError(f"{run} holds no checkpoint of a training run (config.json and checkpoint.pt)")
+    ck = torch.load(ck_path, map_location="cpu", weights_only=True)
+    model = BodyImageNet(ModelConfig(**record["model"]))
+    model.load_state_dict(ck["model"])
+    return model.eval(), int(ck["iteration"])
+
+
+def latest_model(run):
+    """A run folder's latest weights: its ``checkpoint.pt`` while it trains (also after a stop with
+    ``until=``), else its ``model.pt``. Returns the model in eval mode on the CPU."""
+    run = Path(run)
+    if (run / "checkpoint.pt").exists():
+        return load_checkpoint_model(run)[0]
+    if (run / "model.pt").exists():
+        return load_model(run / "model.pt")[0]
+    raise ModelFileError(f"{run} holds neither checkpoint.pt nor model.pt: train into it first")

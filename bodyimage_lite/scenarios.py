@@ -19,9 +19,12 @@ same bytes as before scenarios existed.
 
 from __future__ import annotations
 
-import numpy as np
+from typing import ClassVar
 
-from .config import ARM, HEAD_ARM
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from bodyimage_lite.config import ARM, HEAD_ARM, SettingError
 
 SCENARIOS = ("paper", "tool", "distractor", "lighting", "head")
 TOOL_LENGTH, TOOL_RADIUS, TOOL_RGBA = 0.25, 0.025, (1.0, 0.45, 0.0, 1.0)
@@ -38,7 +41,7 @@ class Scenario:
     arm = ARM  # the babbled joints
     # What a data set records of the scenario's geometry, so that a cached set of an older
     # geometry is not mistaken for today's (``lessons``); empty for the paper's scene.
-    params: dict = {}
+    params: ClassVar[dict] = {}
 
     def __init__(self):
         self.objects: dict[str, list[int]] = {}
@@ -53,8 +56,6 @@ class Scenario:
 
 def _quat_with_z_along(axis) -> list[float]:
     """A quaternion (x, y, z, w) turning the z axis onto ``axis`` (3,)."""
-    from scipy.spatial.transform import Rotation
-
     z = np.asarray(axis, float) / np.linalg.norm(axis)
     x = np.cross([0.0, 0.0, 1.0], z) if abs(z[2]) < 0.99 else np.array([1.0, 0.0, 0.0])
     x /= np.linalg.norm(x)
@@ -65,7 +66,7 @@ class ToolScenario(Scenario):
     """A stick in the right hand, continuing the forearm beyond the fist."""
 
     name = "tool"
-    params = {"tool_length": TOOL_LENGTH, "tool_radius": TOOL_RADIUS}
+    params: ClassVar[dict] = {"tool_length": TOOL_LENGTH, "tool_radius": TOOL_RADIUS}
 
     def attach(self, scene) -> None:
         pb = scene.pb
@@ -148,7 +149,5 @@ def make_scenario(name: str = "paper") -> Scenario:
     """``paper`` | ``tool`` | ``distractor`` | ``lighting`` | ``head`` -> a fresh Scenario."""
     kinds = {c.name: c for c in (Scenario, ToolScenario, DistractorScenario, LightingScenario, HeadScenario)}
     if name not in kinds:
-        from .config import SettingError
-
         raise SettingError(f"scenario must be one of {', '.join(SCENARIOS)}; got {name!r}", "scenario")
     return kinds[name]()

@@ -9,11 +9,13 @@ from __future__ import annotations
 import contextlib
 import io
 import math
+import pkgutil
 
 import numpy as np
 
-from .config import ARM, SCENE, ArmConfig, SceneConfig
-from .pepper import quiet_stdout_fd, require_simulator
+from bodyimage_lite import pepper
+from bodyimage_lite.config import ARM, SCENE, ArmConfig, SceneConfig
+from bodyimage_lite.pepper import PepperSetupError, quiet_stdout_fd, require_simulator
 
 
 class PepperScene:
@@ -28,9 +30,7 @@ class PepperScene:
             import pybullet as pb
             from qibullet import PepperVirtual
 
-        from .pepper import PepperSetupError, meshes_installed
-
-        if not meshes_installed():
+        if not pepper.meshes_installed():
             raise PepperSetupError(
                 "Pepper's meshes are not installed. Run `bodyimage setup-pepper` "
                 "(it shows SoftBank's licence and asks you to accept it)."
@@ -41,8 +41,6 @@ class PepperScene:
         with quiet_stdout_fd():
             self.client = pb.connect(pb.DIRECT)
             if scene.renderer == "egl":  # before anything is loaded: the plugin only sees later bodies
-                import pkgutil
-
                 plugin = pkgutil.get_loader("eglRenderer").get_filename()
                 pb.loadPlugin(plugin, "_eglRendererPlugin", physicsClientId=self.client)
         self.robot = PepperVirtual()

@@ -17,8 +17,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from sklearn.mixture import GaussianMixture
 
-from .config import ThresholdConfig
+from bodyimage_lite.config import ThresholdConfig
+from bodyimage_lite.inference import predict
 
 METHODS = ("auto", "gmm", "gmm-log")
 FITTED = ("gmm", "gmm-log")
@@ -169,8 +171,6 @@ class ThresholdChoice:
 
 def fit_gmm(errors, method: str = "gmm", cfg: ThresholdConfig = ThresholdConfig()) -> GMMFit:
     """Fit a 2-component GMM to predicted errors (any shape, >= 0) in the raw or log domain."""
-    from sklearn.mixture import GaussianMixture
-
     if method not in FITTED:
         raise ValueError(f"a mixture is fitted as 'gmm' or 'gmm-log'; got {method!r}")
     e = np.asarray(errors, np.float64).ravel()
@@ -238,13 +238,8 @@ _ADVICE = (
 )
 
 
-def body_mask(e_hat, threshold: float) -> np.ndarray:
-    """The paper's mask: a component is body where e_hat <= T. Same shape as ``e_hat``, bool."""
-    return np.asarray(e_hat) <= threshold
-
-
 def threshold_states(train_motor: np.ndarray, n_states: int = 100, seed: int = 0) -> np.ndarray:
-    """The ``n_states`` random training motor states (N, 4) rad whose errors the GMM is fitted to."""
+    """The ``n_states`` random training motor states (N, n_joints) rad whose errors the GMM is fitted to."""
     rng = np.random.default_rng(seed)
     n = min(n_states, len(train_motor))
     return train_motor[rng.choice(len(train_motor), n, replace=False)]
@@ -253,7 +248,5 @@ def threshold_states(train_motor: np.ndarray, n_states: int = 100, seed: int = 0
 def threshold_for_model(model, train_motor, cfg: ThresholdConfig = ThresholdConfig(), method=None):
     """The paper's procedure end to end: errors of ``cfg.n_states`` training motor states, then
     :func:`fit_threshold`. Returns (ThresholdChoice, the errors used, (n, h, w, 3) float32)."""
-    from .inference import predict
-
     _, errors = predict(model, threshold_states(train_motor, cfg.n_states, cfg.seed))
     return fit_threshold(errors, cfg, method), errors

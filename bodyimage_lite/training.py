@@ -11,7 +11,9 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import functools
+import importlib.metadata as md
 import io
+import json
 import platform
 import time
 from dataclasses import dataclass
@@ -19,11 +21,25 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from tqdm.auto import tqdm
 
-from . import hardware
-from .config import ModelConfig, SettingError, ThresholdConfig, TrainConfig, profile
-from .model import BodyImageNet
-from .runs import read_json, save_model, save_torch, write_json, write_losses
+from bodyimage_lite import hardware
+from bodyimage_lite.config import ModelConfig, SettingError, ThresholdConfig, TrainConfig
+from bodyimage_lite.figures import loss_figure, progress_figure, save_figure
+from bodyimage_lite.losses import paper_losses
+from bodyimage_lite.model import BodyImageNet
+from bodyimage_lite.runs import (
+    ModelFileError,
+    load_model,
+    model_path,
+    read_json,
+    save_model,
+    save_torch,
+    write_json,
+    write_losses,
+)
+from bodyimage_lite.schedules import alpha_at, lr_at
+from bodyimage_lite.threshold import ThresholdError, threshold_for_model
 
 CHECKPOINT_FORMAT = "bodyimage_lite.checkpoint/1"
 DEAD_ROWS = 30  # logged rows (10 iterations each) of e_hat == 0 everywhere before we call it dead
@@ -31,45 +47,6 @@ DEAD_ROWS = 30  # logged rows (10 iterations each) of e_hat == 0 everywhere befo
 
 class DeadErrorBranchError(SettingError):
     """The error branch's final ReLU died: it predicts zero error everywhere and gets no gradient."""
-
-
-def lr_at(cfg: TrainConfig, it: int) -> float:
-    """Learning rate at iteration ``it`` (0-based): linear from lr_start to lr_end (the paper's),
-    after a linear warm-up from 0 over the first ``warmup_fraction`` of the run when that is > 0."""
-    warm = int(round(cfg.warmup_fraction * cfg.iterations))
-    if it < warm:
-        return cfg.lr_start * (it + 1) / warm
-    frac = (it - warm) / max(cfg.iterations - warm - 1, 1)
-    return cfg.lr_start + (cfg.lr_end - cfg.lr_start) * frac
-
-
-def alpha_at(cfg: TrainConfig, it: int) -> float:
-    """Weight of L_err at iteration ``it``: linear 0 -> 1 over the first alpha_fraction of the run."""
-    ramp = max(cfg.alpha_fraction * cfg.iterations, 1.0)
-    return float(min(1.0, it / ramp))
-
-
-def schedule_curves(cfg: TrainConfig | None = None, n_points: int = 200) -> dict:
-    """The LR and alpha schedules of a profile: {"iteration", "lr", "alpha"}, (n_points,) arrays."""
-    cfg = cfg or profile("paper")
-    its = np.unique(np.linspace(0, cfg.iterations - 1, n_points).round().astype(int))
-    return {
-        "iteration": its,
-        "lr": np.array([lr_at(cfg, i) for i in its]),
-        "alpha": np.array([alpha_at(cfg, i) for i in its]),
-    }
-
-
-def paper_losses(s_hat, e_hat, s, detach_error_target: bool = False):
-    """The paper's Eq. 2-3 for a batch (docs/losses.md): (L_rec, L_err), scalar tensors.
-
-    s_hat, e_hat, s: (B, 3, h, w), s in [0, 1]. L_rec = mean |s_hat - s|;
-    L_err = mean |e_hat - |s_hat - s||, whose target is not detached in the authors' code, so
-    L_err's gradient also reaches the image branch.
-    """
-    err = (s_hat.float() - s).abs()
-    target = err.detach() if detach_error_target else err
-    return err.mean(), (e_hat.float() - target).abs().mean()
 
 
 def _cpu_has_bf16() -> bool:
@@ -130,8 +107,6 @@ class TrainingData:
 
 
 def _environment(device, precision) -> dict:
-    import importlib.metadata as md
-
     env = {
         "python": platform.python_version(),
         "torch": torch.__version__,
@@ -208,8 +183,6 @@ def _check_settings(cfg: TrainConfig, out: Path, resume: bool) -> None:
 
 def _load_start_weights(model: BodyImageNet, start_from) -> None:
     """Copy a trained model's weights (``start_from``: run folder or model.pt) into ``model``."""
-    from .runs import ModelFileError, load_model, model_path
-
     try:
         source, _ = load_model(model_path(start_from))
     except ModelFileError as e:
@@ -225,8 +198,6 @@ def _load_start_weights(model: BodyImageNet, start_from) -> None:
 
 def json_roundtrip(obj):
     """``obj`` as it reads back from JSON (tuples become lists), for comparing with a stored config."""
-    import json
-
     return json.loads(json.dumps(obj))
 
 
@@ -247,8 +218,6 @@ def train(
     ``loss_fn(s_hat, e_hat, s) -> (L_rec, L_err)``: replaces :func:`paper_losses` (lesson 03).
     Ctrl-C writes a checkpoint, then raises KeyboardInterrupt.
     """
-    from tqdm.auto import tqdm
-
     out = Path(out)
     device = resolve_device(cfg.device)
     precision = resolve_precision(cfg.precision, device)
@@ -361,7 +330,6 @@ def train(
 
     # 6. the finished run: timing, loss curves, the final progress figure, the model
     seconds = time.perf_counter() - t0
-    from .figures import loss_figure, save_figure
 
     save_figure(loss_figure(np.array(history), cfg), out / "figures" / "loss_curves.png")
     _progress_figure(model, data, fixed, out / "figures" / f"progress_{it:06d}.png", it, device)
@@ -385,9 +353,6 @@ def run_training(
     ``threshold``: a ThresholdConfig (default the paper's procedure with the ``auto`` rule).
     When no threshold can be found the record says why and a warning is printed.
     """
-    from .runs import load_model
-    from .threshold import ThresholdError, threshold_for_model
-
     result = train(ds, out, cfg, resume=resume, progress=progress, **train_kw)
     if not result.finished:
         return result
@@ -404,9 +369,17 @@ def run_training(
     return result
 
 
-def _progress_figure(model, data, index: int, path: Path, it: int, device) -> None:
-    from .figures import progress_figure, save_figure
+def train_or_resume(ds, out, cfg: TrainConfig, **kw) -> Path:
+    """The run folder ``out`` trained with ``cfg``: left as it is when its ``model.pt`` is there,
+    continued from its ``checkpoint.pt`` when one is (a run stopped half-way), else trained from the
+    start (:func:`run_training`; ``kw`` as there). Returns ``out`` as a Path."""
+    out = Path(out)
+    if not (out / "model.pt").exists():
+        run_training(ds, out, cfg, resume=(out / "checkpoint.pt").exists(), **kw)
+    return out
 
+
+def _progress_figure(model, data, index: int, path: Path, it: int, device) -> None:
     was_training = model.training
     model.eval()
     with torch.no_grad():
@@ -415,19 +388,3 @@ def _progress_figure(model, data, index: int, path: Path, it: int, device) -> No
     model.train(was_training)
     with contextlib.redirect_stdout(io.StringIO()):
         save_figure(progress_figure(data.images[index] / 255.0, s_hat, e_hat, it), path)
-
-
-def checkpoint_model(run, with_iteration: bool = False):
-    """The network as a run's ``checkpoint.pt`` holds it (mid-training), in eval mode on the CPU;
-    with ``with_iteration``, ``(model, iteration)``."""
-    run = Path(run)
-    record = read_json(run / "config.json")
-    ck_path = run / "checkpoint.pt"
-    if record is None or not ck_path.exists():
-        raise SettingError(
-            f"{run} holds no checkpoint of a training run (config.json and checkpoint.pt)", "run"
-        )
-    ck = torch.load(ck_path, map_location="cpu", weights_only=True)
-    model = BodyImageNet(ModelConfig(**record["model"]))
-    model.load_state_dict(ck["model"])
-    return (model.eval(), int(ck["iteration"])) if with_iteration else model.eval()

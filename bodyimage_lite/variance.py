@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from sklearn.neighbors import NearestNeighbors
 
 # The variance of a uniform [0, 1] value: what a "world" component of the toy world has.
 UNIFORM_VARIANCE = 1.0 / 12.0
@@ -140,8 +141,6 @@ def knn_indices(motor: np.ndarray, k: int, query=None, ranges=None, at=None) -> 
     ``ranges`` so that both are normalised alike.
     Returns (distances (Q, k) in normalised units, indices (Q, k) into ``motor``).
     """
-    from sklearn.neighbors import NearestNeighbors
-
     m = normalise_motor(motor, ranges)
     n = len(m)
     if not 2 <= k <= n:
@@ -254,3 +253,54 @@ def separability_vs_dimension(
         "world_variance": world,
         "ratio": body / world,
     }
+
+
+def local_knn_variance(knn_variance, motor, sensors, k: int, query, pool: int = 200, ranges=None):
+    """Run a kNN conditional-variance function (``knn_variance(motor, sensors, k) -> (N, S)``, e.g. a
+    student's) at the samples ``query`` only, each over the whole data set.
+
+    For each query sample its ``pool`` nearest samples in normalised motor space (itself first) are
+    found with :func:`bodyimage_lite.variance.knn_indices`; ``knn_variance`` is run on them alone and
+    its first row kept. The query's k nearest neighbours among all N are among its ``pool`` nearest,
+    so that row is the estimate over all N samples (for k <= pool), at the cost of a pool-sized problem.
+
+    motor (N, d) in radians (normalised to [-1, 1] by ``ranges`` [(lo, hi), ...], else by the data's
+    min/max, as ``variance.knn_conditional_variance`` does); sensors (N, ...) float, or uint8 images
+    scaled to [0, 1]; query (Q,) indices. Returns (Q, ...) float32, in the sensors' unit squared.
+    """
+    sensors = np.asarray(sensors)
+    scale = np.float32(1 / 255 if sensors.dtype == np.uint8 else 1)
+    pool = min(int(pool), len(sensors))
+    if not 2 <= k <= pool:
+        raise ValueError(f"k must be between 2 and pool ({pool}); got {k}")
+    _, nearest = knn_indices(motor, pool, query, ranges)
+    unit = normalise_motor(motor, ranges)
+    rows = []
+    for idx in nearest:
+        block = sensors[idx].reshape(len(idx), -1).astype(np.float32) * scale
+        rows.append(np.asarray(knn_variance(unit[idx], block, k), np.float32)[0])
+    return np.stack(rows).reshape((len(nearest),) + sensors.shape[1:])
+
+
+def knn_abs_deviation(motor, sensors, k: int, query=None, ranges=None, chunk_bytes: int = 64 * 2**20):
+    """Lesson 01's kNN estimate in e_hat's units: the mean absolute deviation from the median over the
+    k nearest samples in motor space (each sample its own first neighbour).
+
+    An L1-trained e_hat tends to a conditional median absolute deviation, not a variance
+    (docs/losses.md); this is the kNN counterpart, in the sensors' unit (uint8 images scaled to
+    [0, 1]) like e_hat. motor (N, d) rad (normalised by ``ranges`` [(lo, hi), ...], else the data's
+    min/max, as in :func:`bodyimage_lite.variance.knn_indices`); sensors (N, ...); query (Q,) indices
+    (default all). Returns (Q, ...) float32.
+    """
+    sensors = np.asarray(sensors)
+    if len(sensors) != len(motor):
+        raise ValueError(f"motor has {len(motor)} samples but sensors has {len(sensors)}")
+    scale = np.float32(1 / 255 if sensors.dtype == np.uint8 else 1)
+    _, idx = knn_indices(motor, k, query, ranges)
+    flat = sensors.reshape(len(sensors), -1)
+    out = np.empty((len(idx), flat.shape[1]), np.float32)
+    rows = max(1, int(chunk_bytes // max(k * flat.shape[1] * 4, 1)))
+    for start in range(0, len(idx), rows):
+        block = flat[idx[start : start + rows]].astype(np.float32) * scale  # (rows, k, C)
+        out[start : start + rows] = np.abs(block - np.median(block, axis=1, keepdims=True)).mean(1)
+    return out.reshape((len(idx),) + sensors.shape[1:])

@@ -37,8 +37,9 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-from bodyimage_lite import analysis, ceiling, checks, figures, lessons, metrics, variance
+from bodyimage_lite import checks, figures, lessons, metrics, variance
 from bodyimage_lite.config import ARM
+from bodyimage_lite.experiments import ceiling
 
 plt.rcParams["figure.dpi"] = 90
 train_ds, test_ds = lessons.lesson_data()
@@ -161,13 +162,13 @@ plt.show()
 # ### 3.2 On Pepper's images
 # The same estimate, with your function, for six training images in which the arm covers at least 5 % of the view
 # (k = 5). Each image has 60 × 80 × 3 = 14,400 components. To keep it small, each image's 200 nearest postures are
-# looked up first (`analysis.local_knn_variance`); its 5 nearest among all training samples are among those 200, so
+# looked up first (`variance.local_knn_variance`); its 5 nearest among all training samples are among those 200, so
 # your function, run on the 200, gives the same answer as over the whole set.
 
 # %%
 true_all = train_ds.body_mask()
 idx = np.flatnonzero(true_all.mean((1, 2)) > 0.05)[:6]
-var_maps = analysis.local_knn_variance(
+var_maps = variance.local_knn_variance(
     knn_variance, train_ds.motor, train_ds.images, k=5, query=idx, ranges=ARM.joint_ranges
 )
 true_mask = true_all[idx]

@@ -304,7 +304,7 @@ fig = figures.legible(figures.background_stats_figure(stack))
 # The arm on green, the background drawn for it, the composite, and the ground-truth mask, for the lesson's training set.
 
 # %%
-fig = figures.legible(figures.dataset_figure(train_ds, n=6))
+fig = figures.legible(figures.dataset_figure(train_ds, dataset.drawn_backgrounds(train_ds, 6)))
 
 # %%
 visible = train_ds.body_mask().any((1, 2))

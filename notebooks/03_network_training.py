@@ -42,7 +42,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import torch
 
-from bodyimage_lite import analysis, checks, figures, inference, lessons, runs, threshold, training
+from bodyimage_lite import checks, figures, inference, lessons, runs, threshold, training
 from bodyimage_lite.config import ModelConfig, profile
 from bodyimage_lite.model import BodyImageNet, count_parameters, format_layer_table, layer_table
 
@@ -193,7 +193,7 @@ for it in (0, 12_500, 25_000, 49_999):
 #
 # | profile | iterations × batch | images | LR peak | on this kit's CPU |
 # |---|---|---|---|---|
-# | `paper` | 50,000 × 100 | 5 M | 1e-3 | about 3.5 h at the measured ~400 images/s (README, "Speed": 398 images/s at batch 100) |
+# | `paper` | 50,000 × 100 | 5 M | 1e-3 | about 3.5 h at the measured ~400 images/s (docs/speed.md: 398 images/s at batch 100 on a Xeon with AMX-BF16) |
 # | `quick` (`make reproduce`) | 11,000 × 32 | 352 k | 2e-3 | 16.8 min measured; 82.4 % mask match |
 # | the pretrained model | 20,000 × 32 | 640 k | 2e-3 | 63 min measured on one thread; 83.2 % mask match |
 
@@ -207,7 +207,7 @@ fig = figures.schedules_figure(
 # > **Think! 3.3** Why does α start at 0 and rise slowly, instead of being 1 from the first iteration?
 # >
 # > **Think! 3.4** The quick profile uses an LR peak of 2e-3, twice the paper's. Why might a run with 14 times fewer
-# > images want a higher peak, and what can go wrong if it is too high? (The README's "Choosing the quick profile"
+# > images want a higher peak, and what can go wrong if it is too high? (docs/experiments.md, "Choosing the quick profile"
 # > has the measurements.)
 
 # %% [markdown]
@@ -229,7 +229,7 @@ for stop in stops:
     result = training.train(
         train_ds, run_dir, cfg_live, resume=stop != stops[0], until=stop, progress=False, loss_fn=paper_losses
     )
-    errors_at[f"your run, iteration {result.iteration:,}"] = analysis.run_errors(run_dir, states)
+    errors_at[f"your run, iteration {result.iteration:,}"] = inference.run_errors(run_dir, states)
     last = np.loadtxt(run_dir / "losses.csv", delimiter=",", skiprows=1, ndmin=2)[-1]
     print(f"iteration {result.iteration:5,d}: L_rec {last[2]:.3f}, L_err {last[3]:.3f}, alpha {last[5]:.2f}")
 print(f"{result.iteration * cfg_live.batch_size:,} images seen; finished: {result.finished}")

@@ -37,7 +37,7 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-from bodyimage_lite import analysis, checks, figures, inference, lessons, threshold
+from bodyimage_lite import analysis, checks, figures, inference, lessons, metrics, threshold, variance
 from bodyimage_lite.config import ARM, PAPER_RESULTS
 
 train_ds, test_ds = lessons.lesson_data()
@@ -218,7 +218,7 @@ for method in ("gmm", "gmm-log"):
 n_scored = 100 if lessons.is_fast() else 500
 idx = np.random.default_rng(1).choice(len(train_ds), n_scored, replace=False)
 _, e_train = inference.predict(net, train_ds.motor[idx])
-curve = analysis.mask_match_vs_threshold(e_train, train_ds.body_mask()[idx], np.linspace(0, 0.2, 41))
+curve = metrics.mask_match_vs_threshold(e_train, train_ds.body_mask()[idx], np.linspace(0, 0.2, 41))
 fig = figures.threshold_curve_figure(
     curve,
     {"your GMM": T, "paper": PAPER_RESULTS["threshold"]},
@@ -247,7 +247,7 @@ print(
 # %% [markdown]
 # ## 5. Masks (the paper's Fig. 4)
 # A component (pixel *and* channel) is body where $\hat e \le T$: R, G and B are decided separately
-# (`threshold.body_mask`). Eight random training samples, with your T:
+# (`masks.body_mask`). Eight random training samples, with your T:
 
 # %%
 idx8 = np.random.default_rng(0).choice(len(train_ds), 8, replace=False)
@@ -273,12 +273,12 @@ fig = figures.legible(figures.results_figure(train_ds.images[idx8], s_hat, e_hat
 #
 # Lesson 1 estimated the spread from the k nearest postures. Here is the same estimate in $\hat e$'s units: the mean
 # absolute deviation from the median over the k = 5 nearest training samples in motor space
-# (`analysis.knn_abs_deviation`), at the six postures lesson 1 used, beside the network's $\hat e$.
+# (`variance.knn_abs_deviation`), at the six postures lesson 1 used, beside the network's $\hat e$.
 
 # %%
 true_all = train_ds.body_mask()
 idx6 = np.flatnonzero(true_all.mean((1, 2)) > 0.05)[:6]
-knn_dev = analysis.knn_abs_deviation(train_ds.motor, train_ds.images, 5, query=idx6, ranges=ARM.joint_ranges)
+knn_dev = variance.knn_abs_deviation(train_ds.motor, train_ds.images, 5, query=idx6, ranges=ARM.joint_ranges)
 _, e6 = inference.predict(net, train_ds.motor[idx6])
 fig = figures.dispersion_figure(train_ds.images[idx6], knn_dev, e6, true_all[idx6])
 

@@ -38,7 +38,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Markdown, display
 
-from bodyimage_lite import analysis, checks, figures, inference, lessons, metrics, report
+from bodyimage_lite import analysis, checks, evaluation, figures, inference, lessons, metrics, report
 
 plt.rcParams.update({"figure.dpi": 90, "font.size": 10})
 train_ds, test_ds = lessons.lesson_data()
@@ -153,10 +153,10 @@ print(f"mask match       {my_mask_match.mean():.1%} ± {my_mask_match.std():.1%}
 print(f"appearance match {my_appearance_match.mean():.1%} ± {my_appearance_match.std():.1%}")
 
 # %% [markdown]
-# The kit does the same in one call, `metrics.score_model`. Do the two agree, sample by sample?
+# The kit does the same in one call, `evaluation.score_model`. Do the two agree, sample by sample?
 
 # %% tags=["nbval-check-output"]
-scores = metrics.score_model(net, T, test_ds)
+scores = evaluation.score_model(net, T, test_ds)
 print("mask match agrees on every sample:      ", np.allclose(my_mask_match, scores.mask_match))
 print("appearance match agrees on every sample:", np.allclose(my_appearance_match, scores.appearance_match))
 
@@ -266,7 +266,7 @@ fig = figures.agreement_figure(scores.true_mask[worst], scores.pred_mask[worst],
 # %%
 fid = lessons.shipped_fidelity()
 best = {k: np.asarray(v) for k, v in fid["ceiling"]["kit"]["curve"].items()}
-mine = analysis.mask_match_vs_threshold(scores.e_hat, scores.true_mask, best["threshold"])
+mine = metrics.mask_match_vs_threshold(scores.e_hat, scores.true_mask, best["threshold"])
 fig = figures.threshold_curve_figure(
     mine, {"the model's GMM": T, "paper": 0.056}, others={"the data's ceiling (e* ≤ T)": best}
 )
@@ -296,7 +296,7 @@ display(Markdown(fid["table"]))
 # ## Summary
 # - Mask match (Eq. 5) is an IoU over components, R, G and B separately; appearance match (Eq. 6) is 1 − mean |ŝ − s|
 #   inside the intersection of the two masks. Empty union or intersection: 1.
-# - Your functions and the kit's `metrics.score_model` give the same score for every test sample;
+# - Your functions and the kit's `evaluation.score_model` give the same score for every test sample;
 #   `report.results_table` puts them beside the paper's 88.8 ± 13.3 % and 98.3 ± 0.7 %.
 # - The per-sample mask match is bimodal: report the median and the share above 0.9 with the mean ± std.
 # - Errors concentrate on the arm's edge and hand, where the image changes fastest with the posture, and on arms that

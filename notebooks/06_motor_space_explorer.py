@@ -38,7 +38,7 @@ import numpy as np
 
 from bodyimage_lite import analysis, checks, figures, inference, lessons, metrics, widgets
 from bodyimage_lite.config import ARM
-from bodyimage_lite.dataset import area_downsample
+from bodyimage_lite.pixels import area_downsample
 from bodyimage_lite.scene import PepperScene
 
 plt.rcParams.update({"figure.dpi": 80, "font.size": 10})
@@ -63,7 +63,7 @@ explorer.widget()
 
 # %%
 postures = [ARM.denormalise(np.zeros(4)), [0.5, -0.5, 0.5, 0.0], [0.0, -0.2, 0.9, -0.5]]
-fig = figures.explorer_figure(explorer, postures, ["reference", "shoulder pitched", "elbow bent"])
+fig = figures.explorer_figure(explorer.snapshot(postures), ["reference", "shoulder pitched", "elbow bent"])
 
 # %% [markdown]
 # The same explorer from code: set a joint, read the caption.
@@ -92,7 +92,7 @@ except ValueError as err:
 # two rows a joint: ŝ and the masked ŝ.
 
 # %%
-fig = figures.legible(figures.sweep_figure(net, T, n_steps=9))
+fig = figures.legible(figures.sweep_figure(inference.joint_sweeps(net, n_steps=9), T))
 
 # %% [markdown]
 # The paper: "the arm appearance and the associated low prediction error mask stay consistent throughout the motor

@@ -44,7 +44,7 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-from bodyimage_lite import checks, figures, lessons, metrics, threshold
+from bodyimage_lite import checks, evaluation, figures, lessons, masks, metrics, threshold
 
 plt.rcParams.update({"figure.dpi": 90, "font.size": 10})
 tool_net, tool_T, tool_ds = lessons.scenario_lesson("tool")
@@ -69,7 +69,7 @@ dis_net, dis_T, dis_ds = lessons.scenario_lesson("distractor")
 # the stick covers.
 
 # %%
-scores = metrics.score_model(tool_net, tool_T, tool_ds)
+scores = evaluation.score_model(tool_net, tool_T, tool_ds)
 in_view = np.argsort(-tool_ds.extra_coverage["tool"].sum((1, 2)))[:6]  # the six with the most tool in view
 tool_pixels = np.repeat((tool_ds.extra_coverage["tool"][in_view] >= 0.5)[..., None], 3, -1).astype(np.float32)
 fig = figures.image_grid(
@@ -77,7 +77,7 @@ fig = figures.image_grid(
         ("image", tool_ds.images[in_view]),
         ("tool pixels", tool_pixels),
         ("body mask\nê ≤ T", scores.pred_mask[in_view].astype(np.float32)),
-        ("masked ŝ", figures.masked_on_white(scores.s_hat[in_view], scores.pred_mask[in_view])),
+        ("masked ŝ", masks.masked_on_white(scores.s_hat[in_view], scores.pred_mask[in_view])),
     ],
     cell=(1.8, 1.4),
 )
@@ -106,7 +106,7 @@ checks.object_share(object_share)
 
 # %% [markdown]
 # Now on the shipped tool model, beside the arm's own mask match (the kit's `bodyimage evaluate` reports the
-# same measures on the 2000-sample test set: see the README's scenario table):
+# same measures on the 2000-sample test set: see the scenario table in docs/scenarios.md):
 
 # %%
 tool_share = object_share(scores.pred_mask, tool_ds.extra_coverage["tool"])
@@ -207,7 +207,7 @@ plt.show()
 # fixed; where they are is not predictable from the motor state.
 
 # %%
-dscores = metrics.score_model(dis_net, dis_T, dis_ds)
+dscores = evaluation.score_model(dis_net, dis_T, dis_ds)
 dis_cov = dis_ds.extra_coverage["distractor"]
 print(f"distractor components inside the body mask: {object_share(dscores.pred_mask, dis_cov):.1%}")
 print(f"the arm's mask match: {dscores.mask_match.mean():.1%} ± {dscores.mask_match.std():.1%}")
@@ -314,7 +314,7 @@ plt.show()
 
 # %%
 light_net, light_T, light_ds = lessons.scenario_lesson("lighting")
-lscores = metrics.score_model(light_net, light_T, light_ds)
+lscores = evaluation.score_model(light_net, light_T, light_ds)
 fig, axes = plt.subplots(1, 2, figsize=(9, 3), sharey=True)
 for ax, (label, ds, sc, t) in zip(
     axes, [("lighting", light_ds, lscores, light_T), ("distractor (paper light)", dis_ds, dscores, dis_T)]

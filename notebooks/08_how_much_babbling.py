@@ -31,7 +31,7 @@
 # takes a few minutes on a laptop: start it early and read on while it runs.
 #
 # **Prerequisites.** Lessons 01 (Eq. 1, the kNN estimate, $n^{d/d_{ref}}$), 03 (training), 04 (the threshold
-# T) and 05 (mask match). The experiment is `bodyimage babbling` (`bodyimage_lite/babbling.py`).
+# T) and 05 (mask match). The experiment is `bodyimage babbling` (`bodyimage_lite/experiments/sample_efficiency.py`).
 
 # %% [markdown]
 # ## 0. Setup
@@ -49,14 +49,15 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Markdown, display
 
-from bodyimage_lite import babbling, checks, evaluation, figures, lessons, metrics, training, variance
+from bodyimage_lite import checks, evaluation, figures, lessons, metrics, training, variance
 from bodyimage_lite.config import profile
+from bodyimage_lite.experiments import sample_efficiency
 from bodyimage_lite.threshold import ThresholdError
 
 plt.rcParams.update({"figure.dpi": 90, "font.size": 10})
 train_ds, test_ds = lessons.lesson_data()
-results = babbling.load_results()
-curves = babbling.curves(results)
+results = sample_efficiency.load_results()
+curves = sample_efficiency.curves(results)
 k = results["k"]
 sizes = sorted({row["n"] for row in results["rows"].values()})
 print(
@@ -145,10 +146,10 @@ checks.knn_body_mask(knn_body_mask)
 # %% [markdown]
 # Now on Pepper: six test images with the arm in view, and your mask from the first n training samples, for a
 # growing n. Which T? The experiment uses the paper's rule (lesson 04) on the estimate itself: a GMM on the
-# kNN variances at 100 training postures (`babbling.knn_scores`, which also scores the mask on the whole test
+# kNN variances at 100 training postures (`sample_efficiency.knn_scores`, which also scores the mask on the whole test
 # set). Where that rule finds no body mode, there is no mask. So that you can see what the estimate holds at
 # all, the rows below use instead the T that does best on the true masks of 300 *training* samples
-# (`babbling.knn_scores_truth_t`): the robot has no true masks, so this is a help the network never gets,
+# (`sample_efficiency.knn_scores_truth_t`): the robot has no true masks, so this is a help the network never gets,
 # the kNN estimate's best case. The test images are only scored.
 
 # %%
@@ -161,13 +162,13 @@ print(f"calling every component body scores a mean IoU of {everything:.1%} on th
 rows = [("test image", test_ds.images[show]), ("true body", true_all[show].astype(np.float32))]
 for n in (len(train_ds) // 16, len(train_ds) // 4, len(train_ds)):
     sub = train_ds.subset(n)
-    rule = babbling.knn_scores(sub, test_ds, k)
+    rule = sample_efficiency.knn_scores(sub, test_ds, k)
     said = (
         "no body mode"
         if "failed" in rule
         else f"T = {rule['threshold']:.3f}, mask match {rule['mask_match']['mean']:.1%}"
     )
-    helped = babbling.knn_scores_truth_t(sub, test_ds, k)
+    helped = sample_efficiency.knn_scores_truth_t(sub, test_ds, k)
     mask = knn_body_mask(sub.motor, sub.images, test_ds.motor[show], k, ranges, helped["threshold"])
     print(
         f"n = {n:5,d}: the paper's rule: {said}; T from training truth {helped['threshold']:.4f}: mask match "
@@ -199,8 +200,8 @@ plt.show()
 # training samples' true masks (dotted, its best case). An x at 0 marks a run that found no body mode.
 
 # %%
-display(Markdown(babbling.babbling_table(results)))
-fig = figures.sample_efficiency_figure(results)
+display(Markdown(sample_efficiency.babbling_table(results)))
+fig = figures.sample_efficiency_figure(curves, results)
 plt.show()
 
 # %% [markdown]
@@ -329,7 +330,7 @@ except ThresholdError:
         "paper's rule finds no T and there is no mask to score. That is a result, not a bug: the plot "
         "marks it with an x at 0, like the experiment's runs that got there."
     )
-my_knn = babbling.knn_scores(mine, test_ds, k)
+my_knn = sample_efficiency.knn_scores(mine, test_ds, k)
 knn_match = my_knn["mask_match"]["mean"] if "mask_match" in my_knn else np.nan
 print(
     "the kNN estimate on your samples:",
@@ -337,7 +338,7 @@ print(
 )
 
 # %%
-fig = figures.sample_efficiency_figure(results)
+fig = figures.sample_efficiency_figure(curves, results)
 ax = fig.axes[0]
 for value, style, failed, label in ((my_match, "*", "x", "your network"), (knn_match, "P", "+", "kNN")):
     if np.isnan(value):  # no body mode: a cross at 0, as for the experiment's runs

@@ -1,6 +1,6 @@
 """The ablation command's machinery, on a tiny budget (real data, real training)."""
 
-from bodyimage_lite import ablation
+from bodyimage_lite.experiments import ablation
 
 
 def test_ablation_writes_a_table_and_continues_where_it_stopped(tmp_path, monkeypatch):

@@ -58,7 +58,7 @@ def test_folder_reads_any_mode_and_size_and_skips_broken_files(tmp_path):
 def test_folder_errors_are_clear(tmp_path):
     with pytest.raises(ValueError, match="does not exist"):
         FolderBackgrounds(tmp_path / "nowhere")
-    with pytest.raises(ValueError, match="holds no .png or .jpg"):
+    with pytest.raises(ValueError, match=r"holds no .png or .jpg"):
         FolderBackgrounds(tmp_path)
     (tmp_path / "bad.png").write_bytes(b"garbage")
     with warnings.catch_warnings():

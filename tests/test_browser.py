@@ -23,10 +23,10 @@ import shutil
 import sys
 import time
 
+import browser_harness as B
 import pytest
 
 from bodyimage_lite import runs
-from bodyimage_lite.explorer import browser as B
 
 pytestmark = pytest.mark.browser
 
@@ -98,6 +98,34 @@ def app(browser):
         (OUT / "startup.json").write_text(json.dumps({"seconds": startup}, indent=1))
         yield page, startup, errors
         page.close()
+
+
+RELOADS = 10
+
+
+def test_reloading_or_closing_the_page_leaves_no_kernel_behind(browser):
+    """Each page load starts a kernel (about 440 MB); a reload or a closed tab must shut the old one
+    down (the page's shutdown request), so the kernels stay bounded however often students reload."""
+    port = B.free_port()
+    with B.serve(B.voila_command(port), port, OUT / "voila_reloads.log", timeout=120) as server:
+        page = browser.new_page(viewport=VIEWPORT)
+        counts, memory = [], []
+        for _ in range(RELOADS):
+            page.goto(f"http://127.0.0.1:{port}/", timeout=120_000)
+            B.wait_for_app(page, timeout=120)
+            alive = B.kernels(server)
+            counts.append(len(alive))
+            memory.append(B.kernels_memory(alive))
+        page.close()
+        deadline = time.monotonic() + 30
+        while B.kernels(server) and time.monotonic() < deadline:
+            time.sleep(0.5)
+        left = len(B.kernels(server))
+    (OUT / "reloads.json").write_text(json.dumps({"kernels": counts, "kernel_bytes": memory, "left": left}))
+    # the new page's kernel, and the old one for the moment its shutdown takes
+    assert max(counts) <= 2, f"kernels after each of {RELOADS} loads: {counts}"
+    assert max(memory) <= 2 * 1.5 * 2**30, f"kernels' memory after each load (bytes): {memory}"
+    assert left == 0, f"{left} kernel(s) still running 30 s after the page was closed"
 
 
 class TestVoilaApp:
@@ -318,6 +346,6 @@ def test_a_failed_apt_get_is_a_reason_to_skip_not_a_crash(monkeypatch):
         return B.subprocess.CompletedProcess(cmd, 100, "", "E: Unable to locate package chromium")
 
     monkeypatch.setattr(B.subprocess, "run", fake_run)
-    with pytest.raises(B.BrowserUnavailable, match="apt-get update -qq exited 100.*Unable to locate"):
+    with pytest.raises(B.BrowserUnavailable, match=r"apt-get update -qq exited 100.*Unable to locate"):
         B.find_chromium(install=True)
     assert calls == [["apt-get", "update", "-qq"]]

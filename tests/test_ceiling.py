@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from bodyimage_lite import ceiling
+from bodyimage_lite.experiments import ceiling
 
 
 def test_dispersion_is_the_median_and_the_mean_absolute_deviation_around_it():

@@ -10,20 +10,20 @@ import pytest
 
 from bodyimage_lite.dataset import (
     DatasetError,
-    area_downsample,
     generate_arrays,
     generate_dataset,
     load_dataset,
     parse_size,
     save_dataset,
 )
+from bodyimage_lite.pixels import area_downsample
 
 
 def test_contents_shapes_and_metadata(small_dataset):
     ds = small_dataset
     assert len(ds) == 48 and ds.size == (60, 80)
     assert ds.motor.dtype == np.float64 and ds.images.dtype == np.uint8 and ds.clean.dtype == np.uint8
-    assert ds.coverage.dtype == np.float32 and 0 <= ds.coverage.min() and ds.coverage.max() <= 1
+    assert ds.coverage.dtype == np.float32 and ds.coverage.min() >= 0 and ds.coverage.max() <= 1
     assert ds.meta["joint_names"] == ["RShoulderPitch", "RShoulderRoll", "RElbowRoll", "RElbowYaw"]
     assert ds.meta["seed"] == 7 and ds.meta["backgrounds"] == "mixed" and "pybullet" in ds.meta["versions"]
     # Where there is no body, the clean render is the wall's green; where the composite differs from it, a background.
@@ -60,7 +60,7 @@ def test_truncated_and_foreign_files_are_explained(small_dataset_path, tmp_path)
     np.savez(foreign, x=np.zeros(3))
     with pytest.raises(DatasetError, match="lacks motor"):
         load_dataset(foreign)
-    with pytest.raises(DatasetError, match="does not exist.*bodyimage generate"):
+    with pytest.raises(DatasetError, match=r"does not exist.*bodyimage generate"):
         load_dataset(tmp_path / "missing.npz")
     ds = load_dataset(small_dataset_path)
     arrays = {
@@ -169,7 +169,7 @@ def test_cli_generate_small_set_and_errors(tmp_path):
 def test_nearest_downsample_picks_pixels_as_cv2_inter_nearest():
     """cv2.resize(frame, (80, 60), interpolation=cv2.INTER_NEAREST) takes rows 0, 4, ..., 236 and
     columns 0, 4, ..., 316 of a 240x320 frame (checked against cv2 once; cv2 is not a dependency)."""
-    from bodyimage_lite.dataset import nearest_downsample
+    from bodyimage_lite.pixels import nearest_downsample
 
     frame = np.arange(240 * 320).reshape(240, 320)
     small = nearest_downsample(frame, (60, 80))
@@ -225,7 +225,7 @@ def test_the_fast_composite_and_downsample_are_the_plain_ones(scene):
 
 def test_area_coverage_is_the_float_box_filter_at_every_size():
     """The fast 8-bit count (blocks of powers of two) and the float path give the same numbers."""
-    from bodyimage_lite.dataset import area_coverage
+    from bodyimage_lite.pixels import area_coverage
 
     rng = np.random.default_rng(0)
     for size in [(60, 80), (120, 160), (30, 40), (48, 64), (80, 80)]:  # the last two: the float path

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from bodyimage_lite import decomposition
+from bodyimage_lite.experiments import decomposition
 
 
 def _case():

@@ -66,24 +66,24 @@ def test_a_six_joint_model_gets_a_slider_per_joint_over_its_ranges(net6):
     ex = MotorExplorer(net6, threshold=0.1, truth=None)
     ex.widget()
     assert ex.joint_names == HEAD_JOINTS and np.allclose(ex.motor, REFERENCE_6)
-    assert list(ex.sliders) == list(HEAD_JOINTS)
+    assert list(ex.ui.sliders) == list(HEAD_JOINTS)
     for name, (lo, hi) in zip(HEAD_JOINTS, HEAD_ARM.joint_ranges):
-        s = ex.sliders[name]
+        s = ex.ui.sliders[name]
         assert (s.min, s.max) == (lo, hi) and lo <= s.value <= hi
         assert f"bi-joint-{name}" in s._dom_classes
     ui = ex.ui
     assert ui.map_x.options == ui.map_y.options == ui.play_joint.options == HEAD_JOINTS
     assert "data-joints='6'" in ui.status.value  # what the browser waits for
     before = ex.views()["image"].copy()
-    ex.sliders["HeadPitch"].value = -0.2
+    ex.ui.sliders["HeadPitch"].value = -0.2
     assert np.abs(ex.views()["image"] - before).max() > 1e-4  # the model sees the head angle
-    assert "HeadPitch = -0.20" in ex.label.value
+    assert "HeadPitch = -0.20" in ex.ui.caption.value
 
 
 def test_moving_head_yaw_moves_the_camera_of_the_true_render(head_explorer, head_scene):
     ex, ui = head_explorer, head_explorer.ui
     render, posture = ex.truth().image.copy(), ui.panels["posture"].value
-    ex.sliders["HeadYaw"].value = -0.6
+    ex.ui.sliders["HeadYaw"].value = -0.6
     tr = ex.truth()
     assert np.abs(tr.image.astype(int) - render).mean() > 1  # the view turned with the head
     assert ui.panels["posture"].value != posture  # so did the stick figure's camera
@@ -97,7 +97,7 @@ def test_moving_head_yaw_moves_the_camera_of_the_true_render(head_explorer, head
 
 def test_errors_list_the_models_joints(head_explorer, net6, net4, scene):
     ex = head_explorer
-    with pytest.raises(ValueError, match="no joint 'LShoulderPitch'.*RElbowYaw, HeadYaw, HeadPitch"):
+    with pytest.raises(ValueError, match=r"no joint 'LShoulderPitch'.*RElbowYaw, HeadYaw, HeadPitch"):
         ex.set_joint("LShoulderPitch", 0.0)
     with pytest.raises(ValueError, match=r"needs 6 joint angles .*HeadYaw, HeadPitch\); got .* \(4,\)"):
         ex.set_motor([0.0, -0.5, 0.5, 0.0])
@@ -105,11 +105,13 @@ def test_errors_list_the_models_joints(head_explorer, net6, net4, scene):
         ValueError, match=r"HeadPitch = 0\.3 rad is outside its sampling range \[-0\.35, -0\.15\]"
     ):
         ex.set_joint("HeadPitch", 0.3)
-    with pytest.raises(ValueError, match="no joint 'HeadYaw'; .* are RShoulderPitch, .*, RElbowYaw$"):
+    with pytest.raises(ValueError, match=r"no joint 'HeadYaw'; .* are RShoulderPitch, .*, RElbowYaw$"):
         MotorExplorer(net4, 0.1, truth=None).set_joint("HeadYaw", -0.7)  # a 4-joint model has no head
     assert np.allclose(ex.motor, REFERENCE_6)
     # the session's scene sets only the arm: a head model's truth cannot be its render
-    with pytest.raises(ValueError, match="scene sets the joints .*RElbowYaw but the model's are .*HeadPitch"):
+    with pytest.raises(
+        ValueError, match=r"scene sets the joints .*RElbowYaw but the model's are .*HeadPitch"
+    ):
         MotorExplorer(net6, 0.1, truth=scene).truth()
 
 
@@ -175,7 +177,7 @@ def test_the_stick_figures_camera_follows_the_head_as_pybullets_does(head_scene)
 def test_a_four_joint_model_takes_the_papers_path_unchanged(net4):
     ex = MotorExplorer(net4, 0.1, truth=None)
     ex.widget()
-    assert ex.arm is ARM and list(ex.sliders) == list(PAPER_JOINTS)
+    assert ex.arm is ARM and list(ex.ui.sliders) == list(PAPER_JOINTS)
     assert "data-joints='4'" in ex.ui.status.value
     m = [0.3, -0.2, 0.7, -0.4]
     assert np.array_equal(draw.stick_figure(m), draw.stick_figure(m, joints=PAPER_JOINTS))
@@ -200,7 +202,7 @@ def test_a_head_test_set_stands_in_for_the_truth_without_meshes(net6, net4, tmp_
     ex = MotorExplorer(net6, 0.1, test_set=ds)
     ex.set_motor(ds.motor[2])
     assert ex.truth_source.kind == "nearest sample" and np.array_equal(ex.truth().clean, ds.clean[2])
-    with pytest.raises(ValueError, match="data set's motor states are the joints .*HeadPitch"):
+    with pytest.raises(ValueError, match=r"data set's motor states are the joints .*HeadPitch"):
         MotorExplorer(net4, 0.1, test_set=ds).truth()
     assert [p.name for p, _ in truth.test_set_paths(HEAD_JOINTS)] == ["head_test.npz"]
     if not (runs.REPO_ROOT / "data" / "scenarios" / "head_test.npz").exists():
@@ -225,7 +227,7 @@ def test_the_app_serves_the_model_it_is_told_to(net6, tmp_path, monkeypatch):
     ex = app.make_explorer()
     assert ex.joint_names == HEAD_JOINTS and ex.threshold == pytest.approx(0.07)
     assert np.array_equal(ex.nearest_posture.postures, truth.dataset_postures(3, 20, HEAD_JOINTS))
-    motors, values = ex.test_scores
+    motors, _values = ex.test_scores
     assert motors.shape == (7, 6) and np.array_equal(motors, truth.dataset_postures(1, 7, HEAD_JOINTS))
     assert ex.worst_test(0)[0] == 6
     monkeypatch.setenv(app.MODEL_ENV, str(tmp_path / "nowhere"))
@@ -241,7 +243,7 @@ def test_the_voila_app_shows_six_sliders_for_a_head_model(net6, tmp_path):
     typing a HeadYaw angle turns the true render."""
     import os
 
-    from bodyimage_lite.explorer import browser as B
+    import browser_harness as B
 
     try:
         B.check_playwright()

@@ -37,7 +37,7 @@ def test_a_broken_cache_file_is_made_again(tmp_path, tiny_sizes, capsys):
 def test_a_scenario_set_of_another_geometry_is_made_again(tmp_path, tiny_sizes, monkeypatch, capsys):
     from bodyimage_lite import scenarios
 
-    model, _, tool = lessons.scenario_lesson("tool", fast=True, cache_dir=tmp_path, progress=False)
+    _model, _, tool = lessons.scenario_lesson("tool", fast=True, cache_dir=tmp_path, progress=False)
     assert (
         tool.meta["scenario_params"]["tool_radius"] == scenarios.TOOL_RADIUS
         and "made" in capsys.readouterr().out
@@ -68,7 +68,7 @@ def ci_run(tmp_path_factory, small_dataset):
 
 def test_lesson_model_trains_once_then_reuses(ci_run, small_dataset):
     run, lm = ci_run
-    model, T, source = lm
+    _model, T, source = lm
     assert "trained now" in source and "ci" in source
     assert np.isfinite(T) and T >= 0
     assert (run / "lesson_threshold.json").exists() or lm.threshold_record.get("threshold") is not None
@@ -95,7 +95,7 @@ def test_lesson_model_prefers_the_pretrained_model_and_its_threshold(
     (shipped / "threshold.json").write_text(json.dumps({"threshold": 0.07, "method": "gmm"}))
     monkeypatch.setattr(runs, "PRETRAINED", shipped)
     capsys.readouterr()
-    model, T, source = lessons.lesson_model(small_dataset, fast=True, run_dir=tmp_path / "unused")
+    _model, T, source = lessons.lesson_model(small_dataset, fast=True, run_dir=tmp_path / "unused")
     assert T == 0.07 and "pretrained" in source and "pretrained" in capsys.readouterr().out
     assert not (tmp_path / "unused").exists()  # nothing was trained
     (shipped / "threshold.json").unlink()  # no stored threshold: fitted from the training motor states

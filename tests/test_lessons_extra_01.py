@@ -1,11 +1,11 @@
 """Helpers lesson 01 (variance reasoning) adds to the package: a kNN-variance function at a few
-samples (analysis.local_knn_variance) and the variance-map figure (figures.variance_maps_figure)."""
+samples (variance.local_knn_variance) and the variance-map figure (figures.variance_maps_figure)."""
 
 import matplotlib
 import numpy as np
 import pytest
 
-from bodyimage_lite import analysis, figures, variance
+from bodyimage_lite import figures, variance
 
 
 def _brute_force(motor, sensors, k):
@@ -21,7 +21,7 @@ def test_local_knn_variance_equals_the_estimate_over_all_samples(k):
     motor = rng.uniform([-1, -1, 0, -1], [1, 0, 1, 1], (600, 4))
     images = rng.integers(0, 256, (600, 4, 5, 3), np.uint8)
     query = np.array([3, 50, 599])
-    got = analysis.local_knn_variance(_brute_force, motor, images, k, query, pool=40)
+    got = variance.local_knn_variance(_brute_force, motor, images, k, query, pool=40)
     expected = variance.knn_conditional_variance(motor, images, k=k, query=query)
     assert got.shape == (3, 4, 5, 3) and got.dtype == np.float32
     np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-7)
@@ -32,11 +32,11 @@ def test_local_knn_variance_with_ranges_and_a_pool_larger_than_the_data():
     ranges = [(-1, 1), (-1, 0)]
     motor = rng.uniform(-1, 0, (30, 2))
     sensors = rng.normal(size=(30, 6))
-    got = analysis.local_knn_variance(_brute_force, motor, sensors, 4, [0, 7], pool=500, ranges=ranges)
+    got = variance.local_knn_variance(_brute_force, motor, sensors, 4, [0, 7], pool=500, ranges=ranges)
     expected = variance.knn_conditional_variance(motor, sensors, k=4, query=[0, 7], ranges=ranges)
     np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-7)
     with pytest.raises(ValueError, match="k must be between 2 and pool"):
-        analysis.local_knn_variance(_brute_force, motor, sensors, 40, [0])
+        variance.local_knn_variance(_brute_force, motor, sensors, 40, [0])
 
 
 def test_variance_maps_figure_has_three_rows_a_colour_bar_and_legible_fonts():

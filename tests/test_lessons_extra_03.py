@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 from matplotlib.text import Text
 
-from bodyimage_lite import analysis, figures, inference, runs, training
+from bodyimage_lite import figures, inference, runs, schedules, training
 from bodyimage_lite.config import ModelConfig, profile
 from bodyimage_lite.model import BodyImageNet, layer_table
+from bodyimage_lite.runs import ModelFileError
 
 matplotlib.use("Agg")
 
@@ -65,10 +66,10 @@ def test_schedules_figure_draws_the_kit_schedules():
     for line, cfg in zip(lr_ax.get_lines(), cfgs.values()):
         its, lrs = line.get_data()
         assert its[0] == 0 and its[-1] == cfg.iterations - 1
-        assert np.allclose(lrs, [training.lr_at(cfg, int(i)) for i in its])
+        assert np.allclose(lrs, [schedules.lr_at(cfg, int(i)) for i in its])
     for line, cfg in zip(alpha_ax.get_lines(), cfgs.values()):
         its, alphas = line.get_data()
-        assert np.allclose(alphas, [training.alpha_at(cfg, int(i)) for i in its])
+        assert np.allclose(alphas, [schedules.alpha_at(cfg, int(i)) for i in its])
     text = "\n".join(_texts(fig))
     assert "paper: 50,000 × 100 = 5 M images" in text
     assert "quick: 11,000 × 32 = 0.35 M images" in text
@@ -108,14 +109,14 @@ def test_run_errors_reads_a_run_half_way_and_at_the_end(tmp_path, small_dataset)
     cfg = profile("ci", iterations=20, checkpoint_every=10)
     run = tmp_path / "run"
     motor = small_dataset.motor[:5]
-    with pytest.raises(FileNotFoundError, match="neither checkpoint.pt nor model.pt"):
-        analysis.run_errors(run, motor)
+    with pytest.raises(ModelFileError, match=r"neither checkpoint.pt nor model.pt"):
+        inference.run_errors(run, motor)
     half = training.train(small_dataset, run, cfg, until=10, progress=False)
     assert not half.finished and half.iteration == 10
-    e_half = analysis.run_errors(run, motor)
+    e_half = inference.run_errors(run, motor)
     assert e_half.shape == (5, *small_dataset.size, 3) and e_half.dtype == np.float32 and (e_half >= 0).all()
     done = training.train(small_dataset, run, cfg, resume=True, progress=False)
     assert done.finished
     model, _ = runs.load_model(done.model_file)
-    assert np.allclose(analysis.run_errors(run, motor), inference.predict(model, motor)[1], atol=1e-6)
+    assert np.allclose(inference.run_errors(run, motor), inference.predict(model, motor)[1], atol=1e-6)
     assert not np.allclose(e_half, inference.predict(model, motor)[1])  # 10 more iterations changed it

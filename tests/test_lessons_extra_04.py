@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from matplotlib.text import Text
 
-from bodyimage_lite import analysis, figures, metrics, threshold, variance
+from bodyimage_lite import figures, masks, metrics, threshold, variance
 
 matplotlib.use("Agg")
 
@@ -22,7 +22,7 @@ def test_mask_match_vs_threshold_by_hand():
     e_hat = np.zeros((1, 1, 2, 3))
     e_hat[0, 0, 0], e_hat[0, 0, 1] = 0.02, 0.2
     true = np.array([[[True, False]]])
-    curve = analysis.mask_match_vs_threshold(e_hat, true, [0.0, 0.05, 0.5])
+    curve = metrics.mask_match_vs_threshold(e_hat, true, [0.0, 0.05, 0.5])
     # T = 0: nothing predicted, IoU 0; T = 0.05: exactly the body, 1; T = 0.5: all 6 components, 3 / 6
     assert np.allclose(curve["threshold"], [0.0, 0.05, 0.5])
     assert np.allclose(curve["mean"], [0.0, 1.0, 0.5])
@@ -33,9 +33,9 @@ def test_mask_match_vs_threshold_matches_the_metric():
     rng = np.random.default_rng(0)
     e_hat, true = rng.random((4, 5, 6, 3)) * 0.3, rng.random((4, 5, 6)) < 0.3
     ts = np.linspace(0, 0.3, 7)
-    curve = analysis.mask_match_vs_threshold(e_hat, true, ts)
+    curve = metrics.mask_match_vs_threshold(e_hat, true, ts)
     for t, mean, std in zip(ts, curve["mean"], curve["std"]):
-        ious = metrics.mask_match(threshold.body_mask(e_hat, t), true)
+        ious = metrics.mask_match(masks.body_mask(e_hat, t), true)
         assert mean == pytest.approx(ious.mean()) and std == pytest.approx(ious.std())
 
 
@@ -43,13 +43,13 @@ def test_knn_abs_deviation_by_hand_and_against_brute_force():
     # 1-D motor: the 3 nearest of sample 0 (at 0.0) are itself, 0.1 and 0.2; sensor values 0, 1, 5
     motor = np.array([[0.0], [0.1], [0.2], [1.0]])
     sensors = np.array([[0.0], [1.0], [5.0], [9.0]])
-    dev = analysis.knn_abs_deviation(motor, sensors, k=3, query=[0], ranges=[(0, 1)])
+    dev = variance.knn_abs_deviation(motor, sensors, k=3, query=[0], ranges=[(0, 1)])
     assert dev.shape == (1, 1) and dev.dtype == np.float32
     assert dev[0, 0] == pytest.approx((1 + 0 + 4) / 3)  # median 1: |0-1|, |1-1|, |5-1|
 
     rng = np.random.default_rng(1)
     motor, images = rng.uniform(-1, 1, (40, 4)), rng.integers(0, 256, (40, 3, 4, 3), dtype=np.uint8)
-    got = analysis.knn_abs_deviation(motor, images, k=6, chunk_bytes=1)  # one row per chunk
+    got = variance.knn_abs_deviation(motor, images, k=6, chunk_bytes=1)  # one row per chunk
     _, idx = variance.knn_indices(motor, 6)
     block = images[idx].astype(np.float64) / 255  # (40, 6, 3, 4, 3)
     want = np.abs(block - np.median(block, axis=1, keepdims=True)).mean(1)
@@ -61,13 +61,13 @@ def test_knn_abs_deviation_is_zero_for_a_fixed_function_of_the_motor_state():
     motor = rng.uniform(-1, 1, (50, 2))
     body = np.repeat(np.full((50, 1), 0.4), 5, axis=1)  # the same value at every posture
     world = rng.random((50, 5))
-    dev = analysis.knn_abs_deviation(motor, np.c_[body, world], k=5)
+    dev = variance.knn_abs_deviation(motor, np.c_[body, world], k=5)
     assert np.allclose(dev[:, :5], 0) and dev[:, 5:].mean() > 0.15
 
 
 def test_knn_abs_deviation_refuses_mismatched_inputs():
     with pytest.raises(ValueError, match="motor has 3 samples but sensors has 2"):
-        analysis.knn_abs_deviation(np.zeros((3, 2)), np.zeros((2, 4)), k=2)
+        variance.knn_abs_deviation(np.zeros((3, 2)), np.zeros((2, 4)), k=2)
 
 
 def test_threshold_curve_figure_marks_each_threshold_off_the_data():

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from bodyimage_lite import figures
-from bodyimage_lite.analysis import AGREEMENT, mask_match_by_arm_size, pixel_agreement
+from bodyimage_lite.analysis import mask_match_by_arm_size
+from bodyimage_lite.masks import AGREEMENT, pixel_agreement
 from bodyimage_lite.metrics import Scores, appearance_match, mask_match
 
 

@@ -68,7 +68,7 @@ def test_sweep_against_truth_edge_thresholds(net, scene, pitch_sweep):
 def test_sweep_against_truth_refuses_a_size_the_model_does_not_predict(net, scene, pitch_sweep):
     with pytest.raises(ValueError, match="predicts 60x80 images, not 30x40"):
         sweep_against_truth(net, 0.1, scene, pitch_sweep, size=(30, 40))
-    with pytest.raises(ValueError, match="RElbowRoll = 1.5 rad is outside"):
+    with pytest.raises(ValueError, match=r"RElbowRoll = 1.5 rad is outside"):
         sweep_against_truth(net, 0.1, scene, [[0.0, -0.5, 1.5, 0.0]])
 
 
@@ -90,7 +90,7 @@ def test_explorer_figure_shows_each_posture_and_puts_the_explorer_back(net):
     ex = MotorExplorer(net, 0.1)
     ex.set_joint("RElbowYaw", 0.3)
     before = ex.motor.copy()
-    fig = figures.explorer_figure(ex, [[0.0, -0.5, 0.5, 0.0], [0.5, -0.2, 0.9, -0.5]])
+    fig = figures.explorer_figure(ex.snapshot([[0.0, -0.5, 0.5, 0.0], [0.5, -0.2, 0.9, -0.5]]))
     assert len(fig.axes) == 8
     assert np.array_equal(ex.motor, before)
     assert fig.axes[4].get_ylabel().startswith("[+0.50, -0.20, +0.90, -0.50] rad")

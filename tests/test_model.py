@@ -105,7 +105,7 @@ def test_the_step_flops_are_counted_from_the_network():
     """FlopCounterMode's forward count equals the layer table's by hand (2 x multiply-adds of every
     convolution and linear layer), and the backward pass costs about twice the forward."""
     from bodyimage_lite import hardware
-    from bodyimage_lite.training import paper_losses
+    from bodyimage_lite.losses import paper_losses
 
     net = BodyImageNet(ModelConfig())
     flops = hardware.training_step_flops(net, 4, paper_losses)

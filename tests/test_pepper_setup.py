@@ -56,7 +56,7 @@ def test_no_usable_interpreter_lists_the_ways_to_get_one(monkeypatch, tmp_path):
 def test_a_named_interpreter_that_is_not_39_is_refused(monkeypatch):
     monkeypatch.setattr(pepper, "meshes_installed", lambda: False)
     monkeypatch.setenv(pepper.INTERPRETER_ENV, sys.executable)  # this is 3.11
-    with pytest.raises(PepperSetupError, match="not a Python 3.5-3.9"):
+    with pytest.raises(PepperSetupError, match=r"not a Python 3.5-3.9"):
         setup_pepper(accept_license=True, stdout=io.StringIO())
 
 

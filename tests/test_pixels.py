@@ -5,7 +5,7 @@ from PIL import Image
 
 from bodyimage_lite import pixels
 from bodyimage_lite.backgrounds import RoomBackgrounds, rgbx_frame, upscale
-from bodyimage_lite.dataset import _area_downsample_rgba, area_coverage, area_downsample
+from bodyimage_lite.pixels import area_coverage, area_downsample, area_downsample_rgba
 
 
 def _frames(rng, n, shape):
@@ -57,7 +57,7 @@ def test_area_downsample_of_4_byte_pixels_is_pillows_box_filter():
     for rgba in _frames(rng, 40, (240, 320, 4)):
         for size in [(60, 80), (120, 160), (48, 64)]:  # the word path at 4x, Pillow's at the others
             plain = area_downsample(np.ascontiguousarray(rgba[..., :3]), size)
-            fast = _area_downsample_rgba(rgba, size)
+            fast = area_downsample_rgba(rgba, size)
             assert fast.flags.c_contiguous and fast.shape == (*size, 3)
             np.testing.assert_array_equal(fast, plain)
 

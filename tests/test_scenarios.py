@@ -94,7 +94,7 @@ def test_six_dimensions_through_train_predict_and_evaluate(tmp_path):
     evaluate and the figures take the motor dimension from it."""
     from bodyimage_lite.config import ThresholdConfig, profile
     from bodyimage_lite.figures import sweep_figure
-    from bodyimage_lite.inference import predict
+    from bodyimage_lite.inference import joint_sweeps, predict
     from bodyimage_lite.runs import load_model
     from bodyimage_lite.threshold import threshold_for_model
     from bodyimage_lite.training import train
@@ -108,7 +108,7 @@ def test_six_dimensions_through_train_predict_and_evaluate(tmp_path):
     result = train(ds, tmp_path / "run", profile("ci", iterations=4), progress=False)
     model, _ = load_model(result.model_file)
     assert model.config.n_motor == 6 and model.config.joints == ds.arm.joint_names
-    s_hat, e_hat = predict(model, ds.motor[:3])
+    s_hat, _e_hat = predict(model, ds.motor[:3])
     assert s_hat.shape == (3, 60, 80, 3)
     with pytest.raises(ValueError, match="HeadYaw"):
         predict(model, ds.motor[:1, :4])  # four angles for a six-joint model: said plainly
@@ -116,7 +116,7 @@ def test_six_dimensions_through_train_predict_and_evaluate(tmp_path):
         model, ds.motor, ThresholdConfig(require_body_mode=False, max_values=2000)
     )
     assert np.isfinite(choice.threshold)
-    assert len(sweep_figure(model, choice.threshold, n_steps=3).axes) == 2 * 6 * 3
+    assert len(sweep_figure(joint_sweeps(model, n_steps=3), choice.threshold).axes) == 2 * 6 * 3
 
 
 def test_object_in_mask_counts_the_objects_components():

@@ -20,7 +20,7 @@ def test_arm_visible_often_and_only_the_arm_ever(scene):
     n = 60
     for m in ARM.sample(rng, n):
         scene.set_posture(m)
-        rgb, seg = scene.render_segmented()
+        _rgb, seg = scene.render_segmented()
         # Every pixel is either the green wall or Pepper: no floor, no sky.
         objects = set(np.unique(seg & ((1 << 24) - 1)).tolist())
         assert objects <= {scene.wall_id, scene.robot_id}

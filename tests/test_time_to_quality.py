@@ -1,12 +1,13 @@
 """Time to quality on a tiny budget (real data, real training), and the LR warm-up it compares."""
 
 import dataclasses
+import itertools
 
 import pytest
 
-from bodyimage_lite import time_to_quality as ttq
 from bodyimage_lite.config import SettingError, profile
-from bodyimage_lite.training import lr_at
+from bodyimage_lite.experiments import time_to_quality as ttq
+from bodyimage_lite.schedules import lr_at
 
 
 def test_warmup_rises_to_the_peak_then_falls_as_before():
@@ -15,8 +16,8 @@ def test_warmup_rises_to_the_peak_then_falls_as_before():
     assert lrs[0] == pytest.approx(cfg.lr_start / 100)
     assert max(lrs) == pytest.approx(cfg.lr_start) and lrs.index(max(lrs)) in (99, 100)
     assert lrs[-1] == pytest.approx(cfg.lr_end)
-    assert all(a < b for a, b in zip(lrs[:100], lrs[1:100]))
-    assert all(a >= b for a, b in zip(lrs[100:], lrs[101:]))
+    assert all(a < b for a, b in itertools.pairwise(lrs[:100]))  # the warm-up rises
+    assert all(a >= b for a, b in itertools.pairwise(lrs[100:]))  # then the LR falls
     plain = dataclasses.replace(cfg, warmup_fraction=0.0)
     assert lr_at(plain, 0) == cfg.lr_start and lr_at(plain, 999) == pytest.approx(cfg.lr_end)
 

@@ -5,7 +5,9 @@ import pytest
 import torch
 
 from bodyimage_lite.config import SettingError, profile
-from bodyimage_lite.training import alpha_at, lr_at, paper_losses, schedule_curves, train
+from bodyimage_lite.losses import paper_losses
+from bodyimage_lite.schedules import alpha_at, lr_at, schedule_curves
+from bodyimage_lite.training import train
 
 
 def test_schedules_are_the_papers():

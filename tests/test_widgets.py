@@ -16,11 +16,12 @@ import pytest
 import torch
 
 from bodyimage_lite import runs
-from bodyimage_lite.analysis import pixel_agreement, sweep_against_truth
+from bodyimage_lite.analysis import sweep_against_truth
 from bodyimage_lite.config import ARM, ModelConfig
 from bodyimage_lite.dataset import generate_arrays, synthesize
 from bodyimage_lite.explorer import app, draw, kinematics, truth
 from bodyimage_lite.explorer.ui import PANELS
+from bodyimage_lite.masks import pixel_agreement
 from bodyimage_lite.metrics import appearance_match, mask_match
 from bodyimage_lite.model import BodyImageNet
 from bodyimage_lite.widgets import MotorExplorer, sweep_views
@@ -80,29 +81,31 @@ def test_start_posture_is_the_middle_of_every_range(explorer):
 def test_sliders_cover_exactly_the_babbling_ranges(explorer):
     explorer.widget()
     for name, (lo, hi) in zip(ARM.joint_names, ARM.joint_ranges):
-        s = explorer.sliders[name]
+        s = explorer.ui.sliders[name]
         assert (s.min, s.max) == (lo, hi)
         assert lo <= s.value <= hi
 
 
 def test_moving_shoulder_pitch_slider_changes_what_the_student_sees(explorer):
     explorer.widget()
-    before_png, before_caption = explorer.image.value, explorer.label.value
+    before_png, before_caption = explorer.ui.panels["image"].value, explorer.ui.caption.value
     before = explorer.views()["image"].copy()
-    explorer.sliders["RShoulderPitch"].value = 0.9
+    explorer.ui.sliders["RShoulderPitch"].value = 0.9
     assert explorer.joints["RShoulderPitch"] == pytest.approx(0.9)
     after = explorer.views()["image"]
     assert np.abs(after - before).max() > 1e-3  # the predicted image changed
-    assert explorer.image.value != before_png  # and the picture on screen was redrawn
-    assert "RShoulderPitch = +0.90" in explorer.label.value and explorer.label.value != before_caption
+    assert explorer.ui.panels["image"].value != before_png  # and the picture on screen was redrawn
+    assert (
+        "RShoulderPitch = +0.90" in explorer.ui.caption.value and explorer.ui.caption.value != before_caption
+    )
 
 
 def test_threshold_slider_redraws_the_mask_and_the_marker_on_the_colour_bar(explorer):
     explorer.widget()
-    explorer.t_slider.value = 0.0
+    explorer.ui.t_slider.value = 0.0
     none = explorer.views()["mask"].mean()
     png, bar = explorer.ui.panels["mask"].value, explorer.ui.colour_bar.value
-    explorer.t_slider.value = 0.15
+    explorer.ui.t_slider.value = 0.15
     assert explorer.threshold == pytest.approx(0.15)
     assert explorer.views()["mask"].mean() > none
     assert explorer.ui.panels["mask"].value != png
@@ -114,7 +117,7 @@ def test_threshold_slider_redraws_the_mask_and_the_marker_on_the_colour_bar(expl
 def test_set_joint_moves_the_slider_too(explorer):
     explorer.widget()
     explorer.set_joint("RElbowYaw", -0.25)
-    assert explorer.sliders["RElbowYaw"].value == pytest.approx(-0.25)
+    assert explorer.ui.sliders["RElbowYaw"].value == pytest.approx(-0.25)
 
 
 def test_out_of_range_values_are_refused_naming_joint_and_range(explorer):
@@ -142,21 +145,21 @@ def test_one_slider_change_is_one_redraw_of_every_panel(with_truth):
     ui = with_truth.ui
     before = {name: img.value for name, img in ui.panels.items()}
     count = ui.count
-    with_truth.sliders["RShoulderPitch"].value = 0.3
+    with_truth.ui.sliders["RShoulderPitch"].value = 0.3
     assert ui.count == count + 1
     assert re.search(rf"data-count='{count + 1}'", ui.status.value) and "ms in the kernel" in ui.status.value
     changed = {name for name in PANELS if ui.panels[name].value != before[name]}
     assert {"image", "error", "render", "posture"} <= changed, changed
     # a change from code (set_joint) moves the slider without a second redraw
     with_truth.set_joint("RElbowYaw", 0.4)
-    assert ui.count == count + 2 and with_truth.sliders["RElbowYaw"].value == pytest.approx(0.4)
+    assert ui.count == count + 2 and with_truth.ui.sliders["RElbowYaw"].value == pytest.approx(0.4)
 
 
 def test_a_browser_snapping_a_value_to_the_step_is_not_a_change(with_truth):
     ui = with_truth.ui
     with_truth.set_motor([0.1234, -0.5, 0.5, 0.0])  # a test sample's angle, off the 0.01 grid
     count = ui.count
-    with_truth.sliders["RShoulderPitch"].value = 0.12  # what the browser's slider sends back
+    with_truth.ui.sliders["RShoulderPitch"].value = 0.12  # what the browser's slider sends back
     assert ui.count == count and with_truth.motor[0] == pytest.approx(0.1234)
 
 
@@ -190,10 +193,10 @@ def test_one_render_per_change_of_posture(net, scene):
     ex = MotorExplorer(net, 0.1, truth=Counting())
     ex.widget()
     n = len(calls)
-    ex.t_slider.value = 0.2  # T alone: no new render
+    ex.ui.t_slider.value = 0.2  # T alone: no new render
     ex.scores(), ex.agreement(), ex.truth()
     assert len(calls) == n
-    ex.sliders["RElbowRoll"].value = 0.8
+    ex.ui.sliders["RElbowRoll"].value = 0.8
     assert len(calls) == n + 1
 
 
@@ -343,11 +346,11 @@ def test_clicking_a_map_cell_sets_the_sliders_there(with_truth):
     jm = with_truth.joint_map
     assert (jm.x_joint, jm.y_joint) == ("RShoulderPitch", "RShoulderRoll")
     ui.cells[0][n - 1].click()  # top right: the highest RShoulderRoll, the highest RShoulderPitch
-    assert with_truth.sliders["RShoulderPitch"].value == pytest.approx(1.0)
-    assert with_truth.sliders["RShoulderRoll"].value == pytest.approx(0.0)
+    assert with_truth.ui.sliders["RShoulderPitch"].value == pytest.approx(1.0)
+    assert with_truth.ui.sliders["RShoulderRoll"].value == pytest.approx(0.0)
     assert ui.marked_cells() == [(0, n - 1)]
     assert "held joints have moved" not in ui.readouts["map_note"].value
-    with_truth.sliders["RElbowYaw"].value = 0.5  # a held joint moves: the map says it is stale
+    with_truth.ui.sliders["RElbowYaw"].value = 0.5  # a held joint moves: the map says it is stale
     assert "held joints have moved" in ui.readouts["map_note"].value
     ui.map_button.click()
     assert "held joints have moved" not in ui.readouts["map_note"].value
@@ -387,7 +390,7 @@ def test_with_the_pretrained_model_the_arm_mask_follows_the_shoulder(pretrained)
     start = ex.views()["mask"].copy()  # the reference posture: the arm is in view
     assert start.mean() > 0.01, "at the reference posture the pretrained model predicts no body at all"
     for pitch in (-0.5, 0.5):  # (at -1 and +1 the arm leaves the view: both masks would be empty)
-        ex.sliders["RShoulderPitch"].value = pitch
+        ex.ui.sliders["RShoulderPitch"].value = pitch
         changed = (ex.views()["mask"] != start).mean()
         assert changed > 0.02, f"RShoulderPitch = {pitch} changed only {changed:.2%} of the mask"
 

@@ -12,5 +12,5 @@
 ``bodyimage_lite.widgets`` re-exports :class:`MotorExplorer` and :func:`sweep_views`.
 """
 
-from .core import *  # noqa: F403 (the names core.__all__ lists)
-from .core import __all__  # noqa: F401
+from bodyimage_lite.explorer.core import *  # noqa: F403 (the names core.__all__ lists)
+from bodyimage_lite.explorer.core import __all__  # noqa: F401

@@ -23,11 +23,20 @@ import sys
 import time
 from pathlib import Path
 
-from .. import runs
+from bodyimage_lite import runs
+from bodyimage_lite.explorer.core import MotorExplorer
+from bodyimage_lite.explorer.truth import (
+    pretrained_test_scores,
+    pretrained_training_postures,
+    run_test_scores,
+    run_training_postures,
+)
 
 APP_NOTEBOOK = runs.REPO_ROOT / "notebooks" / "explorer" / "app.ipynb"
 DEFAULT_PORT = 8866
 MODEL_ENV = "BODYIMAGE_EXPLORER_MODEL"  # the model the app serves (unset: the shipped one)
+# A kernel with no page connected is shut down after this many seconds (checked every CULL_INTERVAL s).
+KERNEL_IDLE_TIMEOUT, CULL_INTERVAL = 300, 30
 
 
 def chosen_model():
@@ -49,14 +58,6 @@ def make_explorer(model_file=None):
     (``model.config.joints``: four, or six for a ``head`` model); another model's training postures
     and test scores come from its run folder (:func:`~bodyimage_lite.explorer.truth.run_training_postures`,
     :func:`~bodyimage_lite.explorer.truth.run_test_scores`), when it has them."""
-    from .core import MotorExplorer
-    from .truth import (
-        pretrained_test_scores,
-        pretrained_training_postures,
-        run_test_scores,
-        run_training_postures,
-    )
-
     if model_file is None:
         model_file = chosen_model()
     path = runs.PRETRAINED / "model.pt" if model_file is None else runs.model_path(model_file)
@@ -107,7 +108,19 @@ def voila_argv(port: int = DEFAULT_PORT, notebook=APP_NOTEBOOK) -> list[str]:
         "--VoilaConfiguration.show_tracebacks=True",
         # jupytext's lab extension cannot load outside JupyterLab (it only logs an error there)
         "--VoilaConfiguration.extension_denylist=jupyterlab-jupytext",
+        # A kernel whose page is gone (closed, reloaded, a lost connection) is shut down after
+        # KERNEL_IDLE_TIMEOUT s without a connection, checked every CULL_INTERVAL s.
+        f"--MappingKernelManager.cull_idle_timeout={KERNEL_IDLE_TIMEOUT}",
+        f"--MappingKernelManager.cull_interval={CULL_INTERVAL}",
+        "--MappingKernelManager.cull_connected=False",
     ]
+
+
+# Voila's page asks for its kernel's shutdown when it is closed or reloaded, with the _xsrf cookie
+# that no Voila page sets (voila-dashboards/voila#1458: "403 ... '_xsrf' argument missing"), so every
+# reload left a kernel of about 440 MB behind. The app has no login and runs nothing a request can
+# choose, so the check only stopped that shutdown; culling above catches a page that never says goodbye.
+TORNADO_SETTINGS = {"disable_check_xsrf": True}
 
 
 def main(argv=None) -> int:
@@ -136,7 +149,7 @@ def main(argv=None) -> int:
 
     shown = "the shipped model" if model is None else model
     print(f"the explorer of {shown}: http://127.0.0.1:{args.port}/ (Ctrl-C stops it)", flush=True)
-    Voila.launch_instance(argv=voila_argv(args.port))
+    Voila.launch_instance(argv=voila_argv(args.port), tornado_settings=TORNADO_SETTINGS)
     return 0
 
 

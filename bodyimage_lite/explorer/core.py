@@ -18,12 +18,12 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import torch
 from PIL import Image
 
-from ..config import ARM, ArmConfig, arm_for
-from ..inference import predict
-from . import draw
-from .truth import (
+from bodyimage_lite.config import ARM, ArmConfig
+from bodyimage_lite.explorer import draw
+from bodyimage_lite.explorer.truth import (
     NearestPosture,
     NoTruth,
     is_pretrained,
@@ -31,15 +31,11 @@ from .truth import (
     pretrained_test_scores,
     pretrained_training_postures,
 )
-
-VIEW_NAMES = ("image", "error", "mask", "masked")
-VIEW_TITLES = {
-    "image": "predicted image ŝ",
-    "error": "predicted error ê (0 to {vmax:g})",
-    "mask": "mask ê ≤ T",
-    "masked": "masked prediction",
-}
-MAP_QUANTITIES = ("body fraction", "mask match")
+from bodyimage_lite.explorer.ui import ExplorerUI
+from bodyimage_lite.explorer.views import MAP_QUANTITIES, VIEW_NAMES, VIEW_TITLES, joint_index, sweep_values
+from bodyimage_lite.inference import model_arm, predict
+from bodyimage_lite.masks import body_mask, masked_on_white, pixel_agreement
+from bodyimage_lite.metrics import appearance_match, mask_match
 
 
 @contextlib.contextmanager
@@ -47,42 +43,12 @@ def single_thread():
     """Run torch on one thread for the duration: one 60x80 forward pass gains nothing from more,
     and on a busy machine (a training run beside the notebook) a thread pool waiting for free cores
     turns ~10 ms into ~0.5 s."""
-    import torch
-
     n = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
         yield
     finally:
         torch.set_num_threads(n)
-
-
-def model_arm(model) -> ArmConfig:
-    """The joints (names, ranges) a model's motor input means: ``model.config.joints`` (the
-    paper's four arm joints for a model that does not record them)."""
-    joints = getattr(getattr(model, "config", None), "joints", None)
-    return ARM if joints is None else arm_for(joints)
-
-
-def _unknown_joint(name, arm: ArmConfig = ARM) -> ValueError:
-    return ValueError(f"there is no joint {name!r}; Pepper's babbled joints are {', '.join(arm.joint_names)}")
-
-
-def joint_index(name: str, arm: ArmConfig = ARM) -> int:
-    """The column of joint ``name`` in a motor state of ``arm``'s joints (default: the paper's
-    four); ValueError naming the joints if unknown."""
-    if name not in arm.joint_names:
-        raise _unknown_joint(name, arm)
-    return arm.joint_names.index(name)
-
-
-def sweep_values(joint: str, n_steps: int, arm: ArmConfig = ARM) -> np.ndarray:
-    """``n_steps`` angles (rad) over the whole sampling range of ``joint`` (one of ``arm``'s),
-    both ends included."""
-    lo, hi = arm.joint_ranges[joint_index(joint, arm)]
-    if int(n_steps) < 2:
-        raise ValueError(f"a sweep needs at least 2 steps; got {n_steps}")
-    return np.linspace(lo, hi, int(n_steps))
 
 
 @dataclass
@@ -125,10 +91,8 @@ class JointMap:
 
     def rethreshold(self, threshold: float) -> None:
         """Recompute ``values`` for another T (no new predictions)."""
-        from ..metrics import mask_match
-
         self.threshold = float(threshold)
-        pred = self.e_hat <= self.threshold
+        pred = body_mask(self.e_hat, self.threshold)
         if self.quantity == "body fraction":
             self.values = pred.mean((2, 3, 4))
         else:
@@ -267,11 +231,24 @@ class MotorExplorer:
         "image" s_hat float32 in [0, 1]; "error" e_hat float32 >= 0; "mask" bool (e_hat <= T, per
         R, G, B component); "masked" s_hat with non-body components white, float in [0, 1].
         """
-        from ..figures import masked_on_white
-
         s_hat, e_hat = self._predict()
-        mask = e_hat <= self.threshold
+        mask = body_mask(e_hat, self.threshold)
         return {"image": s_hat, "error": e_hat, "mask": mask, "masked": masked_on_white(s_hat, mask)}
+
+    def snapshot(self, motors) -> dict:
+        """The four views at each posture of ``motors`` (k, n_joints) rad, for
+        :func:`bodyimage_lite.figures.explorer_figure`; the explorer's own posture is put back.
+        Returns {"motor" (k, n_joints), "views" (k dicts of :meth:`views`), "threshold", "error_vmax"}."""
+        motors = self.arm.check_motor(motors)
+        before = self.motor.copy()
+        try:
+            views = []
+            for m in motors:
+                self.set_motor(m)
+                views.append(self.views())
+        finally:
+            self.set_motor(before)
+        return {"motor": motors, "views": views, "threshold": self.threshold, "error_vmax": self.error_vmax}
 
     def body_fraction(self) -> float:
         """Fraction of the image's components the mask calls body."""
@@ -308,8 +285,6 @@ class MotorExplorer:
     def agreement(self) -> np.ndarray | None:
         """Each pixel's agreement of predicted and true mask (codes of ``analysis.AGREEMENT``:
         0 right (world), 1 right (body), 2 missed, 3 extra), (h, w) uint8; None without truth."""
-        from ..analysis import pixel_agreement
-
         tr = self.truth()
         if tr is None:
             return None
@@ -319,8 +294,6 @@ class MotorExplorer:
         """The paper's two measures for the current posture against its truth (None without truth):
         "mask_match" (IoU, Eq. 5), "appearance_match", "pred_fraction" (share of components predicted
         body), "true_fraction" (share of pixels that are body)."""
-        from ..metrics import appearance_match, mask_match
-
         tr = self.truth()
         if tr is None:
             return None
@@ -472,9 +445,9 @@ class MotorExplorer:
             v["mask"].astype(np.float32),
             v["masked"],
         ]
-        h, w = tiles[0].shape[:2]
+        h = tiles[0].shape[0]
         gap = np.ones((h, 2, 3), np.float32)
-        strip = np.concatenate(sum(([t, gap] for t in tiles), [])[:-1], axis=1)
+        strip = np.concatenate([x for t in tiles for x in (t, gap)][:-1], axis=1)  # a gap between tiles
         strip = (np.clip(strip, 0, 1) * 255 + 0.5).astype(np.uint8)
         return np.repeat(np.repeat(strip, self.scale, axis=0), self.scale, axis=1)
 
@@ -493,31 +466,9 @@ class MotorExplorer:
         """The explorer in ipywidgets (:class:`bodyimage_lite.explorer.ui.ExplorerUI`): a slider per
         joint and one for T, the network's four views, the truth, the posture, the two-joint map,
         a sweep player and the worst test samples. Every change redraws every panel."""
-        from .ui import ExplorerUI
-
         self.ui = ExplorerUI(self, threshold_slider=threshold_slider)
         self._widget = self.ui.root
-        # the names lesson 06 and older code use
-        self.sliders, self.t_slider, self.image, self.label = (
-            self.ui.sliders,
-            self.ui.t_slider,
-            self.ui.panels["image"],
-            self.ui.caption,
-        )
         return self._widget
-
-
-def sweep_views(model, joint: str, n_steps: int = 9) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The motor states (n_steps, n_joints) rad, in the model's joints, of one joint's sweep from
-    the reference posture (the middle of every range), and s_hat, e_hat (n_steps, h, w, 3) for
-    them (the numbers behind one pair of rows of Fig. 7)."""
-    arm = model_arm(model)
-    j = joint_index(joint, arm)
-    unit = np.zeros((n_steps, arm.n_joints))
-    unit[:, j] = np.linspace(-1, 1, n_steps)
-    motor = arm.denormalise(unit)
-    s_hat, e_hat = predict(model, motor)
-    return motor, s_hat, e_hat
 
 
 __all__ = [
@@ -528,8 +479,6 @@ __all__ = [
     "MotorExplorer",
     "NoTruth",
     "joint_index",
-    "model_arm",
     "single_thread",
     "sweep_values",
-    "sweep_views",
 ]

@@ -9,12 +9,15 @@ from __future__ import annotations
 
 import functools
 import io
+import itertools
 
+import matplotlib
 import numpy as np
 from PIL import Image, ImageDraw
 
-from ..config import PAPER_JOINTS
-from . import kinematics
+from bodyimage_lite.config import PAPER_JOINTS
+from bodyimage_lite.explorer import kinematics
+from bodyimage_lite.masks import AGREEMENT_COLOURS
 
 ERROR_CMAP = "viridis"
 
@@ -22,8 +25,6 @@ ERROR_CMAP = "viridis"
 @functools.lru_cache(maxsize=4)
 def colour_table(name: str = ERROR_CMAP, n: int = 256) -> np.ndarray:
     """(n, 3) uint8: a matplotlib colour map sampled at n levels."""
-    import matplotlib
-
     return (matplotlib.colormaps[name](np.linspace(0, 1, n))[:, :3] * 255 + 0.5).astype(np.uint8)
 
 
@@ -43,14 +44,12 @@ def gradient_css(
 ) -> str:
     """A CSS linear-gradient of the colour map (for the colour bar)."""
     table = colour_table(name)
-    cols = [hex_colour(table[int(round(k * (len(table) - 1) / (stops - 1)))]) for k in range(stops)]
+    cols = [hex_colour(table[round(k * (len(table) - 1) / (stops - 1))]) for k in range(stops)]
     return f"linear-gradient({direction}, {', '.join(cols)})"
 
 
 def agreement_colours() -> np.ndarray:
     """(4, 3) uint8: Fig. 6's agreement colours, in the order of :data:`bodyimage_lite.analysis.AGREEMENT`."""
-    from ..figures import AGREEMENT_COLOURS
-
     return np.array([[int(c[i : i + 2], 16) for i in (1, 3, 5)] for c in AGREEMENT_COLOURS], np.uint8)
 
 
@@ -62,10 +61,7 @@ def agreement_image(codes: np.ndarray) -> np.ndarray:
 def to_uint8(image: np.ndarray) -> np.ndarray:
     """A float image in [0, 1] (or a bool mask) -> uint8 RGB."""
     a = np.asarray(image)
-    if a.dtype == np.uint8:
-        out = a
-    else:
-        out = (np.clip(a.astype(np.float32), 0, 1) * 255 + 0.5).astype(np.uint8)
+    out = a if a.dtype == np.uint8 else (np.clip(a.astype(np.float32), 0, 1) * 255 + 0.5).astype(np.uint8)
     if out.ndim == 2:
         out = np.repeat(out[..., None], 3, axis=2)
     return out
@@ -205,7 +201,7 @@ def stick_figure(motor, ghost=None, size: int = 150, supersample: int = 2, joint
         if ghost_arm is not None:
             d.line([p(ghost_arm[n]) for n in kinematics.POINTS], fill=GHOST_COLOUR, width=2 * k)
         pts = [p(arm[n]) for n in kinematics.POINTS]
-        for (a, b), colour in zip(zip(pts[:-1], pts[1:]), ARM_COLOURS):
+        for (a, b), colour in zip(itertools.pairwise(pts), ARM_COLOURS):
             d.line([a, b], fill=colour, width=4 * k)
         for x, y in pts[:-1]:
             d.ellipse(
@@ -216,6 +212,4 @@ def stick_figure(motor, ghost=None, size: int = 150, supersample: int = 2, joint
 
 def agreement_colours_hex() -> tuple[str, ...]:
     """Fig. 6's agreement colours as CSS hex strings (``figures.AGREEMENT_COLOURS``)."""
-    from ..figures import AGREEMENT_COLOURS
-
     return tuple(AGREEMENT_COLOURS)

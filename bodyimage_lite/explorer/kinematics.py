@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..config import PAPER_JOINTS, SCENE, arm_for
+from bodyimage_lite.config import PAPER_JOINTS, SCENE, arm_for
 
 # pepper.urdf, parent -> child: translation (m), fixed rotation (rpy, rad), joint axis.
 SHOULDER = np.array([-0.057, -0.14974, 0.22582])  # torso -> RShoulder (RShoulderPitch about y)

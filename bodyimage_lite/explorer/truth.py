@@ -22,12 +22,19 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import torch
 
-from .. import runs
-from ..config import ARM, PAPER_JOINTS, ArmConfig, arm_for
+from bodyimage_lite import pepper, runs
+from bodyimage_lite.config import ARM, PAPER_JOINTS, TEST_SEED, ArmConfig, arm_for
+from bodyimage_lite.dataset import Dataset, DatasetError, load_dataset, sample_rng
+from bodyimage_lite.masks import true_mask
+from bodyimage_lite.pepper import PepperSetupError
+from bodyimage_lite.pixels import area_coverage, area_downsample
+from bodyimage_lite.scenarios import SCENARIOS, make_scenario
+from bodyimage_lite.scene import PepperScene
 
-# The kit's test set (README, Makefile): 2000 samples of seed 1 (lessons.TEST_SEED).
-TEST_SEED, TEST_N = 1, 2000
+# The kit's test set (README, Makefile): 2000 samples of config.TEST_SEED.
+TEST_N = 2000
 
 
 @dataclass
@@ -60,8 +67,6 @@ class SceneTruth:
 
     def __init__(self, scene=None, size=(60, 80), arm: ArmConfig = ARM):
         if scene is None:
-            from ..scene import PepperScene
-
             scene = PepperScene(arm=arm)
         # A scene of other joints would refuse (or misread) every posture: say so once, here.
         theirs = getattr(getattr(scene, "arm", None), "joint_names", None)
@@ -74,10 +79,8 @@ class SceneTruth:
         self.scene, self.size, self.arm = scene, tuple(size), arm
 
     def __call__(self, motor) -> Truth:
-        from ..dataset import area_coverage, area_downsample
-
         render, body = self.scene.render(motor)
-        mask = area_coverage(body, self.size) >= 0.5
+        mask = true_mask(area_coverage(body, self.size))
         return Truth(image=render, clean=area_downsample(render, self.size), mask=mask)
 
 
@@ -138,24 +141,21 @@ def make_truth(truth="auto", test_set="auto", size=(60, 80), arm: ArmConfig = AR
     truth panels). ``test_set``: "auto" (the kit's test set of those joints when it exists:
     :func:`test_set_paths`), a Dataset, or None.
     """
-    from ..dataset import Dataset
-
     if truth is None:
         return NoTruth("no truth for this explorer (truth=None)")
     if isinstance(truth, Dataset):
         return NearestSampleTruth(truth, "the truth is a data set", arm)
     if truth != "auto":  # a PepperScene (or anything with its render method)
         return SceneTruth(truth, size, arm)
-    from ..pepper import PepperSetupError, meshes_installed, simulator_missing
 
-    missing = simulator_missing()
+    missing = pepper.simulator_missing()
     reason = (
         f"{missing} {'are' if ' and ' in missing else 'is'} not installed here, so there is no simulator "
         "(docs/platforms.md)"
         if missing
         else "Pepper's meshes are not installed (`bodyimage setup-pepper`)"
     )
-    if meshes_installed():
+    if pepper.meshes_installed():
         try:
             return SceneTruth(size=size, arm=arm)
         except (PepperSetupError, OSError, RuntimeError) as e:
@@ -172,8 +172,6 @@ def make_truth(truth="auto", test_set="auto", size=(60, 80), arm: ArmConfig = AR
 def test_set_paths(joints=PAPER_JOINTS) -> list[tuple[Path, str]]:
     """Where the kit keeps test sets of these joints: [(path, scenario)], ``data/pepper_test.npz``
     for the paper's joints, ``data/scenarios/<scenario>_test.npz`` for a scenario that babbles others."""
-    from ..scenarios import SCENARIOS, make_scenario
-
     joints = tuple(joints)
     if joints == PAPER_JOINTS:
         return [(runs.REPO_ROOT / "data" / "pepper_test.npz", "paper")]
@@ -197,8 +195,6 @@ def _generate_hint(joints) -> str:
 def load_test_set(joints=PAPER_JOINTS):
     """The kit's test set of these joints (:func:`test_set_paths`) when it exists, reads and holds
     those joints, else None (default: ``data/pepper_test.npz``)."""
-    from ..dataset import DatasetError, load_dataset
-
     for path, _ in test_set_paths(joints):
         if not path.exists():
             continue
@@ -221,8 +217,6 @@ def dataset_postures(seed: int, n: int, joints=PAPER_JOINTS) -> np.ndarray:
 
 @functools.lru_cache(maxsize=8)
 def _dataset_postures(seed: int, n: int, joints: tuple) -> np.ndarray:
-    from ..dataset import sample_rng
-
     arm = arm_for(joints)
     out = np.stack([arm.sample(sample_rng(seed, i)) for i in range(n)])
     out.setflags(write=False)
@@ -281,8 +275,6 @@ _PRETRAINED_PARAMS: dict = {}
 
 def is_pretrained(model) -> bool:
     """Does ``model`` hold exactly the weights of ``data/pretrained/model.pt``?"""
-    import torch
-
     path = runs.PRETRAINED / "model.pt"
     if not path.exists():
         return False

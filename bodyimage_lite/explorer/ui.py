@@ -18,11 +18,12 @@ from __future__ import annotations
 import html
 import time
 
+import ipywidgets as W
 import numpy as np
 
-from ..analysis import AGREEMENT
-from . import draw
-from .core import MAP_QUANTITIES, VIEW_TITLES, sweep_values
+from bodyimage_lite.explorer import draw
+from bodyimage_lite.explorer.views import MAP_QUANTITIES, VIEW_TITLES, sweep_values
+from bodyimage_lite.masks import AGREEMENT
 
 # name: title. The network's panels, then the truth's, then the posture.
 PANELS = {
@@ -86,8 +87,6 @@ class ExplorerUI:
         sweep_steps: int = 21,
         map_joints=("RShoulderPitch", "RShoulderRoll"),
     ):
-        import ipywidgets as W
-
         self.W, self.ex = W, explorer
         arm = self.arm = explorer.arm
         if not set(map_joints) <= set(arm.joint_names):

@@ -21,13 +21,20 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import SettingError, ThresholdConfig, profile
-from .runs import read_json, write_json, write_text
+from bodyimage_lite.config import TEST_SEED, TRAIN_SEED, SettingError, ThresholdConfig, profile
+from bodyimage_lite.dataset import ensure_dataset
+from bodyimage_lite.evaluation import evaluate
+from bodyimage_lite.figures import sample_efficiency_figure, save_figure
+from bodyimage_lite.metrics import mask_match, summarise
+from bodyimage_lite.runs import PRETRAINED, read_json, write_json, write_text
+from bodyimage_lite.threshold import ThresholdError, fit_threshold, threshold_states
+from bodyimage_lite.training import train_or_resume
+from bodyimage_lite.variance import knn_conditional_variance
 
 SCENARIO_OF_DIMENSION = {4: "paper", 6: "head"}
 SIZES = (1000, 2000, 4000, 8000, 16000)
 ESTIMATES = ("network", "knn", "knn_truth_t")  # the network; kNN with the paper's rule; kNN, T from truth
-SHIPPED = Path(__file__).resolve().parent.parent / "data" / "pretrained" / "babbling" / "babbling.json"
+SHIPPED = PRETRAINED / "babbling" / "babbling.json"
 
 
 def babbling_data(dims: int, n_train: int, n_test: int = 2000, data_dir="data/babbling", workers=None):
@@ -35,24 +42,19 @@ def babbling_data(dims: int, n_train: int, n_test: int = 2000, data_dir="data/ba
 
     Training: seed 0, ``n_train`` samples (a run on n samples takes the first n); test: seed 1.
     """
-    from .dataset import generate_dataset, load_dataset
-
     if dims not in SCENARIO_OF_DIMENSION:
         raise SettingError(f"dims must be one of {sorted(SCENARIO_OF_DIMENSION)}; got {dims}", "dims")
     scenario = SCENARIO_OF_DIMENSION[dims]
-    sets = []
-    for split, n, seed in (("train", n_train, 0), ("test", n_test, 1)):
-        path = Path(data_dir) / f"{scenario}_{split}_n{n}.npz"
-        if not path.exists():
-            generate_dataset(path, n=n, seed=seed, workers=workers, scenario=scenario)
-        sets.append(load_dataset(path))
-    return sets
+    return [
+        ensure_dataset(
+            Path(data_dir) / f"{scenario}_{split}_n{n}.npz", n, seed, workers=workers, scenario=scenario
+        )
+        for split, n, seed in (("train", n_train, TRAIN_SEED), ("test", n_test, TEST_SEED))
+    ]
 
 
 def _knn_variance_at(train_ds, k: int, motor) -> np.ndarray:
     """Lesson 01's Var(s_i | m) at motor states (Q, d) rad from their k nearest training samples."""
-    from .variance import knn_conditional_variance
-
     return knn_conditional_variance(
         train_ds.motor, train_ds.images, k, ranges=train_ds.arm.joint_ranges, at=motor
     )
@@ -66,9 +68,6 @@ def knn_scores(train_ds, test_ds, k: int = 10, cfg: ThresholdConfig = ThresholdC
     rule (``threshold.fit_threshold``) on the same estimate at ``cfg.n_states`` training states.
     Returns {"threshold", "method", "mask_match": {mean, std, n}} or {"failed": why}.
     """
-    from .metrics import mask_match, summarise
-    from .threshold import ThresholdError, fit_threshold, threshold_states
-
     try:
         states = threshold_states(train_ds.motor, cfg.n_states, cfg.seed)
         choice = fit_threshold(_knn_variance_at(train_ds, k, states), cfg)
@@ -90,9 +89,6 @@ def knn_scores_truth_t(train_ds, test_ds, k: int = 10, n_fit: int = 300, seed: i
     of training samples, to pick the T (of 25, log-spaced 1e-4 .. 0.1) with the best mean mask
     match there. The test set is only scored. Returns {"threshold", "mask_match": {mean, std, n}}.
     """
-    from .metrics import mask_match, summarise
-    from .variance import knn_conditional_variance
-
     ranges = train_ds.arm.joint_ranges
     rng = np.random.default_rng(seed)
     fit = rng.choice(len(train_ds), min(n_fit, len(train_ds)), replace=False)
@@ -120,10 +116,6 @@ def run_sample_efficiency(
     ``iterations``: optimiser steps per run (batch 32, the quick profile's LR peak and schedule
     shapes), the same for every n. Writes and returns the results (see the module docstring).
     """
-    from .evaluation import evaluate
-    from .threshold import ThresholdError
-    from .training import run_training
-
     sizes = sorted(int(n) for n in sizes)
     if not sizes or sizes[0] < k:
         raise SettingError(f"sizes must be numbers of samples of at least k = {k}; got {sizes}", "sizes")
@@ -150,8 +142,7 @@ def run_sample_efficiency(
             run = out / key
             if "network" not in row:
                 cfg = profile("quick", iterations=iterations, checkpoint_every=500)
-                if not (run / "model.pt").exists():
-                    run_training(ds, run, cfg, resume=(run / "checkpoint.pt").exists(), progress=progress)
+                train_or_resume(ds, run, cfg, progress=progress)
                 try:
                     m = evaluate(run, test_ds, ds, figures=False, progress=progress)
                     row["network"] = {"threshold": m["threshold"], **m["protocols"]["kit"]}
@@ -167,9 +158,8 @@ def run_sample_efficiency(
             write_json(out / "babbling.json", results)
     write_json(out / "babbling.json", results)
     write_text(out / "babbling.md", babbling_table(results))
-    from .figures import sample_efficiency_figure, save_figure
 
-    save_figure(sample_efficiency_figure(results), out / "sample_efficiency.png")
+    save_figure(sample_efficiency_figure(curves(results), results), out / "sample_efficiency.png")
     return results
 
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from bodyimage_lite import babbling
 from bodyimage_lite.config import SettingError
+from bodyimage_lite.experiments import sample_efficiency
 from bodyimage_lite.runs import write_json
 from bodyimage_lite.variance import knn_conditional_variance
 
@@ -13,7 +13,7 @@ def test_sample_efficiency_writes_table_and_plot_and_continues(tmp_path):
     kw = dict(
         out=tmp_path / "b", sizes=(12, 24), dims=(4, 6), iterations=10, n_test=10, data_dir=tmp_path / "d"
     )
-    results = babbling.run_sample_efficiency(workers=1, progress=False, **kw)
+    results = sample_efficiency.run_sample_efficiency(workers=1, progress=False, **kw)
     assert sorted(results["rows"]) == ["4d_n12", "4d_n24", "6d_n12", "6d_n24"]
     assert set(results["empty_mask"]) == {"4", "6"} and all(
         0 <= v <= 1 for v in results["empty_mask"].values()
@@ -30,19 +30,19 @@ def test_sample_efficiency_writes_table_and_plot_and_continues(tmp_path):
     assert (tmp_path / "b" / "sample_efficiency.png").stat().st_size > 10_000
     assert "| 6 | 24 |" in (tmp_path / "b" / "babbling.md").read_text()
     stamp = (tmp_path / "b" / "4d_n12" / "model.pt").stat().st_mtime_ns
-    babbling.run_sample_efficiency(workers=1, progress=False, **kw)  # nothing is redone
+    sample_efficiency.run_sample_efficiency(workers=1, progress=False, **kw)  # nothing is redone
     assert (tmp_path / "b" / "4d_n12" / "model.pt").stat().st_mtime_ns == stamp
-    c = babbling.curves(results)
+    c = sample_efficiency.curves(results)
     assert list(c[4]["n"]) == [12, 24] and c[6]["knn"].shape == (2,)
     assert not np.isnan(c[6]["knn_truth_t"]).any()
     # a row made before an estimate existed is completed on the next call, without retraining
     del results["rows"]["4d_n24"]["knn_truth_t"]
     write_json(tmp_path / "b" / "babbling.json", results)
-    again = babbling.run_sample_efficiency(workers=1, progress=False, **kw)
+    again = sample_efficiency.run_sample_efficiency(workers=1, progress=False, **kw)
     assert "knn_truth_t" in again["rows"]["4d_n24"]
     assert (tmp_path / "b" / "4d_n12" / "model.pt").stat().st_mtime_ns == stamp
     with pytest.raises(SettingError, match="another output folder"):
-        babbling.run_sample_efficiency(workers=1, progress=False, **{**kw, "iterations": 11})
+        sample_efficiency.run_sample_efficiency(workers=1, progress=False, **{**kw, "iterations": 11})
 
 
 def test_knn_at_other_postures_matches_the_samples_own_neighbourhoods(small_dataset):
@@ -58,16 +58,16 @@ def test_knn_at_other_postures_matches_the_samples_own_neighbourhoods(small_data
 
 def test_sizes_below_k_are_refused(tmp_path):
     with pytest.raises(SettingError, match="at least k"):
-        babbling.run_sample_efficiency(out=tmp_path, sizes=(5,), k=10)
+        sample_efficiency.run_sample_efficiency(out=tmp_path, sizes=(5,), k=10)
 
 
 def test_samples_to_reach_interpolates_on_a_log2_scale():
     n = [1000, 2000, 4000, 8000]
-    assert babbling.samples_to_reach(n, [0.2, 0.4, 0.6, 0.8], 0.5) == pytest.approx(2000 * 2**0.5)
-    assert babbling.samples_to_reach(n, [0.2, 0.4, 0.6, 0.8], 0.4) == pytest.approx(2000)
-    assert babbling.samples_to_reach(n, [0.2, 0.4, 0.6, 0.8], 0.1) == 1000
-    assert babbling.samples_to_reach(n, [0.2, 0.4, 0.6, 0.8], 0.9) is None
+    assert sample_efficiency.samples_to_reach(n, [0.2, 0.4, 0.6, 0.8], 0.5) == pytest.approx(2000 * 2**0.5)
+    assert sample_efficiency.samples_to_reach(n, [0.2, 0.4, 0.6, 0.8], 0.4) == pytest.approx(2000)
+    assert sample_efficiency.samples_to_reach(n, [0.2, 0.4, 0.6, 0.8], 0.1) == 1000
+    assert sample_efficiency.samples_to_reach(n, [0.2, 0.4, 0.6, 0.8], 0.9) is None
     # the first crossing, and a run with no body mode counts as 0
-    assert babbling.samples_to_reach(n, [0.2, 0.6, 0.5, 0.8], 0.55) == pytest.approx(1000 * 2**0.875)
-    assert babbling.samples_to_reach(n[:2], [np.nan, 0.8], 0.4) == pytest.approx(1000 * 2**0.5)
-    assert babbling.samples_to_reach(n, [np.nan] * 4, 0.1) is None
+    assert sample_efficiency.samples_to_reach(n, [0.2, 0.6, 0.5, 0.8], 0.55) == pytest.approx(1000 * 2**0.875)
+    assert sample_efficiency.samples_to_reach(n[:2], [np.nan, 0.8], 0.4) == pytest.approx(1000 * 2**0.5)
+    assert sample_efficiency.samples_to_reach(n, [np.nan] * 4, 0.1) is None

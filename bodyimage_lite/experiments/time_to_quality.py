@@ -17,8 +17,12 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .config import SettingError, profile
-from .runs import read_json, write_json
+from bodyimage_lite.config import SettingError, profile
+from bodyimage_lite.evaluation import score_model
+from bodyimage_lite.figures import save_figure, time_to_quality_figure
+from bodyimage_lite.runs import load_checkpoint_model, read_json, write_json
+from bodyimage_lite.threshold import ThresholdError, threshold_for_model
+from bodyimage_lite.training import DeadErrorBranchError, train
 
 
 @dataclass(frozen=True)
@@ -62,10 +66,6 @@ def run_time_to_quality(
     "appearance_match", "threshold"} lists, "died": None or a message}}; a point where no body
     mode was found yet has mask match None.
     """
-    from .metrics import score_model
-    from .threshold import ThresholdError, threshold_for_model
-    from .training import DeadErrorBranchError, checkpoint_model, train
-
     if points < 1 or images < points:
         raise SettingError(f"points must be at least 1 and at most images; got {points}", "points")
     out = Path(out)
@@ -100,7 +100,7 @@ def run_time_to_quality(
                 curve["died"] = str(e)
                 break
             minutes = (time.process_time() - t0) / 60 + (curve["minutes"][-1] if curve["minutes"] else 0.0)
-            model = checkpoint_model(run)
+            model, _ = load_checkpoint_model(run)
             try:
                 choice, _ = threshold_for_model(model, train_ds.motor)
                 summary = score_model(model, choice.threshold, val_ds).summary()
@@ -119,7 +119,6 @@ def run_time_to_quality(
             results = _save_curve(out, results, s.name, curve)
         curve["done"] = True
         results = _save_curve(out, results, s.name, curve)
-    from .figures import save_figure, time_to_quality_figure
 
     save_figure(time_to_quality_figure(results), out / "time_to_quality.png")
     return results

@@ -13,8 +13,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .config import PAPER_RESULTS, profile
-from .runs import read_json, write_json, write_text
+from bodyimage_lite.config import PAPER_THRESHOLD, TEST_SEED, TRAIN_SEED, profile
+from bodyimage_lite.dataset import ensure_dataset
+from bodyimage_lite.evaluation import evaluate
+from bodyimage_lite.runs import read_json, write_json, write_text
+from bodyimage_lite.threshold import ThresholdError
+from bodyimage_lite.training import train_or_resume
 
 
 @dataclass(frozen=True)
@@ -44,16 +48,11 @@ VARIANTS = (
 
 def _data_sets(data_dir: Path, options: dict, n_train: int, n_test: int, workers):
     """The (train, test) pair for these data options, generated once into ``data_dir``."""
-    from .dataset import generate_dataset, load_dataset
-
     tag = "_".join(f"{k}-{v}" for k, v in sorted(options.items())) or "default"
-    sets = []
-    for split, n, seed in (("train", n_train, 0), ("test", n_test, 1)):
-        path = Path(data_dir) / f"{split}_{tag}_n{n}.npz"
-        if not path.exists():
-            generate_dataset(path, n=n, seed=seed, workers=workers, **options)
-        sets.append(load_dataset(path))
-    return sets
+    return [
+        ensure_dataset(Path(data_dir) / f"{split}_{tag}_n{n}.npz", n, seed, workers=workers, **options)
+        for split, n, seed in (("train", n_train, TRAIN_SEED), ("test", n_test, TEST_SEED))
+    ]
 
 
 def run_ablation(
@@ -71,10 +70,6 @@ def run_ablation(
     schedule shapes). The default variant's data are the kit's own ``data/pepper_*.npz`` when
     they are the standard sets, else they are generated into ``data_dir`` like the others.
     """
-    from .evaluation import evaluate
-    from .threshold import ThresholdError
-    from .training import run_training
-
     out = Path(out)
     results = read_json(out / "ablation.json") or {"iterations": iterations, "rows": {}}
     if results["iterations"] != iterations:
@@ -86,8 +81,7 @@ def run_ablation(
         train_ds, test_ds = _data_sets(data_dir, v.data, n_train, n_test, workers)
         run = out / v.name.replace(" ", "_").replace(",", "")
         cfg = profile("quick", iterations=iterations, checkpoint_every=500, **v.train)
-        if not (run / "model.pt").exists():
-            run_training(train_ds, run, cfg, resume=(run / "checkpoint.pt").exists())
+        train_or_resume(train_ds, run, cfg)
         try:
             m = evaluate(run, test_ds, train_ds, figures=False)
         except ThresholdError as e:  # an honest row: this budget found no body mode for this variant
@@ -142,7 +136,7 @@ def ablation_table(results: dict) -> str:
             lines.append(
                 f"| threshold `{method}` | default run | {b['threshold']:.3f} | {_pct(b['mask_match'])} | | | |"
             )
-        t = PAPER_RESULTS["threshold"]
+        t = PAPER_THRESHOLD
         lines.append(
             f"| threshold {t} | default run, the paper's fixed T | {t} | {_pct(d['at_paper_threshold']['mask_match'])} "
             f"| {_pct(d['at_paper_threshold']['appearance_match'])} | | |"

@@ -25,6 +25,8 @@ import sys
 import time
 from pathlib import Path
 
+import psutil
+
 CHROMIUM = "/usr/bin/chromium"
 # Without the background-networking flags Chromium keeps dialling out, which a closed network refuses.
 CHROMIUM_ARGS = [
@@ -154,6 +156,26 @@ def _stop(proc) -> None:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(10)
+
+
+def kernels(server) -> list:
+    """The kernel processes (psutil.Process) a server (a Popen) has started and still runs."""
+    children = psutil.Process(server.pid).children(recursive=True)
+    out = []
+    for c in children:
+        with contextlib.suppress(psutil.Error):
+            if "ipykernel" in " ".join(c.cmdline()):
+                out.append(c)
+    return out
+
+
+def kernels_memory(procs) -> int:
+    """The resident memory (bytes) of these processes together (one that has exited counts 0)."""
+    total = 0
+    for p in procs:
+        with contextlib.suppress(psutil.Error):
+            total += p.memory_info().rss
+    return total
 
 
 def voila_command(port: int) -> list[str]:

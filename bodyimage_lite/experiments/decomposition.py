@@ -1,6 +1,6 @@
 """The gap decomposed: which components a model gets wrong, and whether the data allowed better.
 
-At the same postures as :mod:`bodyimage_lite.ceiling` (e* from K composites of each render), the
+At the same postures as :mod:`bodyimage_lite.experiments.ceiling` (e* from K composites of each render), the
 model predicts ê; both are thresholded at the model's own T (from training states, never from these
 postures) and scored against the kit's ground truth. Each wrong component (a pixel's R, G or B) falls in
 one class:
@@ -22,12 +22,12 @@ from pathlib import Path
 import numpy as np
 
 from bodyimage_lite import figures
-from bodyimage_lite.ceiling import ceiling_samples
 from bodyimage_lite.config import arm_for
+from bodyimage_lite.experiments.ceiling import ceiling_samples
 from bodyimage_lite.inference import predict
+from bodyimage_lite.masks import body_mask, true_mask
 from bodyimage_lite.metrics import mask_match
 from bodyimage_lite.runs import load_model, load_threshold, model_path, write_json, write_text
-from bodyimage_lite.threshold import body_mask
 
 CLASSES = ("body interior", "body outline", "world outline", "world")
 # Arm sizes: the share of the image's pixels that are body in the ground truth.
@@ -40,7 +40,7 @@ def classify(coverage: np.ndarray, pred: np.ndarray) -> dict[str, np.ndarray]:
     coverage (N, h, w) float in [0, 1]; pred (N, h, w, 3) bool -> {class: (N, h, w, 3) bool}.
     """
     cov = np.broadcast_to(np.asarray(coverage)[..., None], pred.shape)
-    truth = cov >= 0.5
+    truth = true_mask(cov)
     return {
         "body interior": truth & ~pred & (cov >= 1.0),
         "body outline": truth & ~pred & (cov < 1.0),
@@ -76,7 +76,7 @@ def decompose(coverage, e_hat, e_star, threshold: float) -> dict:
 
 def by_arm_size(coverage, e_hat, e_star, threshold: float) -> list[dict]:
     """Mean mask match of the network and of the ceiling in each arm-size bin (:data:`ARM_SIZES`)."""
-    truth = np.asarray(coverage) >= 0.5
+    truth = true_mask(coverage)
     share = truth.mean((1, 2))
     net = mask_match(body_mask(e_hat, threshold), truth)
     best = mask_match(body_mask(e_star, threshold), truth)

@@ -18,12 +18,12 @@ from tqdm.auto import tqdm
 
 from bodyimage_lite import figures
 from bodyimage_lite.backgrounds import make_backgrounds
-from bodyimage_lite.config import ARM, PAPER_RESULTS, ArmConfig
+from bodyimage_lite.config import ARM, PAPER_THRESHOLD, ArmConfig
 from bodyimage_lite.dataset import PIPELINES, Dataset, sample_rng, synthesize
+from bodyimage_lite.masks import body_mask
 from bodyimage_lite.metrics import score_predictions
 from bodyimage_lite.runs import write_json
 from bodyimage_lite.scene import PepperScene
-from bodyimage_lite.threshold import body_mask
 
 
 def dispersion(stack: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -138,7 +138,7 @@ def predictable_world_map(ds: Dataset, e_star, threshold: float) -> np.ndarray:
 
 
 # The thresholds the ceiling is tabled at: the paper's T, a low and a high one (docs/threshold.md).
-TABLE_THRESHOLDS = (0.02, 0.056, 0.12)
+TABLE_THRESHOLDS = (0.02, PAPER_THRESHOLD, 0.12)
 
 
 def run_ceiling(
@@ -161,7 +161,7 @@ def run_ceiling(
         n_postures, seed, k=k, backgrounds=backgrounds, pipeline=pipeline, progress=progress
     )
     grid = np.round(np.linspace(0.0, 0.3, 61), 4)
-    marks = {"paper": PAPER_RESULTS["threshold"]}
+    marks = {"paper": PAPER_THRESHOLD}
     if model_threshold is not None:
         marks["model's GMM"] = float(model_threshold)
     table_t = sorted({*TABLE_THRESHOLDS, *marks.values()})
@@ -187,7 +187,7 @@ def run_ceiling(
         if protocol == "kit":
             kit_curve = curve
     # Where the world is predictable: at the model's T (or the paper's) and at 0.15, past the drop.
-    map_ts = (marks.get("model's GMM", PAPER_RESULTS["threshold"]), 0.15)
+    map_ts = (marks.get("model's GMM", PAPER_THRESHOLD), 0.15)
     world_maps = {t: predictable_world_map(ds, e_star, t) for t in map_ts}
     result["world_predictable_share"] = {f"{t:.3f}": float(np.nanmean(m)) for t, m in world_maps.items()}
     out.mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,38 @@
+"""What the explorer shows, by name: its four views and their titles, the two-joint map's
+quantities, and the joints' sweep values. Shared by the logic (:mod:`.core`) and the widgets (:mod:`.ui`)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bodyimage_lite.config import ARM, ArmConfig
+
+VIEW_NAMES = ("image", "error", "mask", "masked")
+VIEW_TITLES = {
+    "image": "predicted image ŝ",
+    "error": "predicted error ê (0 to {vmax:g})",
+    "mask": "mask ê ≤ T",
+    "masked": "masked prediction",
+}
+MAP_QUANTITIES = ("body fraction", "mask match")
+
+
+def _unknown_joint(name, arm: ArmConfig = ARM) -> ValueError:
+    return ValueError(f"there is no joint {name!r}; Pepper's babbled joints are {', '.join(arm.joint_names)}")
+
+
+def joint_index(name: str, arm: ArmConfig = ARM) -> int:
+    """The column of joint ``name`` in a motor state of ``arm``'s joints (default: the paper's
+    four); ValueError naming the joints if unknown."""
+    if name not in arm.joint_names:
+        raise _unknown_joint(name, arm)
+    return arm.joint_names.index(name)
+
+
+def sweep_values(joint: str, n_steps: int, arm: ArmConfig = ARM) -> np.ndarray:
+    """``n_steps`` angles (rad) over the whole sampling range of ``joint`` (one of ``arm``'s),
+    both ends included."""
+    lo, hi = arm.joint_ranges[joint_index(joint, arm)]
+    if int(n_steps) < 2:
+        raise ValueError(f"a sweep needs at least 2 steps; got {n_steps}")
+    return np.linspace(lo, hi, int(n_steps))

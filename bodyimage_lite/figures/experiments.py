@@ -1,0 +1,89 @@
+"""Figures of the experiments: sample efficiency and time to quality."""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from bodyimage_lite.figures.common import (
+    legends_below,
+    legible,
+)
+
+
+def sample_efficiency_figure(curves: dict, results: dict):
+    """Mask match against the number of babbled samples (log scale), one colour per motor dimension:
+    the network (solid) beside lesson 01's kNN estimate with the paper's rule (dashed) and with T
+    chosen on training truth (dotted); x marks a run with no body mode; a thin line, the score of an
+    empty mask everywhere (the share of test images without the arm: IoU 1 each).
+
+    ``curves``: :func:`bodyimage_lite.experiments.sample_efficiency.curves` of ``results``, the
+    experiment's record (its budget, sizes and empty-mask scores). Returns the Figure.
+    """
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for (d, c), colour in zip(sorted(curves.items()), ("tab:blue", "tab:orange", "tab:green")):
+        for what, style, label in (
+            ("network", "-o", "network"),
+            ("knn", "--s", "kNN, paper's rule"),
+            ("knn_truth_t", ":^", "kNN, T from training truth"),
+        ):
+            y = 100 * c[what]
+            if np.isnan(y).all() and what == "knn_truth_t":
+                continue  # results made before that estimate existed
+            ax.plot(c["n"], y, style, color=colour, label=f"{d} motor dims: {label}")
+            failed = np.isnan(y)
+            ax.plot(c["n"][failed], np.zeros(failed.sum()), "x", color=colour, ms=9, mew=2)
+    empty = sorted(results.get("empty_mask", {}).items())
+    if empty:
+        for _, share in empty:
+            ax.axhline(100 * share, color="0.5", lw=0.8, ls="-.")
+        ax.annotate(
+            "an empty mask everywhere: " + ", ".join(f"{100 * v:.0f} % ({d} dims)" for d, v in empty),
+            (0.99, 100 * min(v for _, v in empty) - 7),
+            xycoords=("axes fraction", "data"),
+            ha="right",
+            fontsize=9,
+            color="0.35",
+        )
+    ax.set_xscale("log", base=2)
+    n_all = sorted({r["n"] for r in results["rows"].values()})
+    ax.set_xticks(n_all, [f"{n // 1000} k" if n >= 1000 else str(n) for n in n_all])
+    ax.set(
+        xlabel="babbled samples (training set size)",
+        ylabel="mask match (%)",
+        ylim=(0, 100),
+        title=f"same {results['iterations']:,} optimiser steps for every size",
+    )
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=9)
+    return legends_below(fig, ncol=2)
+
+
+def time_to_quality_figure(results: dict):
+    """Validation mask match against CPU minutes of training, one line per schedule; a schedule whose
+    error branch died ends in an x. ``results``: :func:`bodyimage_lite.experiments.time_to_quality.run_time_to_quality`'s."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for name, c in results["curves"].items():
+        pts = [(t, 100 * m) for t, m in zip(c["minutes"], c["mask_match"]) if m is not None]
+        label = name + (" (error branch died)" if c.get("died") else "")
+        (line,) = ax.plot(*zip(*pts), "-o", label=label) if pts else ax.plot([], [], "-o", label=label)
+        if c.get("died"):
+            ax.plot(
+                [pts[-1][0] if pts else 0],
+                [pts[-1][1] if pts else 0],
+                "x",
+                color=line.get_color(),
+                ms=10,
+                mew=2,
+            )
+    ax.set(
+        xlabel="training CPU minutes",
+        ylabel="mask match on the validation set (%)",
+        ylim=(0, 100),
+        title=f"{results['images'] // 1000} k images per schedule",
+    )
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=9, loc="lower right")
+    fig.tight_layout()
+    return legible(fig)
