@@ -120,8 +120,11 @@ def evaluate(
     if test_ds.extra_coverage:  # a scenario's objects: how much of each the body mask takes
         metrics["objects"] = _object_metrics(head, test_ds)
     write_json(out / "metrics.json", metrics)
-    save_npz(
-        out / "per_sample_metrics.npz", mask_match=head.mask_match, appearance_match=head.appearance_match
+    save_npz(  # arm_share: the share of each test image the arm covers (the explorer's "worst" needs it)
+        out / "per_sample_metrics.npz",
+        mask_match=head.mask_match,
+        appearance_match=head.appearance_match,
+        arm_share=test_ds.body_mask().mean((1, 2)),
     )
     if figures:
         _evaluation_figures(model, train_ds, test_ds, errors, choice.fit, head, out / "figures")

@@ -36,8 +36,8 @@ def masked_on_white(image: np.ndarray, mask: np.ndarray) -> np.ndarray:
 
 
 # The codes of :func:`pixel_agreement`, 0-3, and their colours in every picture (Fig. 6 of the paper):
-# right in the world (dark), right on the body (light), missed (blue), extra (red).
-AGREEMENT = ("right: world", "right: body", "missed", "extra")
+# correct in the world (dark), correct on the body (light), missed (blue), extra (red).
+AGREEMENT = ("correct: world", "correct: body", "missed", "extra")
 AGREEMENT_COLOURS = ("#202020", "#e0e0e0", "#2f6fd6", "#d63a2f")
 
 

@@ -308,6 +308,7 @@ for name, v in (("kNN mean |s - median|", knn_dev), ("network's e_hat", e6)):
 # - The kit's T (0.091) differs from the paper's 0.056 because its backgrounds make another world mode; with the
 #   modes far apart, the mask match is nearly flat across the gap, so it matters little.
 # - The mask is per component (Fig. 4): R, G and B may disagree at the edges.
-# - L1 losses make $\hat e$ a median-type spread (the median absolute deviation), not Eq. 1's variance; it agrees
+# - L1 losses make $\hat e$ a median-type spread (half the interquartile range with the authors' target, the median
+#   absolute deviation with a detached one), not Eq. 1's variance; it agrees
 #   with a kNN estimate on the world, and beats it on the body by generalising across postures.
 # - Next, lesson 5: mask match and appearance match on the test set.

@@ -101,13 +101,15 @@ def app(browser):
 
 
 RELOADS = 10
+IDLE_TIMEOUT = 20  # seconds: the app's culling of a kernel without a page, shortened for the test
 
 
 def test_reloading_or_closing_the_page_leaves_no_kernel_behind(browser):
     """Each page load starts a kernel (about 440 MB); a reload or a closed tab must shut the old one
     down (the page's shutdown request), so the kernels stay bounded however often students reload."""
     port = B.free_port()
-    with B.serve(B.voila_command(port), port, OUT / "voila_reloads.log", timeout=120) as server:
+    env = {**os.environ, "BODYIMAGE_KERNEL_IDLE_TIMEOUT": str(IDLE_TIMEOUT)}
+    with B.serve(B.voila_command(port), port, OUT / "voila_reloads.log", env=env, timeout=120) as server:
         page = browser.new_page(viewport=VIEWPORT)
         counts, memory = [], []
         for _ in range(RELOADS):
@@ -116,8 +118,10 @@ def test_reloading_or_closing_the_page_leaves_no_kernel_behind(browser):
             alive = B.kernels(server)
             counts.append(len(alive))
             memory.append(B.kernels_memory(alive))
-        page.close()
-        deadline = time.monotonic() + 30
+        # A closed tab: a real browser's goodbye (the shutdown beacon) may not come from headless
+        # Chromium, so what is tested here is the backstop, a kernel without a page culled.
+        page.close(run_before_unload=True)
+        deadline = time.monotonic() + 3 * IDLE_TIMEOUT
         while B.kernels(server) and time.monotonic() < deadline:
             time.sleep(0.5)
         left = len(B.kernels(server))
@@ -125,7 +129,7 @@ def test_reloading_or_closing_the_page_leaves_no_kernel_behind(browser):
     # the new page's kernel, and the old one for the moment its shutdown takes
     assert max(counts) <= 2, f"kernels after each of {RELOADS} loads: {counts}"
     assert max(memory) <= 2 * 1.5 * 2**30, f"kernels' memory after each load (bytes): {memory}"
-    assert left == 0, f"{left} kernel(s) still running 30 s after the page was closed"
+    assert left == 0, f"{left} kernel(s) still running {3 * IDLE_TIMEOUT} s after the page was closed"
 
 
 class TestVoilaApp:
@@ -143,7 +147,7 @@ class TestVoilaApp:
             assert "%" in B.readout_text(page, "mask_match") and "rad" in B.readout_text(page, "nearest")
             assert page.locator(".bi-map button").count() == 13 * 13
             assert page.locator(".bi-colour-bar .bi-t-marker").count() == 1
-            assert "right: body" in page.inner_text(".bi-explorer") and "missed" in page.inner_text(
+            assert "correct: body" in page.inner_text(".bi-explorer") and "missed" in page.inner_text(
                 ".bi-explorer"
             )
             body = page.inner_text("body")

@@ -41,7 +41,7 @@ def test_pixel_agreement_codes_right_missed_and_extra():
     pred[0, 0, 3, 2] = True  # world, B extra
     code = pixel_agreement(true, pred)
     assert code.dtype == np.uint8 and code.shape == (1, 1, 4)
-    assert [AGREEMENT[c] for c in code[0, 0]] == ["right: body", "missed", "right: world", "extra"]
+    assert [AGREEMENT[c] for c in code[0, 0]] == ["correct: body", "missed", "correct: world", "extra"]
 
 
 def test_components_figure_counts_the_six_sevenths_case():

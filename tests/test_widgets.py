@@ -21,6 +21,7 @@ from bodyimage_lite.config import ARM, ModelConfig
 from bodyimage_lite.dataset import generate_arrays, synthesize
 from bodyimage_lite.explorer import app, draw, kinematics, truth
 from bodyimage_lite.explorer.ui import PANELS
+from bodyimage_lite.explorer.views import MIN_ARM_SHARE
 from bodyimage_lite.masks import pixel_agreement
 from bodyimage_lite.metrics import appearance_match, mask_match
 from bodyimage_lite.model import BodyImageNet
@@ -383,6 +384,39 @@ def test_worst_button_goes_to_the_lowest_mask_match_first(net):
     assert plain.ui.worst_button.disabled  # "auto" for a model that is not the shipped one: no scores
 
 
+def test_worst_skips_frames_where_the_arm_is_barely_in_view(net):
+    motors = ARM.sample(np.random.default_rng(0), 4)
+    values = np.array([0.0, 0.3, 0.6, 0.9])  # sample 0 scores 0 % only because its frame is (almost) empty
+    shares = np.array([0.001, 0.05, 0.02, 0.3])
+    ex = MotorExplorer(net, 0.1, truth=None, test_scores=(motors, values, shares))
+    ex.widget()
+    assert ex.worst_pool == (3, True)
+    ex.ui.worst_button.click()
+    assert np.allclose(ex.motor, motors[1])
+    assert (
+        "the worst of the 3 test samples where the arm covers at least 2 %" in ex.ui.readouts["worst"].value
+    )
+
+
+def test_a_score_that_is_undefined_reads_n_a_and_says_why(scene):
+    torch.manual_seed(0)
+    sure = BodyImageNet(ModelConfig(filters=8)).eval()
+    last = [m for name, m in sure.named_modules() if name.startswith("error_branch") and hasattr(m, "bias")][
+        -1
+    ]
+    with torch.no_grad():
+        last.bias.fill_(5.0)  # a large predicted error everywhere: at T = 0.1 nothing is body
+    ex = MotorExplorer(sure, threshold=0.1, truth=scene)
+    ex.widget()
+    ex.set_motor([0.0, -0.6, 0.4, 0.3])  # the arm in view, none of it predicted
+    sc = ex.scores()
+    assert sc["pred_fraction"] == 0.0 and sc["true_fraction"] > 0
+    assert sc["appearance_match"] is None and sc["mask_match"] == 0.0
+    readout = ex.ui.readouts["appearance_match"].value
+    assert "n/a" in readout and "do not overlap" in readout
+    assert "0.0 %" in ex.ui.readouts["mask_match"].value
+
+
 def test_with_the_pretrained_model_the_arm_mask_follows_the_shoulder(pretrained):
     model, T = pretrained
     ex = MotorExplorer(model, T, truth=None)
@@ -403,10 +437,12 @@ def test_pretrained_worst_test_samples_score_live_as_they_did_in_the_evaluation(
     assert ex.is_pretrained()
     motors, values = ex.test_scores
     assert motors.shape == (2000, 4) and values.shape == (2000,)
-    for rank in (0, 1, 50, 1999):
+    for rank in (0, 1, 50, ex.worst_pool[0] - 1):
         i, motor, stored = ex.worst_test(rank)
         ex.set_motor(motor)
-        assert ex.scores()["mask_match"] == pytest.approx(stored, abs=1e-6), (rank, i)
+        live = ex.scores()["mask_match"]  # None: both masks empty, which the evaluation counts as 1
+        assert (1.0 if live is None else live) == pytest.approx(stored, abs=1e-6), (rank, i)
+        assert ex.truth().mask.mean() >= MIN_ARM_SHARE  # "worst" skips frames with (almost) no arm
     d, i = ex.nearest_training()
     assert 0 <= d < 1 and 0 <= i < 8000
     assert not MotorExplorer(BodyImageNet(ModelConfig(filters=8)), T).is_pretrained()
@@ -433,4 +469,4 @@ def test_app_build_serves_the_shipped_model_with_its_data(pretrained):
     assert ex.nearest_posture is not None and len(ex.nearest_posture.postures) == 8000
     assert ex.test_scores is not None
     w = app.build()
-    assert "bi-explorer" in w._dom_classes and "explorer built in" in w.explorer.ui.status.value
+    assert "bi-explorer" in w._dom_classes and "built in" not in w.explorer.ui.status.value

@@ -35,8 +35,10 @@ from bodyimage_lite.explorer.truth import (
 APP_NOTEBOOK = runs.REPO_ROOT / "notebooks" / "explorer" / "app.ipynb"
 DEFAULT_PORT = 8866
 MODEL_ENV = "BODYIMAGE_EXPLORER_MODEL"  # the model the app serves (unset: the shipped one)
-# A kernel with no page connected is shut down after this many seconds (checked every CULL_INTERVAL s).
-KERNEL_IDLE_TIMEOUT, CULL_INTERVAL = 300, 30
+# A kernel with no page connected is shut down after this many seconds (checked every CULL_INTERVAL s);
+# the environment variable sets another (the browser test uses a short one).
+KERNEL_IDLE_TIMEOUT = int(os.environ.get("BODYIMAGE_KERNEL_IDLE_TIMEOUT", "300"))
+CULL_INTERVAL = max(1, min(30, KERNEL_IDLE_TIMEOUT // 4))
 
 
 def chosen_model():
@@ -83,7 +85,10 @@ def build(model_file=None):
     explorer = make_explorer(model_file)
     widget = explorer.widget()
     widget.explorer = explorer
-    explorer.ui.status.value += f"; explorer built in {time.perf_counter() - t:.1f} s{_since_start()}"
+    # for the teacher, in the server's log (the kernel's own stderr), not on the students' page
+    print(
+        f"explorer built in {time.perf_counter() - t:.1f} s{_since_start()}", file=sys.__stderr__, flush=True
+    )
     return widget
 
 

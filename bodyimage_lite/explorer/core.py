@@ -32,7 +32,14 @@ from bodyimage_lite.explorer.truth import (
     pretrained_training_postures,
 )
 from bodyimage_lite.explorer.ui import ExplorerUI
-from bodyimage_lite.explorer.views import MAP_QUANTITIES, VIEW_NAMES, VIEW_TITLES, joint_index, sweep_values
+from bodyimage_lite.explorer.views import (
+    MAP_QUANTITIES,
+    MIN_ARM_SHARE,
+    VIEW_NAMES,
+    VIEW_TITLES,
+    joint_index,
+    sweep_values,
+)
 from bodyimage_lite.inference import model_arm, predict
 from bodyimage_lite.masks import body_mask, masked_on_white, pixel_agreement
 from bodyimage_lite.metrics import appearance_match, mask_match
@@ -124,9 +131,11 @@ class MotorExplorer:
     - ``training``: the training postures (N, n_joints) rad for the nearest-posture distance;
       "auto": the shipped model's training set (regenerated, no file needed) when ``model`` is the
       shipped model, else none.
-    - ``test_scores``: (postures (N, n_joints) rad, mask match (N,)) of this model on a test set, for the
-      "worst test sample"; "auto": the shipped model's ``per_sample_metrics.npz`` when ``model`` is
-      the shipped model, else none.
+    - ``test_scores``: (postures (N, n_joints) rad, mask match (N,)[, the arm's share of each image
+      (N,)]) of this model on a test set, for the "worst test sample": with the shares, only samples
+      where the arm covers at least :data:`MIN_ARM_SHARE` of the image are ranked (a few stray pixels
+      make an almost empty frame score 0 %); "auto": the shipped model's ``per_sample_metrics.npz``
+      when ``model`` is the shipped model, else none.
     """
 
     def __init__(
@@ -293,17 +302,24 @@ class MotorExplorer:
     def scores(self) -> dict | None:
         """The paper's two measures for the current posture against its truth (None without truth):
         "mask_match" (IoU, Eq. 5), "appearance_match", "pred_fraction" (share of components predicted
-        body), "true_fraction" (share of pixels that are body)."""
+        body), "true_fraction" (share of pixels that are body). A measure is None where it is
+        undefined (:data:`bodyimage_lite.explorer.views.UNDEFINED`): the mask match when both masks
+        are empty, the appearance match when they do not overlap (``metrics`` counts both as 1)."""
         tr = self.truth()
         if tr is None:
             return None
         v = self.views()
         clean = tr.clean.astype(np.float32)[None] / 255.0
+        true3 = np.broadcast_to(tr.mask[..., None], v["mask"].shape)
         return {
-            "mask_match": float(mask_match(v["mask"][None], tr.mask[None])[0]),
+            "mask_match": float(mask_match(v["mask"][None], tr.mask[None])[0])
+            if (v["mask"] | true3).any()
+            else None,
             "appearance_match": float(
                 appearance_match(v["image"][None], clean, v["mask"][None], tr.mask[None])[0]
-            ),
+            )
+            if (v["mask"] & true3).any()
+            else None,
             "pred_fraction": float(v["mask"].mean()),
             "true_fraction": float(tr.mask.mean()),
         }
@@ -337,13 +353,22 @@ class MotorExplorer:
             if isinstance(spec, str) and spec == "auto":
                 spec = pretrained_test_scores() if self.is_pretrained() else None
             if spec is not None:
-                motors, values = spec
+                motors, values, share = (*spec, None)[:3]
                 motors, values = self.arm.check_motor(motors), np.asarray(values, np.float64)
-                if len(motors) != len(values):
+                if len(motors) != len(values) or (share is not None and len(share) != len(values)):
                     raise ValueError(f"test_scores: {len(motors)} postures but {len(values)} mask matches")
-                spec = (motors, values, np.argsort(values, kind="stable"))
+                order = np.argsort(values, kind="stable")
+                if share is not None:
+                    order = order[np.asarray(share)[order] >= MIN_ARM_SHARE]
+                spec = (motors, values, order, share is not None)
             self._scores = spec if spec is not None else False
         return self._scores[:2] if self._scores else None
+
+    @property
+    def worst_pool(self) -> tuple[int, bool] | None:
+        """(how many test samples "worst" ranks, whether only those with the arm covering at least
+        :data:`MIN_ARM_SHARE` of the image), or None without test scores."""
+        return (len(self._scores[2]), self._scores[3]) if self.test_scores is not None else None
 
     def worst_test(self, rank: int = 0) -> tuple[int, np.ndarray, float]:
         """The test posture of the ``rank``-th lowest mask match (0: the worst): (index, motor
@@ -353,7 +378,11 @@ class MotorExplorer:
                 "no per-sample test scores for this model: pass test_scores=(postures, mask_match) "
                 "(`bodyimage evaluate` writes per_sample_metrics.npz)"
             )
-        motors, values, order = self._scores
+        motors, values, order, _ = self._scores
+        if not len(order):
+            raise ValueError(
+                f"no test sample shows the arm over at least {100 * MIN_ARM_SHARE:.0f} % of the image"
+            )
         i = int(order[int(rank) % len(order)])
         return i, motors[i], float(values[i])
 

@@ -230,15 +230,22 @@ def pretrained_training_postures() -> np.ndarray:
     return dataset_postures(int(data.get("seed", 0)), int(data.get("n", 8000)))
 
 
-def pretrained_test_scores() -> tuple[np.ndarray, np.ndarray] | None:
-    """(test postures (2000, 4) rad, the shipped model's mask match on each), or None when
-    ``data/pretrained/per_sample_metrics.npz`` is missing."""
+def _per_sample(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
+    """(mask match (N,), the arm's share of each image (N,) or None for an older file) of a
+    ``per_sample_metrics.npz``."""
+    with np.load(path, allow_pickle=False) as z:
+        share = np.asarray(z["arm_share"], np.float64) if "arm_share" in z.files else None
+        return np.asarray(z["mask_match"], np.float64), share
+
+
+def pretrained_test_scores() -> tuple | None:
+    """(test postures (2000, 4) rad, the shipped model's mask match on each, the arm's share of
+    each test image or None), or None when ``data/pretrained/per_sample_metrics.npz`` is missing."""
     path = runs.PRETRAINED / "per_sample_metrics.npz"
     if not path.exists():
         return None
-    with np.load(path, allow_pickle=False) as z:
-        mask_match = np.asarray(z["mask_match"], np.float64)
-    return dataset_postures(TEST_SEED, len(mask_match)), mask_match
+    mask_match, share = _per_sample(path)
+    return dataset_postures(TEST_SEED, len(mask_match)), mask_match, share
 
 
 def run_training_postures(run, joints=PAPER_JOINTS) -> np.ndarray | None:
@@ -250,24 +257,24 @@ def run_training_postures(run, joints=PAPER_JOINTS) -> np.ndarray | None:
     return dataset_postures(int(data["seed"]), int(data["n"]), joints)
 
 
-def run_test_scores(run, joints=PAPER_JOINTS) -> tuple[np.ndarray, np.ndarray] | None:
-    """(test postures (N, n_joints) rad, mask match (N,)) from a run folder's evaluation, or None
+def run_test_scores(run, joints=PAPER_JOINTS) -> tuple | None:
+    """(test postures (N, n_joints) rad, mask match (N,), arm share (N,) or None) from a run
+    folder's evaluation, or None
     without its ``per_sample_metrics.npz``. The postures are the motor states of the test set that
     ``metrics.json`` names when that file is there and fits, else the kit's test set (seed 1) regenerated."""
     run = Path(run)
     path = run / "per_sample_metrics.npz"
     if not path.exists():
         return None
-    with np.load(path, allow_pickle=False) as z:
-        mask_match = np.asarray(z["mask_match"], np.float64)
+    mask_match, share = _per_sample(path)
     test = (runs.read_json(run / "metrics.json") or {}).get("test_set")
     test_path = None if not test else Path(test) if Path(test).is_absolute() else runs.REPO_ROOT / test
     if test_path is not None and test_path.exists():
         with np.load(test_path, allow_pickle=False) as z:
             motor = np.asarray(z["motor"], np.float64) if "motor" in z.files else None
         if motor is not None and motor.shape == (len(mask_match), len(tuple(joints))):
-            return motor, mask_match
-    return dataset_postures(TEST_SEED, len(mask_match), joints), mask_match
+            return motor, mask_match, share
+    return dataset_postures(TEST_SEED, len(mask_match), joints), mask_match, share
 
 
 _PRETRAINED_PARAMS: dict = {}

@@ -22,7 +22,7 @@ import ipywidgets as W
 import numpy as np
 
 from bodyimage_lite.explorer import draw
-from bodyimage_lite.explorer.views import MAP_QUANTITIES, VIEW_TITLES, sweep_values
+from bodyimage_lite.explorer.views import MAP_QUANTITIES, MIN_ARM_SHARE, UNDEFINED, VIEW_TITLES, sweep_values
 from bodyimage_lite.masks import AGREEMENT
 
 # name: title. The network's panels, then the truth's, then the posture.
@@ -68,6 +68,13 @@ def _blank(h: int = 60, w: int = 80) -> np.ndarray:
 
 def _pct(x: float) -> str:
     return f"{100 * x:.1f} %"
+
+
+def _score(name: str, x: float | None) -> str:
+    """A measure as a percentage, or "n/a" with the reason as its tooltip where it is undefined."""
+    if x is None:
+        return f"<span class='bi-value bi-na' title='{html.escape(UNDEFINED[name])}'>n/a</span>"
+    return f"<span class='bi-value'>{_pct(x)}</span>"
 
 
 class ExplorerUI:
@@ -204,10 +211,10 @@ class ExplorerUI:
             self.worst_button.tooltip = "no per-sample test scores for this model"
             self.readouts["worst"].value = "(no per-sample test scores for this model)"
         else:
-            n_test = len(explorer.test_scores[1])
             self.readouts[
                 "worst"
-            ].value = f"jumps to the test postures of lowest mask match, worst first ({n_test} test samples)"
+            ].value = f"jumps to the test postures of lowest mask match, worst first ({self._pool()})"
+            self.worst_button.tooltip = "the test postures where the network's mask matches the truth least"
         self.refresh()
         self.compute_map()
 
@@ -348,11 +355,9 @@ class ExplorerUI:
         ex = self.ex
         out = {}
         if sc is not None:
-            out["mask_match"] = (
-                f"<b>mask match</b> (IoU) <span class='bi-value'>{_pct(sc['mask_match'])}</span>"
-            )
+            out["mask_match"] = f"<b>mask match</b> (IoU) {_score('mask_match', sc['mask_match'])}"
             out["appearance_match"] = (
-                f"<b>appearance match</b> <span class='bi-value'>{_pct(sc['appearance_match'])}</span>"
+                f"<b>appearance match</b> {_score('appearance_match', sc['appearance_match'])}"
             )
             out["body"] = (
                 f"body: {_pct(sc['true_fraction'])} of the image is arm, {_pct(sc['pred_fraction'])} of components predicted"
@@ -533,11 +538,19 @@ class ExplorerUI:
 
     def _on_worst(self, _button=None) -> None:
         i, value = self.ex.go_to_worst()
-        rank, n = self.ex.worst_rank, len(self.ex.test_scores[1])
+        rank = self.ex.worst_rank
         nth = "the worst" if rank == 0 else f"number {rank + 1} from the worst"
-        self.readouts[
-            "worst"
-        ].value = f"test sample #{i}, {nth} of {n}: mask match {_pct(value)} on the test set. Click again for the next."
+        self.readouts["worst"].value = (
+            f"test sample #{i}, {nth} {self._pool()}: mask match {_pct(value)} on the test set. "
+            "Click again for the next."
+        )
+
+    def _pool(self) -> str:
+        """Which test samples "worst" ranks, in words."""
+        n, by_share = self.ex.worst_pool
+        if by_share:
+            return f"of the {n} test samples where the arm covers at least {100 * MIN_ARM_SHARE:.0f} % of the image"
+        return f"of {n} test samples"
 
     def _on_cell(self, r: int, c: int) -> None:
         jm = self.ex.joint_map

@@ -16,6 +16,16 @@ VIEW_TITLES = {
 }
 MAP_QUANTITIES = ("body fraction", "mask match")
 
+# "worst test sample" ranks only samples where the arm covers at least this share of the image: on
+# an almost empty frame a few stray pixels make the mask match 0 %, which teaches nothing.
+MIN_ARM_SHARE = 0.02
+
+# Why a score reads "n/a" (the paper's measures are undefined there; metrics.py counts them as 1).
+UNDEFINED = {
+    "mask_match": "no arm in view and none predicted: the IoU of two empty masks is undefined",
+    "appearance_match": "the predicted and the true mask do not overlap: nothing to compare",
+}
+
 
 def _unknown_joint(name, arm: ArmConfig = ARM) -> ValueError:
     return ValueError(f"there is no joint {name!r}; Pepper's babbled joints are {', '.join(arm.joint_names)}")
