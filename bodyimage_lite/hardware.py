@@ -102,7 +102,7 @@ def forward_flops_by_hand(model) -> int:
 
 def training_step_flops(model, batch: int, losses) -> dict:
     """FLOPs of one training step at ``batch``, counted by torch's FlopCounterMode over the forward
-    pass and the backward pass of ``losses`` (``training.paper_losses``: (s_hat, e_hat, x) ->
+    pass and the backward pass of ``losses`` (``losses.paper_losses``: (s_hat, e_hat, x) ->
     (L_rec, L_err)): {"forward", "backward", "total"}."""
     m = torch.rand(batch, model.config.n_motor) * 2 - 1
     x = torch.rand(batch, 3, model.config.height, model.config.width)

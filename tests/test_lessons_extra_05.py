@@ -1,4 +1,4 @@
-"""Lesson 05's figures and the per-pixel agreement behind them (figures.py, analysis.py additions)."""
+"""Lesson 05's figures and the per-pixel agreement behind them (figures.scores, masks.pixel_agreement)."""
 
 import matplotlib
 

@@ -134,7 +134,7 @@ def schedules(lr_schedule, alpha_schedule) -> None:
 
     The LR falls linearly from lr_start at it = 0 to lr_end at it = iterations - 1; alpha rises linearly
     from 0 at it = 0 to 1 at it = fraction * iterations, then stays 1. Exact to 1e-12 (relative).
-    References: ``training.lr_at`` and ``training.alpha_at``.
+    References: ``schedules.lr_at`` and ``schedules.alpha_at``.
     """
     lr = _Exercise("3.2", "lr_schedule")
     points = [(0, 11, 1.0, 0.0), (5, 11, 1.0, 0.0), (10, 11, 1.0, 0.0)] + [

@@ -183,7 +183,7 @@ def samples_to_reach(student) -> None:
 
     The first point at or above ``target`` (NaN counting as 0), interpolated linearly in log2(n)
     from the point before it; n[0] when the first point reaches it; None when none does.
-    Reference: ``babbling.samples_to_reach``.
+    Reference: ``experiments.sample_efficiency.samples_to_reach``.
     """
     ex = _Exercise("8.2")
     interpolate = (

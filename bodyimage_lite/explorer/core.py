@@ -292,8 +292,8 @@ class MotorExplorer:
         return self.truth_source.note if tr is None else tr.note
 
     def agreement(self) -> np.ndarray | None:
-        """Each pixel's agreement of predicted and true mask (codes of ``analysis.AGREEMENT``:
-        0 right (world), 1 right (body), 2 missed, 3 extra), (h, w) uint8; None without truth."""
+        """Each pixel's agreement of predicted and true mask (codes of ``masks.AGREEMENT``:
+        0 correct (world), 1 correct (body), 2 missed, 3 extra), (h, w) uint8; None without truth."""
         tr = self.truth()
         if tr is None:
             return None

@@ -49,12 +49,12 @@ def gradient_css(
 
 
 def agreement_colours() -> np.ndarray:
-    """(4, 3) uint8: Fig. 6's agreement colours, in the order of :data:`bodyimage_lite.analysis.AGREEMENT`."""
+    """(4, 3) uint8: Fig. 6's agreement colours, in the order of :data:`bodyimage_lite.masks.AGREEMENT`."""
     return np.array([[int(c[i : i + 2], 16) for i in (1, 3, 5)] for c in AGREEMENT_COLOURS], np.uint8)
 
 
 def agreement_image(codes: np.ndarray) -> np.ndarray:
-    """Agreement codes (h, w) (:func:`bodyimage_lite.analysis.pixel_agreement`) -> (h, w, 3) uint8."""
+    """Agreement codes (h, w) (:func:`bodyimage_lite.masks.pixel_agreement`) -> (h, w, 3) uint8."""
     return agreement_colours()[np.asarray(codes, np.intp)]
 
 

@@ -42,7 +42,7 @@ def histogram_figure(errors: np.ndarray, result, paper_threshold: float = PAPER_
 def threshold_curve_figure(curve: dict, marks: dict, title: str = "", others: dict | None = None):
     """Mean mask match against the threshold, with chosen thresholds marked.
 
-    curve: :func:`bodyimage_lite.analysis.mask_match_vs_threshold`'s {"threshold", "mean", "std"};
+    curve: :func:`bodyimage_lite.metrics.mask_match_vs_threshold`'s {"threshold", "mean", "std"};
     marks: {label: T} drawn as vertical lines (e.g. the GMM's T, the paper's T); the legend
     sits below the axes. others: {label: curve} drawn beside it (e.g. the data's ceiling, from
     :mod:`bodyimage_lite.experiments.ceiling`). Returns the Figure.
@@ -127,7 +127,7 @@ def dispersion_figure(
     """Lesson 01's kNN dispersion beside the network's ê, at the same postures.
 
     images (n, h, w, 3) uint8 or [0, 1]; knn_dev, e_hat (n, h, w, 3) float in image units (e.g.
-    :func:`bodyimage_lite.analysis.knn_abs_deviation` and the predicted errors); true_mask (n, h, w)
+    :func:`bodyimage_lite.variance.knn_abs_deviation` and the predicted errors); true_mask (n, h, w)
     bool. Left: one column a sample, rows image / kNN dispersion / ê (both the mean of R, G, B, one
     colour scale 0 to ``vmax`` with its bar) / true body. Right: ê against the kNN dispersion for
     ``n_points`` random components each of body and world. Returns the Figure.

@@ -185,7 +185,7 @@ def where_fail_figure(fails: dict, error_rate: np.ndarray, body_rate: np.ndarray
 
 
 def agreement_figure(true_mask: np.ndarray, pred_mask: np.ndarray, titles=None, cell: float = 2.0):
-    """Per-pixel agreement maps (:func:`bodyimage_lite.analysis.pixel_agreement`) of n samples in a row,
+    """Per-pixel agreement maps (:func:`bodyimage_lite.masks.pixel_agreement`) of n samples in a row,
     with a colour legend. true_mask (n, h, w) bool, pred_mask (n, h, w, 3) bool; ``titles``: n strings."""
     code = pixel_agreement(true_mask, pred_mask)
     n = len(code)
