@@ -196,7 +196,8 @@ class TestVoilaApp:
             page.wait_for_function(
                 f"() => +document.querySelector('.bi-status .bi-update').dataset.count > {count}"
             )
-            assert "the worst of 2000" in B.readout_text(page, "worst")
+            worst = B.readout_text(page, "worst")  # among the frames that show the arm, not almost empty ones
+            assert "the worst of the" in worst and "where the arm covers at least 2 % of the image" in worst
             count = B.update_count(page)
             page.click(".bi-cell-0-0")  # top left: RShoulderPitch at its lowest, RShoulderRoll at its highest
             page.wait_for_function(
