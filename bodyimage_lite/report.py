@@ -10,11 +10,24 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import torch
+
+from bodyimage_lite import hardware
 from bodyimage_lite.config import PAPER_RESULTS, TEST_SEED, TRAIN_SEED, TrainConfig, profile
 from bodyimage_lite.dataset import ensure_dataset
 from bodyimage_lite.evaluation import evaluate
 from bodyimage_lite.runs import read_json, write_text
-from bodyimage_lite.training import train_or_resume
+from bodyimage_lite.training import measure_speed, train_or_resume
+
+
+def _iterations_done(run: Path) -> int:
+    """Iterations a stopped run (its losses.csv) has done; 0 for a new one."""
+    rows = (run / "losses.csv").read_text().splitlines()[1:] if (run / "losses.csv").exists() else []
+    return int(float(rows[-1].split(",")[0])) if rows else 0
+
+
+def _duration(seconds: float) -> str:
+    return f"{seconds / 60:.0f} min" if seconds < 5400 else f"{seconds / 3600:.1f} h"
 
 
 def _pct(summary: dict) -> str:
@@ -114,6 +127,12 @@ def reproduce(
         print(f"[2/4] {run} is already trained; using it (delete the folder to train again)")
     else:
         print(f"[2/4] training the {profile_name!r} profile: {cfg.iterations} iterations of {cfg.batch_size}")
+        left = cfg.iterations - _iterations_done(run)
+        rate = measure_speed(sets["train"], cfg)
+        print(
+            f"      expected: about {_duration(left * cfg.batch_size / rate)} on this machine "
+            f"({rate:.0f} images/s in a 10 s warm-up on {hardware.cpu().model}, {torch.get_num_threads()} threads)"
+        )
     train_or_resume(sets["train"], run, cfg)
     print("[3/4] evaluating on the test set")
     metrics = evaluate(run, sets["test"], sets["train"])

@@ -14,6 +14,7 @@ import functools
 import importlib.metadata as md
 import io
 import json
+import math
 import platform
 import time
 from dataclasses import dataclass
@@ -42,6 +43,11 @@ from bodyimage_lite.schedules import alpha_at, lr_at
 from bodyimage_lite.threshold import ThresholdError, threshold_for_model
 
 CHECKPOINT_FORMAT = "bodyimage_lite.checkpoint/1"
+# On a CPU in fp32 (no bf16 units), a batch is run forward and backward in chunks of at most this
+# many images, their gradients summed before the one Adam step: the activations of 25 images (about
+# 25 MB a layer) stay in the caches, those of 100 do not, and the step per image runs up to twice
+# as fast (benchmarks/bench_training.py, docs/speed.md). The same step up to float rounding.
+CPU_FP32_CHUNK = 25
 DEAD_ROWS = 30  # logged rows (10 iterations each) of e_hat == 0 everywhere before we call it dead
 
 
@@ -83,6 +89,76 @@ def autocast(device: torch.device, precision: str):
     return contextlib.nullcontext()
 
 
+def resolve_micro_batch(micro_batch: int, batch_size: int, device: torch.device, precision: str) -> int:
+    """Images a forward and backward pass takes at a time (the batch's gradient is their sum).
+
+    ``micro_batch`` > 0: that many (at most the batch). 0 (``auto``): on a CPU in fp32, near-equal
+    chunks of at most :data:`CPU_FP32_CHUNK` (32 -> 2 x 16, 100 -> 4 x 25); with bf16 (AMX, where
+    the whole batch measured fastest) and on a GPU, the whole batch.
+    """
+    if micro_batch < 0:
+        raise SettingError(
+            f"micro_batch must be 0 (chosen for this machine) or a number of images; got {micro_batch}",
+            "micro_batch",
+        )
+    if micro_batch:
+        return min(micro_batch, batch_size)
+    if device.type == "cpu" and precision == "fp32":
+        return math.ceil(batch_size / math.ceil(batch_size / CPU_FP32_CHUNK))
+    return batch_size
+
+
+def training_step(model, opt, m, x, alpha: float, loss_fn, device, precision: str, micro_batch: int):
+    """One Adam step on the batch (motor ``m`` (B, n_joints), images ``x`` (B, 3, h, w) in [0, 1]).
+
+    L = L_rec + alpha * L_err, with ``loss_fn(s_hat, e_hat, x) -> (L_rec, L_err)`` batch means;
+    the batch goes forward and backward ``micro_batch`` images at a time, each chunk's loss
+    weighted by its share of the batch, so the summed gradient is the whole batch's (exactly so
+    in real arithmetic; one chunk is bit for bit the plain step). Returns (L, L_rec, L_err), scalar
+    tensors (read with ``.item()``, which waits for a GPU, only when they are logged).
+    """
+    opt.zero_grad(set_to_none=True)
+    n, l_rec_sum, l_err_sum = len(m), 0.0, 0.0
+    for mc, xc in zip(m.split(micro_batch), x.split(micro_batch)):
+        share = len(mc) / n
+        with autocast(device, precision):
+            s_hat, e_hat = model(mc)
+            l_rec, l_err = loss_fn(s_hat, e_hat, xc)
+            loss = (l_rec + alpha * l_err) * share
+        loss.backward()
+        l_rec_sum = l_rec_sum + share * l_rec.detach()
+        l_err_sum = l_err_sum + share * l_err.detach()
+    opt.step()
+    return l_rec_sum + alpha * l_err_sum, l_rec_sum, l_err_sum
+
+
+def measure_speed(data, cfg: TrainConfig, seconds: float = 10.0) -> float:
+    """This machine's training speed for ``cfg`` on ``data``, in images/s: a throwaway network of the
+    run's size trained for about ``seconds`` (after two untimed steps, which set the kernels up) on
+    the path :func:`train` takes. Leaves torch's random state as it was."""
+    device = resolve_device(cfg.device)
+    precision = resolve_precision(cfg.precision, device)
+    micro_batch = resolve_micro_batch(cfg.micro_batch, cfg.batch_size, device, precision)
+    h, w = data.size
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(cfg.seed)
+        mcfg = ModelConfig(
+            height=h, width=w, filters=cfg.filters, n_motor=data.arm.n_joints, joints=data.arm.joint_names
+        )
+        model = prepare_model(BodyImageNet(mcfg), device)
+        opt = torch.optim.Adam(model.parameters(), lr=cfg.lr_start)
+        tensors = TrainingData(data, device)
+        steps, t0 = 0, None
+        while t0 is None or time.perf_counter() - t0 < seconds or steps < 3:
+            m, x = tensors.batch(torch.randint(tensors.n, (cfg.batch_size,)).to(device))
+            loss, _, _ = training_step(model, opt, m, x, 0.5, paper_losses, device, precision, micro_batch)
+            loss.item()  # waits for a GPU
+            steps += 1
+            if steps == 2 and t0 is None:
+                t0, steps = time.perf_counter(), 0
+    return steps * cfg.batch_size / (time.perf_counter() - t0)
+
+
 def prepare_model(model: BodyImageNet, device: torch.device) -> BodyImageNet:
     """Move to ``device``; channels_last on CPU, where it speeds the convolutions up ~1.6x."""
     model = model.to(device)
@@ -106,12 +182,15 @@ class TrainingData:
         return m, x
 
 
-def _environment(device, precision) -> dict:
+def _environment(device, precision, micro_batch: int) -> dict:
     env = {
         "python": platform.python_version(),
         "torch": torch.__version__,
         "device": str(device),
         "precision": precision,
+        # the fast path chosen for this machine (resolve_micro_batch, prepare_model)
+        "micro_batch": micro_batch,
+        "memory_format": "channels_last" if device.type == "cpu" else "contiguous",
         "threads": torch.get_num_threads(),
         "platform": platform.platform(),
         "processor": platform.processor() or platform.machine(),
@@ -222,6 +301,7 @@ def train(
     device = resolve_device(cfg.device)
     precision = resolve_precision(cfg.precision, device)
     _check_settings(cfg, out, resume)
+    micro_batch = resolve_micro_batch(cfg.micro_batch, cfg.batch_size, device, precision)
     h, w = data.size
     arm = data.arm
     mcfg = ModelConfig(
@@ -254,7 +334,7 @@ def train(
             data_record["subset_of"] = data.meta["subset_of"]
         record = {"train": dataclasses.asdict(cfg), "model": dataclasses.asdict(mcfg), "data": data_record}
         write_json(out / "config.json", record)
-        write_json(out / "environment.json", _environment(device, precision))
+        write_json(out / "environment.json", _environment(device, precision, micro_batch))
 
     tensors = TrainingData(data, device)
     fixed = (
@@ -284,14 +364,10 @@ def train(
                 group["lr"] = lr
             index = torch.randint(tensors.n, (cfg.batch_size,), generator=gen).to(device)
             m, x = tensors.batch(index)
-            # 3. L = L_rec + alpha L_err, one Adam step
-            with autocast(device, precision):
-                s_hat, e_hat = model(m)
-                l_rec, l_err = loss_fn(s_hat, e_hat, x)
-                loss = l_rec + alpha * l_err
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            opt.step()
+            # 3. L = L_rec + alpha L_err, one Adam step (in micro-batches on a CPU in fp32)
+            loss, l_rec, l_err = training_step(
+                model, opt, m, x, alpha, loss_fn, device, precision, micro_batch
+            )
             it += 1
             # 4. log every 10 iterations; L_err == L_rec exactly means e_hat == 0 everywhere
             if it % 10 == 0 or it == cfg.iterations:
@@ -306,7 +382,9 @@ def train(
                         f"again with a lower lr_start (this run: {cfg.lr_start:g}) or another seed.",
                         "lr_start",
                     )
+                rate = bar.format_dict.get("rate")  # iterations/s, smoothed; None before the first
                 bar.set_postfix(
+                    images_s=f"{rate * cfg.batch_size:.0f}" if rate else "?",
                     L_rec=f"{row[2]:.4f}",
                     L_err=f"{row[3]:.4f}",
                     lr=f"{lr:.1e}",

@@ -7,6 +7,7 @@ import sys
 import numpy as np
 import pytest
 
+from bodyimage_lite.dataset import load_dataset
 from bodyimage_lite.evaluation import evaluate
 from bodyimage_lite.report import results_table
 from bodyimage_lite.runs import ModelFileError, load_threshold, model_path
@@ -183,3 +184,36 @@ def test_a_run_still_training_is_evaluated_from_its_checkpoint(small_dataset, tm
     )
     assert half["training"] == {"checkpoint_iteration": 5}
     assert half["mask_match"] == ref["mask_match"] and half["appearance_match"] == ref["appearance_match"]
+
+
+def test_reproduce_says_how_long_training_will_take_before_it_trains(
+    small_dataset_path, tmp_path, capsys, monkeypatch
+):
+    import shutil
+
+    from bodyimage_lite import report
+
+    data = tmp_path / "data"
+    data.mkdir()
+    for name in ("train", "test"):  # the session's small set stands in for both
+        shutil.copy(small_dataset_path, data / f"pepper_{name}.npz")
+    monkeypatch.setattr(report, "ensure_dataset", lambda path, n, seed, **kw: load_dataset(path))
+
+    class Evaluated(Exception):
+        pass
+
+    def stop(*args, **kw):  # the "ci" profile's 30 iterations have no body mode to evaluate
+        raise Evaluated
+
+    monkeypatch.setattr(report, "evaluate", stop)
+    with pytest.raises(Evaluated):
+        report.reproduce("ci", data, tmp_path / "runs", n_train=48, n_test=48, workers=1)
+    said = capsys.readouterr().out
+    assert "[2/4] training the 'ci' profile: 30 iterations of 8" in said
+    line = next(s for s in said.splitlines() if "expected: about" in s)
+    assert " min on this machine (" in line and "images/s in a 10 s warm-up" in line
+    assert (tmp_path / "runs" / "ci" / "model.pt").exists()
+    with pytest.raises(Evaluated):  # trained: no warm-up, no training
+        report.reproduce("ci", data, tmp_path / "runs", n_train=48, n_test=48)
+    again = capsys.readouterr().out
+    assert "is already trained; using it" in again and "expected: about" not in again

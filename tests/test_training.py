@@ -6,8 +6,9 @@ import torch
 
 from bodyimage_lite.config import SettingError, profile
 from bodyimage_lite.losses import paper_losses
+from bodyimage_lite.model import BodyImageNet, ModelConfig
 from bodyimage_lite.schedules import alpha_at, lr_at, schedule_curves
-from bodyimage_lite.training import train
+from bodyimage_lite.training import measure_speed, prepare_model, resolve_micro_batch, train, training_step
 
 
 def test_schedules_are_the_papers():
@@ -19,8 +20,6 @@ def test_schedules_are_the_papers():
 
 
 def test_error_target_reaches_the_image_branch_unless_detached():
-    from bodyimage_lite.model import BodyImageNet, ModelConfig
-
     torch.manual_seed(0)
     net = BodyImageNet(ModelConfig(filters=8))
     m, x = torch.rand(4, 4) * 2 - 1, torch.rand(4, 3, 60, 80)
@@ -35,6 +34,47 @@ def test_error_target_reaches_the_image_branch_unless_detached():
     assert grads[False] > 0 and grads[True] == 0
 
 
+def test_micro_batches_are_chosen_for_the_machine():
+    cpu, gpu = torch.device("cpu"), torch.device("cuda")
+    assert resolve_micro_batch(0, 32, cpu, "fp32") == 16  # 2 x 16
+    assert resolve_micro_batch(0, 100, cpu, "fp32") == 25  # 4 x 25
+    assert resolve_micro_batch(0, 8, cpu, "fp32") == 8
+    assert resolve_micro_batch(0, 26, cpu, "fp32") == 13
+    assert resolve_micro_batch(0, 100, cpu, "bf16") == 100  # AMX: the whole batch measured fastest
+    assert resolve_micro_batch(0, 100, gpu, "bf16") == 100
+    assert resolve_micro_batch(10, 32, cpu, "bf16") == 10 and resolve_micro_batch(64, 32, cpu, "fp32") == 32
+    with pytest.raises(SettingError, match="micro_batch must be 0"):
+        resolve_micro_batch(-1, 32, cpu, "fp32")
+
+
+def _steps(micro_batch: int, n_steps: int = 4):
+    """Losses and final weights of a few fp32 training steps on fixed batches of 12."""
+    torch.manual_seed(0)
+    cpu = torch.device("cpu")
+    net = prepare_model(BodyImageNet(ModelConfig(filters=8)), cpu)
+    opt = torch.optim.Adam(net.parameters(), 1e-3)
+    gen = torch.Generator().manual_seed(1)
+    losses = []
+    for _ in range(n_steps):
+        m = torch.rand(12, 4, generator=gen) * 2 - 1
+        x = torch.rand(12, 3, 60, 80, generator=gen).contiguous(memory_format=torch.channels_last)
+        losses.append(
+            [t.item() for t in training_step(net, opt, m, x, 0.5, paper_losses, cpu, "fp32", micro_batch)]
+        )
+    return np.array(losses), torch.cat([p.detach().flatten() for p in net.parameters()])
+
+
+def test_micro_batches_give_the_whole_batchs_step_up_to_rounding():
+    whole, w_whole = _steps(12)
+    for micro in (5, 4):  # 5 + 5 + 2 (unequal chunks), 3 x 4
+        split, w_split = _steps(micro)
+        np.testing.assert_allclose(split, whole, rtol=1e-5)
+        # Adam divides by the gradient's size, so rounding in a near-zero gradient can move a weight
+        # by a little of one step (LR 1e-3): allow 5 % of one
+        assert float((w_split - w_whole).abs().max()) < 0.05 * 1e-3
+    assert not np.allclose(_steps(12, 5)[0][-1], whole[-1])  # a different step would be told apart
+
+
 def test_ci_profile_trains_and_writes_a_complete_run(small_dataset, tmp_path):
     cfg = profile("ci")
     result = train(small_dataset, tmp_path / "run", cfg, progress=False)
@@ -45,6 +85,7 @@ def test_ci_profile_trains_and_writes_a_complete_run(small_dataset, tmp_path):
     assert list((run / "figures").glob("progress_*.png"))
     env = json.loads((run / "environment.json").read_text())
     assert env["device"] == "cpu" and env["precision"] in ("bf16", "fp32")
+    assert env["micro_batch"] == (cfg.batch_size if env["precision"] == "bf16" else 8)  # 8 images: one chunk
     rows = np.loadtxt(run / "losses.csv", delimiter=",", skiprows=1)
     assert rows[-1, 0] == cfg.iterations and np.isfinite(rows).all()
     with pytest.raises(ValueError, match="already holds a run"):
@@ -146,3 +187,11 @@ def test_a_run_can_start_from_a_trained_models_weights(small_dataset, tmp_path):
     assert err.value.setting == "start_from" and not (tmp_path / "third" / "config.json").exists()
     with pytest.raises(SettingError, match="no model at"):
         train(small_dataset, tmp_path / "fourth", profile("ci", start_from=str(tmp_path)), progress=False)
+
+
+def test_measure_speed_times_the_training_step_and_leaves_the_random_state(small_dataset):
+    torch.manual_seed(5)
+    before = torch.get_rng_state()
+    rate = measure_speed(small_dataset, profile("ci"), seconds=0.5)
+    assert torch.equal(torch.get_rng_state(), before)
+    assert 5 < rate < 1e5  # images/s of 8-filter networks at batch 8 on any CPU
