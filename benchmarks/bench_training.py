@@ -1,70 +1,103 @@
 """Training speed: the kit's step against a plain reference, measured in the same run.
 
-Run:  .venv/bin/python benchmarks/bench_training.py [--steps 8] [--quick-run]
+Run:  .venv/bin/python benchmarks/bench_training.py [--images 320] [--rounds 3] [--quick-run]
+
 The plain reference is the same network as anyone would first write it: eager fp32, NCHW,
-out-of-place SELU. The kit's step: channels_last, bf16 autocast (where the CPU has it),
-in-place SELU. Both at batch 100 (the paper's) and at the quick profile's batch.
-Then the quick profile's wall time and mask match: read from runs/quick (what
-``make reproduce`` trained and evaluated) when it is there, or, with ``--quick-run``, trained
-anew on data/pepper_train.npz and evaluated on data/pepper_test.npz (about 15 minutes).
+out-of-place SELU, the whole batch at once. Against it, on the same batch of the same network:
+
+- ``channels_last``: the kit's memory layout and precision (bf16 autocast where the CPU has
+  AVX512_BF16 or AMX-BF16), in-place SELU, the whole batch;
+- ``kit``: what training chooses on this machine (``training.resolve_micro_batch``; on a CPU in
+  fp32 the batch also goes through in chunks of at most 16 images): the step ``train`` runs;
+- ``kit + torch.compile``: the kit's step with the network compiled by inductor (tried, reported;
+  the kit keeps it off unless it measures faster here). Its compile time is printed.
+
+Every variant runs ``--rounds`` times, interleaved (shared machines drift), and its median is
+reported, at batch 100 (the paper's) and at the quick profile's 32. Then the quick profile's
+wall time and mask match: read from runs/quick (what ``make reproduce`` trained) when it is
+there, or, with ``--quick-run``, trained anew on data/pepper_train.npz (tens of minutes).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import statistics
+import tempfile
 import time
+import warnings
+from pathlib import Path
 
 import torch
 
 from bodyimage_lite import hardware
 from bodyimage_lite.config import ModelConfig, profile
+from bodyimage_lite.dataset import load_dataset
+from bodyimage_lite.evaluation import evaluate
 from bodyimage_lite.losses import paper_losses
 from bodyimage_lite.model import BodyImageNet
-from bodyimage_lite.training import autocast, resolve_precision
+from bodyimage_lite.training import (
+    prepare_model,
+    resolve_micro_batch,
+    resolve_precision,
+    run_training,
+    training_step,
+)
+
+CPU = torch.device("cpu")
+# The issue's targets (kit / plain, each a median of three): (batch 100, batch 32)
+TARGETS = {"AMX-BF16": (6.0, 5.0), "AVX2": (1.8, 1.8)}
 
 
-def plain_network(filters: int = 32) -> BodyImageNet:
-    net = BodyImageNet(ModelConfig(filters=filters))
-    for branch in (net.image_branch, net.error_branch):
-        branch.act = torch.nn.SELU()  # out of place, as written by default
-    return net
+class Variant:
+    """One way to run the training step, set up once and timed over several rounds."""
+
+    def __init__(
+        self, name: str, batch: int, filters: int, kit: bool, micro_batch: int, compile_: bool = False
+    ):
+        self.name, self.batch = name, batch
+        torch.manual_seed(0)
+        net = BodyImageNet(ModelConfig(filters=filters))
+        if kit:
+            net = prepare_model(net, CPU)
+            self.precision = resolve_precision("auto", CPU)
+        else:  # the plain reference: NCHW, fp32, out-of-place SELU
+            for branch in (net.image_branch, net.error_branch):
+                branch.act = torch.nn.SELU()
+            self.precision = "fp32"
+        self.micro_batch = micro_batch
+        self.opt = torch.optim.Adam(net.parameters(), 1e-3)
+        self.net = torch.compile(net) if compile_ else net
+        self.m = torch.rand(batch, 4) * 2 - 1
+        x = torch.rand(batch, 3, 60, 80)
+        self.x = x.contiguous(memory_format=torch.channels_last) if kit else x
+        t = time.perf_counter()
+        for _ in range(2):  # sets the kernels up (and, compiled, compiles)
+            self.step()
+        self.setup_seconds = time.perf_counter() - t
+        self.rates: list[float] = []
+
+    def step(self):
+        loss, _, _ = training_step(
+            self.net, self.opt, self.m, self.x, 0.5, paper_losses, CPU, self.precision, self.micro_batch
+        )
+        return loss
+
+    def time(self, images: int) -> None:
+        steps = max(3, round(images / self.batch))
+        t = time.perf_counter()
+        for _ in range(steps):
+            self.step()
+        self.rates.append(steps * self.batch / (time.perf_counter() - t))
+
+    @property
+    def rate(self) -> float:
+        return statistics.median(self.rates)
 
 
-def images_per_second(net, batch: int, channels_last: bool, precision: str, steps: int) -> float:
-    torch.manual_seed(0)
-    if channels_last:
-        net = net.to(memory_format=torch.channels_last)
-    opt = torch.optim.Adam(net.parameters(), 1e-3)
-    x = torch.rand(batch, 3, 60, 80)
-    if channels_last:
-        x = x.contiguous(memory_format=torch.channels_last)
-    m = torch.rand(batch, 4) * 2 - 1
-    dev = torch.device("cpu")
-
-    def step():
-        with autocast(dev, precision):
-            l_rec, l_err = paper_losses(*net(m), x)
-            loss = l_rec + 0.5 * l_err
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-
-    for _ in range(2):
-        step()
-    t = time.perf_counter()
-    for _ in range(steps):
-        step()
-    return steps * batch / (time.perf_counter() - t)
-
-
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--steps", type=int, default=8)
-    ap.add_argument("--quick-run", action="store_true")
-    args = ap.parse_args()
-    quick = profile("quick")
-    precision = resolve_precision("auto", torch.device("cpu"))
-    info, threads = hardware.cpu(), torch.get_num_threads()
+def describe_machine(threads: int) -> tuple[hardware.CPU, str, dict]:
+    info = hardware.cpu()
+    precision = resolve_precision("auto", CPU)
     why = "the CPU has AVX512_BF16 or AMX-BF16" if info.has_bf16 else "no AVX512_BF16 or AMX-BF16 on this CPU"
     print(
         f"CPU: {info.model}; {info.cores} cores at {info.mhz or float('nan'):.0f} MHz; "
@@ -77,35 +110,55 @@ def main() -> None:
     peaks = {p: hardware.peak_flops(info, threads, p) for p in ("fp32", precision)}
     for p, (peak, how) in peaks.items():
         print(f"peak {p}: {peak / 1e9:.0f} GFLOP/s ({how})" if peak else f"peak {p}: unknown ({how})")
-    for batch, filters in ((100, 32), (quick.batch_size, quick.filters)):
-        flops = hardware.training_step_flops(BodyImageNet(ModelConfig(filters=filters)), batch, paper_losses)
-        per_image = flops["total"] / batch
-        ref = kit = 0.0
-        for _ in range(2):  # alternate, keep the best: shared machines are noisy
-            ref = max(ref, images_per_second(plain_network(filters), batch, False, "fp32", args.steps))
-            kit = max(
-                kit,
-                images_per_second(
-                    BodyImageNet(ModelConfig(filters=filters)), batch, True, precision, args.steps
-                ),
+    measured = hardware.matmul_flops(threads)
+    print(f"measured fp32 peak: {measured / 1e9:.0f} GFLOP/s (a 1536 x 1536 matrix product, best of 5)")
+    return info, precision, {"clock": peaks, "matmul": measured}
+
+
+def bench_batch(batch: int, filters: int, args, precision: str, peaks: dict, target: float | None) -> dict:
+    micro = resolve_micro_batch(0, batch, CPU, precision)
+    flops = hardware.training_step_flops(BodyImageNet(ModelConfig(filters=filters)), batch, paper_losses)
+    per_image = flops["total"] / batch
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # inductor's notes on this CPU
+        variants = [
+            Variant("plain", batch, filters, kit=False, micro_batch=batch),
+            Variant("channels_last", batch, filters, kit=True, micro_batch=batch),
+            Variant("kit", batch, filters, kit=True, micro_batch=micro),
+        ]
+        if not args.no_compile:
+            variants.append(
+                Variant("kit + torch.compile", batch, filters, kit=True, micro_batch=micro, compile_=True)
             )
+        for _ in range(args.rounds):
+            for v in variants:
+                v.time(args.images)
+    plain = variants[0].rate
+    print(
+        f"batch {batch:3d}, {filters} filters ({flops['total'] / 1e9:.1f} GFLOP a step, {per_image / 1e6:.0f} MFLOP "
+        f"an image, backward {flops['backward'] / flops['forward']:.1f}x forward; torch's FlopCounterMode):"
+    )
+    for v in variants:
+        extra = f", micro-batches of {v.micro_batch}" if v.micro_batch < batch else ""
+        setup = f", compile {v.setup_seconds:.0f} s" if "compile" in v.name else ""
         print(
-            f"batch {batch:3d}, {filters} filters: plain reference {ref:6.1f} images/s, kit {kit:6.1f} images/s, "
-            f"ratio {kit / ref:.2f}x"
+            f"    {v.name:20s} {v.rate:6.1f} images/s (runs: {', '.join(f'{r:.0f}' for r in v.rates)}) "
+            f"ratio {v.rate / plain:.2f}x; {v.rate * per_image / peaks['matmul']:.0%} of the measured peak{extra}{setup}"
         )
-
-        def share(rate, p, per_image=per_image):
-            peak = peaks[p][0]
-            return f"{rate * per_image / peak:.1%}" if peak else "n/a"
-
+    kit = variants[2].rate
+    ceiling = peaks["matmul"] / per_image
+    if target:
+        verdict = "met" if kit / plain >= target else "NOT met"
         print(
-            f"    one step {flops['total'] / 1e9:.2f} GFLOP ({per_image / 1e6:.1f} MFLOP an image, backward "
-            f"{flops['backward'] / flops['forward']:.1f}x forward; torch's FlopCounterMode); of peak: plain "
-            f"{share(ref, 'fp32')} (fp32), kit {share(kit, precision)} ({precision})"
+            f"    target kit >= {target:.1f}x plain: {verdict} ({kit / plain:.2f}x). At the measured peak a step "
+            f"would run {ceiling:.0f} images/s, {ceiling / plain:.1f}x plain: the plain step already uses "
+            f"{plain / ceiling:.0%} of the machine, so {target:.1f}x needs {target * plain / ceiling:.0%}"
         )
-    import json
-    from pathlib import Path
+    return {"batch": batch, **{v.name: v.rate for v in variants}, "ceiling": ceiling}
 
+
+def quick_profile(args) -> None:
+    quick = profile("quick")
     done = Path("runs/quick")
     if not args.quick_run and (done / "metrics.json").exists():
         timing = json.loads((done / "config.json").read_text()).get("timing", {})
@@ -116,32 +169,40 @@ def main() -> None:
             f"{timing.get('images_per_second', float('nan')):.0f} images/s, "
             f"mask match {mm['mean']:.1%} ± {mm['std']:.1%} on {mm['n']} test samples"
         )
-    elif not args.quick_run:
+        return
+    if not args.quick_run:
         print("quick profile: no runs/quick yet; run `make reproduce`, or pass --quick-run to train it here")
-    if args.quick_run:
-        import tempfile
-
-        from bodyimage_lite.dataset import load_dataset
-        from bodyimage_lite.evaluation import evaluate
-        from bodyimage_lite.training import run_training
-
-        with tempfile.TemporaryDirectory() as tmp:
-            train_ds = load_dataset("data/pepper_train.npz")
-            t = time.perf_counter()
-            run_training(train_ds, Path(tmp) / "quick", quick, progress=False)
-            minutes = (time.perf_counter() - t) / 60
-            metrics = evaluate(
-                Path(tmp) / "quick",
-                load_dataset("data/pepper_test.npz"),
-                train_ds,
-                figures=False,
-                progress=False,
-            )
-        mm = metrics["mask_match"]
-        print(
-            f"quick profile: {minutes:.1f} min of training, mask match {mm['mean']:.1%} ± {mm['std']:.1%} "
-            f"(threshold {metrics['threshold_method']}, T = {metrics['threshold']:.3f})"
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        train_ds = load_dataset("data/pepper_train.npz")
+        t = time.perf_counter()
+        run_training(train_ds, Path(tmp) / "quick", quick, progress=False)
+        minutes = (time.perf_counter() - t) / 60
+        metrics = evaluate(
+            Path(tmp) / "quick", load_dataset("data/pepper_test.npz"), train_ds, figures=False, progress=False
         )
+    mm = metrics["mask_match"]
+    print(
+        f"quick profile: {minutes:.1f} min of training, mask match {mm['mean']:.1%} ± {mm['std']:.1%} "
+        f"(threshold {metrics['threshold_method']}, T = {metrics['threshold']:.3f})"
+    )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--images", type=int, default=320, help="images a timed round trains (at least 3 steps)")
+    ap.add_argument("--rounds", type=int, default=3, help="timed rounds per variant; the median is reported")
+    ap.add_argument("--no-compile", action="store_true", help="skip the torch.compile variant")
+    ap.add_argument("--quick-run", action="store_true")
+    args = ap.parse_args()
+    threads = torch.get_num_threads()
+    info, precision, peaks = describe_machine(threads)
+    kind = "AMX-BF16" if "AMX-BF16" in info.features else "AVX2" if "AVX2" in info.features else None
+    targets = TARGETS.get(kind, (None, None))
+    quick = profile("quick")
+    for (batch, filters), target in zip(((100, 32), (quick.batch_size, quick.filters)), targets):
+        bench_batch(batch, filters, args, precision, peaks, target)
+    quick_profile(args)
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ import contextlib
 import os
 import platform
 import subprocess
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -114,3 +115,22 @@ def training_step_flops(model, batch: int, losses) -> dict:
     model.zero_grad(set_to_none=True)
     f, b = fwd.get_total_flops(), bwd.get_total_flops()
     return {"forward": int(f), "backward": int(b), "total": int(f + b)}
+
+
+def matmul_flops(threads: int, n: int = 1536, repeats: int = 5) -> float:
+    """The machine's practical fp32 peak: FLOP/s of an n x n by n x n matrix product (torch's BLAS)
+    on ``threads`` threads, the best of ``repeats`` after one untimed product. A clock-based peak
+    (:func:`peak_flops`) can be off where a VM reports a nominal clock or the CPU boosts."""
+    a, b = torch.rand(n, n), torch.rand(n, n)
+    before = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        torch.mm(a, b)
+        best = float("inf")
+        for _ in range(repeats):
+            t = time.perf_counter()
+            torch.mm(a, b)
+            best = min(best, time.perf_counter() - t)
+    finally:
+        torch.set_num_threads(before)
+    return 2 * n**3 / best

@@ -44,10 +44,11 @@ from bodyimage_lite.threshold import ThresholdError, threshold_for_model
 
 CHECKPOINT_FORMAT = "bodyimage_lite.checkpoint/1"
 # On a CPU in fp32 (no bf16 units), a batch is run forward and backward in chunks of at most this
-# many images, their gradients summed before the one Adam step: the activations of 25 images (about
-# 25 MB a layer) stay in the caches, those of 100 do not, and the step per image runs up to twice
-# as fast (benchmarks/bench_training.py, docs/speed.md). The same step up to float rounding.
-CPU_FP32_CHUNK = 25
+# many images, their gradients summed before the one Adam step: the activations of 16 images (about
+# 12 MB a layer) stay in the caches, those of 100 do not, and the step per image ran 1.4x faster at
+# batch 100 and 1.3x at batch 32 on a 2-core AVX2 EPYC (benchmarks/bench_training.py, docs/speed.md).
+# The same step up to float rounding.
+CPU_FP32_CHUNK = 16
 DEAD_ROWS = 30  # logged rows (10 iterations each) of e_hat == 0 everywhere before we call it dead
 
 
@@ -93,7 +94,7 @@ def resolve_micro_batch(micro_batch: int, batch_size: int, device: torch.device,
     """Images a forward and backward pass takes at a time (the batch's gradient is their sum).
 
     ``micro_batch`` > 0: that many (at most the batch). 0 (``auto``): on a CPU in fp32, near-equal
-    chunks of at most :data:`CPU_FP32_CHUNK` (32 -> 2 x 16, 100 -> 4 x 25); with bf16 (AMX, where
+    chunks of at most :data:`CPU_FP32_CHUNK` (32 -> 2 x 16, 100 -> 6 x 15 + 10); with bf16 (AMX, where
     the whole batch measured fastest) and on a GPU, the whole batch.
     """
     if micro_batch < 0:

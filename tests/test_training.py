@@ -37,7 +37,7 @@ def test_error_target_reaches_the_image_branch_unless_detached():
 def test_micro_batches_are_chosen_for_the_machine():
     cpu, gpu = torch.device("cpu"), torch.device("cuda")
     assert resolve_micro_batch(0, 32, cpu, "fp32") == 16  # 2 x 16
-    assert resolve_micro_batch(0, 100, cpu, "fp32") == 25  # 4 x 25
+    assert resolve_micro_batch(0, 100, cpu, "fp32") == 15  # 6 x 15 + 10
     assert resolve_micro_batch(0, 8, cpu, "fp32") == 8
     assert resolve_micro_batch(0, 26, cpu, "fp32") == 13
     assert resolve_micro_batch(0, 100, cpu, "bf16") == 100  # AMX: the whole batch measured fastest
