@@ -163,6 +163,10 @@ PROFILES: dict[str, TrainConfig] = {
     "paper": TrainConfig(),
     "quick": TrainConfig(iterations=11_000, batch_size=32, lr_start=2e-3, checkpoint_every=500),
     "ci": TrainConfig(iterations=30, batch_size=8, filters=8, checkpoint_every=10),
+    # Lesson 03's own run: meant for 30x40 images (``Dataset.halved``), with 16 filters (about a sixteenth
+    # of the paper's arithmetic an image); 112 k images, 3.8 min on a 2-core AVX2 EPYC, and a body mode
+    # appears (docs/speed.md, "A lesson-sized run").
+    "lesson": TrainConfig(iterations=3500, batch_size=32, filters=16, lr_start=2e-3, checkpoint_every=500),
 }
 
 

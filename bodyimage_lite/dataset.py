@@ -369,6 +369,38 @@ class Dataset:
             self.motor[:n], self.images[:n], self.clean[:n], self.coverage[:n], meta, self.path, extra
         )
 
+    def halved(self) -> Dataset:
+        """The same samples at half the height and width (60x80 -> 30x40), each 2x2 block of pixels
+        averaged: images and clean renders rounded to uint8, coverage exactly (a share of area).
+        Lesson 03's five-minute run trains on it (profile ``lesson``); the rest of the kit keeps the
+        paper's 60x80."""
+        h, w = self.size
+        if h % 2 or w % 2:
+            raise SettingError(f"only an even image size can be halved; this data set's is {h}x{w}", "size")
+
+        def half_bytes(a):  # (N, h, w, 3) uint8 -> (N, h/2, w/2, 3) uint8, the rounded 2x2 mean
+            total = (
+                a[:, 0::2, 0::2].astype(np.uint16) + a[:, 1::2, 0::2] + a[:, 0::2, 1::2] + a[:, 1::2, 1::2]
+            )
+            return ((total + 2) // 4).astype(np.uint8)
+
+        def half_share(c):  # (N, h, w) float32 shares -> their 2x2 mean
+            return ((c[:, 0::2, 0::2] + c[:, 1::2, 0::2] + c[:, 0::2, 1::2] + c[:, 1::2, 1::2]) / 4).astype(
+                np.float32
+            )
+
+        meta = {**self.meta, "halved_from": [h, w]}
+        extra = {k: half_share(v) for k, v in self.extra_coverage.items()}
+        return Dataset(
+            self.motor,
+            half_bytes(self.images),
+            half_bytes(self.clean),
+            half_share(self.coverage),
+            meta,
+            self.path,
+            extra,
+        )
+
     def body_mask(self) -> np.ndarray:
         """Ground-truth body mask (N, h, w) bool: pixels at least half covered by the body
         (:func:`bodyimage_lite.masks.true_mask`)."""

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bodyimage_lite import runs
-from bodyimage_lite.config import TEST_SEED, TRAIN_SEED, ThresholdConfig, profile
+from bodyimage_lite.config import TEST_SEED, TRAIN_SEED, ThresholdConfig, TrainConfig, profile
 from bodyimage_lite.dataset import DatasetError, ensure_dataset, load_dataset
 from bodyimage_lite.pepper import require_simulator, simulator_missing
 from bodyimage_lite.threshold import threshold_for_model
@@ -183,8 +183,10 @@ def _same_training(run: Path, cfg, train_ds) -> bool:
     """Does the cached run use these settings and a training set of this size and seed?"""
     rec = runs.read_json(run / "config.json") or {}
     data = rec.get("data", {})
+    # settings added to TrainConfig after the run was made read as their defaults
+    saved = {**json_roundtrip(dataclasses.asdict(TrainConfig())), **(rec.get("train") or {})}
     return (
-        rec.get("train") == json_roundtrip(dataclasses.asdict(cfg))
+        saved == json_roundtrip(dataclasses.asdict(cfg))
         and data.get("n") == len(train_ds)
         and data.get("seed") == train_ds.meta.get("seed")
     )

@@ -331,8 +331,10 @@ def train(
             _load_start_weights(model, cfg.start_from)
         data_record = {"path": str(data.path) if data.path else None, "n": len(data)}
         data_record.update({k: data.meta.get(k) for k in ("seed", "backgrounds", "scenario")})
-        if "subset_of" in data.meta:  # the first n samples of a larger set (``Dataset.subset``)
-            data_record["subset_of"] = data.meta["subset_of"]
+        data_record["size"] = list(data.size)
+        for derived in ("subset_of", "halved_from"):  # ``Dataset.subset``, ``Dataset.halved``
+            if derived in data.meta:
+                data_record[derived] = data.meta[derived]
         record = {"train": dataclasses.asdict(cfg), "model": dataclasses.asdict(mcfg), "data": data_record}
         write_json(out / "config.json", record)
         write_json(out / "environment.json", _environment(device, precision, micro_batch))

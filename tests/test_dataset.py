@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from bodyimage_lite.dataset import (
+    Dataset,
     DatasetError,
     generate_arrays,
     generate_dataset,
@@ -235,3 +236,23 @@ def test_area_coverage_is_the_float_box_filter_at_every_size():
             fast = area_coverage(mask, size)
             assert fast.dtype == np.float32 and fast.shape == size
             np.testing.assert_array_equal(fast, plain)
+
+
+def test_halved_averages_each_two_by_two_block():
+    n, h, w = 2, 4, 6
+    images = np.zeros((n, h, w, 3), np.uint8)
+    images[0, :2, :2] = [[[10, 0, 255]], [[11, 0, 255]]]  # block (0, 0): two rows of 10, two of 11
+    images[1, 2:, 4:] = 255
+    images[1, 2, 4] = 0  # block (1, 2) of sample 1: 255, 255, 255, 0
+    coverage = np.zeros((n, h, w), np.float32)
+    coverage[0, :2, :2] = [[1.0, 0.5], [0.0, 0.5]]
+    ds = Dataset(np.zeros((n, 4), np.float32), images, images.copy(), coverage, {"seed": 3})
+    half = ds.halved()
+    assert half.size == (2, 3) and half.meta["halved_from"] == [4, 6] and half.meta["seed"] == 3
+    assert half.images[0, 0, 0].tolist() == [11, 0, 255]  # 10.5 rounds half up
+    assert half.images[1, 1, 2].tolist() == [191, 191, 191]  # 765 / 4 = 191.25
+    assert half.images[1, 0, 0].tolist() == [0, 0, 0] and half.clean.dtype == np.uint8
+    assert half.coverage[0, 0, 0] == 0.5 and half.coverage.sum() == 0.5
+    assert half.body_mask()[0, 0, 0] and half.body_mask().sum() == 1  # ground truth: coverage >= 0.5
+    with pytest.raises(ValueError, match="only an even image size can be halved; this data set's is 3x6"):
+        Dataset(ds.motor, images[:, :3], images[:, :3], coverage[:, :3], {}).halved()
