@@ -157,6 +157,8 @@ plt.show()
 # > **Think! 1.1** The world's estimate stays near 1/12 for every k, but the body's grows with k, and at k = 1000 it
 # > is above the world's. Why does it grow? What value does it approach when k reaches all 2000 samples, and why can
 # > that be larger than 1/12?
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-11).
 
 # %% [markdown]
 # ### 3.2 On Pepper's images
@@ -189,6 +191,8 @@ print(f"{len(train_ds)} training samples, k = 5: mean kNN variance body {body:.3
 #
 # > **Think! 1.2** In the variance maps the arm is calmest inside and brighter along its outline. Give two reasons
 # > why the outline is less predictable than the inside of the arm.
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-12).
 
 # %% [markdown]
 # ### 3.3 The exact answer: revisit the posture
@@ -291,6 +295,8 @@ print(f"best T here: {best:.3f}, mean IoU {max(mean_iou):.2f}")
 # > **Think! 1.3** Before you run the next cell: if the green wall were never replaced (a static world), which
 # > components would your `body_from_variance` call body at T = 0.02? Which half of Eq. 1 still holds, and which
 # > step of the method fails?
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-13).
 
 # %% tags=["nbval-check-output"]
 flat = variance.toy_world(n=2000, n_motor=2, world="constant", seed=0)
@@ -374,6 +380,8 @@ for d, n in ((4, 2000), (6, 2000), (6, n6)):
 # > the method to more joints. Lesson 3's network learns from the same 8000 samples as the kNN estimate. Why may a
 # > network need far fewer samples than kNN for the same number of joints, and what must be true of the body for that
 # > to work?
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-14).
 
 # %% [markdown]
 # ## Summary

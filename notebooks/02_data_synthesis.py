@@ -272,6 +272,8 @@ fig = figures.panels_figure(
 # > **Think! 2.1** Under the kit's pipeline an outline pixel that is 30 % arm has the value 0.3 × arm + 0.7 × background.
 # > Roughly what is its $\mathrm{Var}(s_i \mid \mathbf m)$, compared with a pure arm pixel and a pure world pixel? On
 # > which side of the threshold will it tend to fall, and what does that do to the mask along the outline?
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-21).
 
 # %% [markdown]
 # ## 6. Backgrounds (Sec. III-A)
@@ -296,8 +298,12 @@ fig = figures.legible(figures.background_stats_figure(stack))
 # > **Think! 2.2** Suppose the backgrounds were only two photographs (each used for half of the samples). What would
 # > the kNN variance of lesson 1, or a network, find for the world's components, and what would the body mask look like?
 # >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-22).
+# >
 # > **Think! 2.3** Why is a high *average* variability of the backgrounds not enough: why must the background vary
 # > at every single component? Think of a ceiling lamp that sits at the same place in most photographs.
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-23).
 
 # %% [markdown]
 # ## 7. The data set (like the paper's Fig. 3)

@@ -79,6 +79,8 @@ print(f"trainable parameters: {count_parameters(net0):,}")
 # %% [markdown]
 # > **Think! 3.1** The first upsampling goes to 17 × 22, not to 15 × 20 = (60/4) × (80/4). Why? Where do the
 # > 9,248 parameters of D2 come from? Which single layer holds about two thirds of all the parameters?
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-31).
 
 # %% [markdown]
 # ## 2. The two losses (Sec. II-B, Eqs. 2-4)
@@ -150,6 +152,8 @@ print(f"untrained network: L_rec {l_rec:.3f}, L_err {l_err:.3f} (mean absolute e
 # > **Think! 3.2** The check above fails a version that detaches the target, `(e_hat - error.detach())`. Why does
 # > that matter for reproducing the paper? What would detaching change in what $\hat s$ and $\hat e$ learn, and
 # > would the body still be found?
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-32).
 
 # %% [markdown]
 # ## 3. The schedules (Sec. II-B)
@@ -206,9 +210,13 @@ fig = figures.schedules_figure(
 # %% [markdown]
 # > **Think! 3.3** Why does α start at 0 and rise slowly, instead of being 1 from the first iteration?
 # >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-33).
+# >
 # > **Think! 3.4** The quick profile uses an LR peak of 2e-3, twice the paper's. Why might a run with 14 times fewer
 # > images want a higher peak, and what can go wrong if it is too high? (docs/experiments.md, "Choosing the quick profile"
 # > has the measurements.)
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-34).
 
 # %% [markdown]
 # ## 4. Train it yourself, with your loss (Sec. II-B)
@@ -295,6 +303,8 @@ fig = figures.losses_figure(pre_history, title="the pretrained model: 20,000 ite
 #
 # > **Think! 3.5** If the loss hardly moves, how could you tell, during training and without ground truth, that the
 # > network is still improving its body image?
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-35).
 
 # %% [markdown]
 # ## Summary

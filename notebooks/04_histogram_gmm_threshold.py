@@ -169,6 +169,8 @@ fig = figures.legends_below(figures.histogram_figure(errors, choice.fit))
 # %% [markdown]
 # > **Think! 4.1** T comes from 100 *training* motor states and no ground truth at all. Why is that allowed, while
 # > choosing T with the test set's ground truth would not be? What would the robot need in order to find T on its own?
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-41).
 
 # %% [markdown]
 # ## 4. Is the low mode a body? And why 0.091, not 0.056? (Sec. III-B, IV)
@@ -241,8 +243,12 @@ print(
 #
 # > **Think! 4.2** What would a 3-component GMM do with these errors? Where would you put T then?
 # >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-42).
+# >
 # > **Think! 4.3** What if the arm covered half of every image? Which of the three checks would complain, and where
 # > would the crossing move?
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-43).
 
 # %% [markdown]
 # ## 5. Masks (the paper's Fig. 4)
@@ -297,6 +303,8 @@ for name, v in (("kNN mean |s - median|", knn_dev), ("network's e_hat", e6)):
 #
 # > **Think! 4.4** Picture a background pixel that shows the same white wall in 70 % of all images. Where would its
 # > components land on the scatter plot, what would Eq. 1's variance say about it, and what would the mask do there?
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-44).
 
 # %% [markdown]
 # ## Summary

@@ -135,6 +135,8 @@ checks.appearance_match(appearance_match)
 # > **Think! 5.1** The paper counts R, G and B as separate components, for the prediction *and* for the score. Why not
 # > decide body or world per pixel? What does the component view allow the network to do, and what does it cost in
 # > the picture above?
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-51).
 
 # %% [markdown]
 # ## 2. Scoring the pretrained network on the test set (Sec. IV)
@@ -200,6 +202,8 @@ fig = figures.arm_size_figure(analysis.mask_match_by_arm_size(scores))
 #
 # > **Think! 5.2** The appearance match stays high even for samples whose mask match is poor, and an arm in view that
 # > the mask misses completely gets an appearance match of exactly 1. Why? What does Eq. 6 leave out that Eq. 5 counts?
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-52).
 
 # %% [markdown]
 # ## 4. The paper's Fig. 6
@@ -254,6 +258,8 @@ fig = figures.agreement_figure(scores.true_mask[worst], scores.pred_mask[worst],
 #
 # > **Think! 5.3** Is the GMM's T also the threshold that gives the best mask match on the test set? How would you find
 # > out, and why may the best-on-test number not be reported as the model's score?
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-53).
 
 # %% [markdown]
 # ## 6. The network beside the data's ceiling
@@ -291,6 +297,8 @@ display(Markdown(fid["table"]))
 # > **Think! 5.4** Which class of wrong components would you attack first, and with what change to the training
 # > (longer schedule, another loss, more filters, other backgrounds)? How would you check, without touching the test
 # > set, that the change helped?
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-54).
 
 # %% [markdown]
 # ## Summary

@@ -85,6 +85,8 @@ except ValueError as err:
 # %% [markdown]
 # > **Think! 6.1** Suppose the explorer let you through: a posture far from every training posture (say the elbow at
 # > 1.5 rad). What would the four panels show, and could you trust the mask there?
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-61).
 
 # %% [markdown]
 # ## 2. The paper's Fig. 7
@@ -161,6 +163,8 @@ fig = figures.sweep_truth_figure(truth)
 #
 # > **Think! 6.2** Which joint's sweep is the hardest for the network, and why there? (Look at where along the sweep the
 # > IoU drops, and at the body fraction there.)
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-62).
 
 # %% [markdown]
 # ### Exercise 6.2: the worst posture
@@ -201,6 +205,8 @@ print(f"true body {r['true_fraction'][k]:.1%} of the image, predicted {r['pred_f
 # %% [markdown]
 # > **Think! 6.3** Fig. 7 looked consistent "throughout the motor space". Does the scored sweep agree? Which postures
 # > would you add to the paper's figure to show its weak spots?
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-63).
 
 # %% [markdown]
 # ## Summary

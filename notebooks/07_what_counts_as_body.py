@@ -59,6 +59,8 @@ dis_net, dis_T, dis_ds = lessons.scenario_lesson("distractor")
 # > (a) Pepper holds a 25 cm stick that continues its forearm;
 # > (b) a ball and a box float in front of the camera at random places, whatever the arm does;
 # > (c) the light's direction and colour change from image to image.
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-71).
 
 # %% [markdown]
 # ## 2. The held tool
@@ -199,6 +201,8 @@ plt.show()
 # > **Think! 7.1b.** The paper's schedule is 5 M images, about 2.4 times what the shipped tool model has seen.
 # > Sketch where you expect the orange line to be at 5 M, and what would make you doubt Eq. 1 if it were flat
 # > from here on.
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-71b).
 
 # %% [markdown]
 # ## 3. The distractor
@@ -216,6 +220,8 @@ print(f"the arm's mask match: {dscores.mask_match.mean():.1%} ± {dscores.mask_m
 # > **Think! 7.2.** The distractor hides the arm at times. What does the body mask do where the arm is hidden:
 # > does it follow the image (the arm is not visible there) or the motor state (the arm is there, behind the
 # > ball)? Predict first, then run the next exercise.
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-72).
 
 # %% [markdown]
 # ### Exercise 7.2: where does the distractor touch the arm?
@@ -306,6 +312,8 @@ plt.show()
 # > next cell, predict: where will its predicted error ê over the arm's pixels lie, against the world's? Which
 # > parts of the arm would you expect to leave the body image first, and what happens to T (lesson 04's
 # > body-mode check)?
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-73).
 
 # %% [markdown]
 # Now the lighting model, beside the distractor model (same budget, the paper's fixed light, the same

@@ -105,6 +105,8 @@ print(f"d = 6, n = {round(n_rule):7,d} (lesson 01's rule): {k}th-neighbour dista
 # > **Think! 8.1.** Before you look at the experiment (section 3): if the network suffered the same curse as the
 # > kNN estimate, how many doublings of n to the right of its 4-D curve would its 6-D curve lie, near the
 # > experiment's smallest n? Write your guess down, and what you expect instead.
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-81).
 
 # %% [markdown]
 # ## 2. Lesson 01's estimate at postures never babbled
@@ -211,6 +213,8 @@ plt.show()
 # > **Think! 8.2.** Both methods see exactly the same babbled samples. Where the network's curve lies above the
 # > kNN estimate's, what does the network do with them that the kNN estimate cannot? What must be true of the
 # > body for that to work (lesson 01's Think! 1.4)?
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-82).
 
 # %% [markdown]
 # ### Exercise 8.2: how many samples reach a mask match?
@@ -277,6 +281,8 @@ display(Markdown("\n".join(lines)))
 # > **Think! 8.3.** Where the 6-D network needs more samples than the 4-D one, give two reasons, one from the
 # > motor space and one from the image (what does moving the head do to the picture?). Why is the gap far
 # > smaller than the last column?
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-83).
 
 # %% [markdown]
 # ## 4. The same steps for every n
@@ -292,6 +298,8 @@ for n in sizes:
 # > help at a test posture? T is fitted on the predicted errors at *training* postures: what happens to those
 # > errors, and so to T, when the network has memorised its training images? And what does the fixed budget
 # > mean at the other end, for the largest sets?
+# >
+# > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-84).
 
 # %% [markdown]
 # ## 5. Your own run

@@ -49,6 +49,11 @@ LESSON_GLOB = "[0-9][0-9]_*.py"
 
 SOLUTION = "solution"
 SOLUTION_ONLY = "solution-only"
+# The instructor edition (which self-taught students read) links each Think! to its answer in the
+# teacher's guide; the student edition, for a class, leaves the links out with the answers.
+ANSWER_LINK_RE = re.compile(
+    r"\n>\n> \*After your own attempt:\* \[an answer in the teacher's guide\]\([^)]*\)\."
+)
 EXERCISE_RE = re.compile(r"^#\s*Exercise\s+(?P<number>\d+(?:\.\d+)*)\s*:\s*(?P<title>\S.*?)\s*$")
 
 NBFORMAT_MINOR = 5
@@ -388,6 +393,8 @@ def student_notebook(nb, name: str = "notebook"):
             _set_tags(cell, [t for t in tags if t != SOLUTION])
         if cell.cell_type == "code":
             cell.outputs, cell.execution_count = [], None
+        else:
+            cell.source = ANSWER_LINK_RE.sub("", cell.source)
         cells.append(cell)
     out.cells = cells
     out.metadata.pop("jupytext", None)  # no pairing: a student's saves must not write a .py

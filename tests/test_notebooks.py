@@ -141,6 +141,28 @@ def test_student_edition_builds(source):
     assert editions.dumps(student) == editions.dumps(editions.student_notebook(instructor, name=source.name))
 
 
+GUIDE = ROOT / "docs" / "teaching.md"
+THINK_RE = re.compile(r"^# > \*\*Think! (\d\.\d[a-z]?)\.?\*\*", re.M)
+LINK_RE = re.compile(r"\[an answer in the teacher's guide\]\(\.\./docs/teaching\.md#think-(\w+)\)")
+
+
+@LESSONS
+def test_every_think_links_to_its_answer_and_the_student_edition_hides_the_links(source):
+    text = source.read_text()
+    numbers = THINK_RE.findall(text)
+    assert numbers, f"{source.name} has no Think! question"
+    answers = set(re.findall(r"^#### Think! (\d\.\d[a-z]?)$", GUIDE.read_text(), re.M))
+    # GitHub's anchor of the heading "Think! 1.1" is think-11
+    anchors = {"".join(ch for ch in n if ch.isalnum()): n for n in answers}
+    links = LINK_RE.findall(text)
+    assert [anchors.get(a) for a in links] == numbers, (
+        f"{source.name}: Think! {numbers}, answers linked {links}"
+    )
+    student = editions.student_notebook(editions.read_source(source), name=source.name)
+    assert not any("teaching.md#think" in c.source for c in student.cells)
+    assert sum(c.source.count("**Think! ") for c in student.cells) == len(numbers)
+
+
 def _run_until_error(nb, cwd):
     """Execute ``nb`` (BODYIMAGE_FAST=1) expecting a failure: (failing cell index, its error text,
     nbclient's message), ANSI colours removed."""
