@@ -195,3 +195,25 @@ def test_measure_speed_times_the_training_step_and_leaves_the_random_state(small
     rate = measure_speed(small_dataset, profile("ci"), seconds=0.5)
     assert torch.equal(torch.get_rng_state(), before)
     assert 5 < rate < 1e5  # images/s of 8-filter networks at batch 8 on any CPU
+
+
+def test_one_chunk_is_the_plain_step_bit_for_bit():
+    cpu = torch.device("cpu")
+    weights = []
+    for kit in (True, False):
+        torch.manual_seed(0)
+        net = prepare_model(BodyImageNet(ModelConfig(filters=8)), cpu)
+        opt = torch.optim.Adam(net.parameters(), 1e-3)
+        gen = torch.Generator().manual_seed(1)
+        for _ in range(3):
+            m = torch.rand(6, 4, generator=gen) * 2 - 1
+            x = torch.rand(6, 3, 60, 80, generator=gen).contiguous(memory_format=torch.channels_last)
+            if kit:
+                training_step(net, opt, m, x, 0.3, paper_losses, cpu, "fp32", 6)
+            else:  # the step as written before micro-batches
+                l_rec, l_err = paper_losses(*net(m), x)
+                opt.zero_grad(set_to_none=True)
+                (l_rec + 0.3 * l_err).backward()
+                opt.step()
+        weights.append([p.detach().clone() for p in net.parameters()])
+    assert all(torch.equal(a, b) for a, b in zip(*weights))
