@@ -8,7 +8,8 @@ A run folder (``runs/NAME/``, or the shipped ``data/pretrained/``) holds:
 - ``checkpoint.pt``    the state needed to resume (while a run is unfinished);
 - ``model.pt``         the trained weights and model config (:func:`save_model`);
 - ``threshold.json``   T from the paper's GMM procedure (``bodyimage_lite.threshold``);
-- ``metrics.json``, ``per_sample_metrics.npz``, ``figures/``, ``report.md`` after evaluation.
+- ``metrics.json``, ``per_sample_metrics.npz``, ``figures/``, ``report.md`` after evaluation;
+- ``.lock``            while a process trains into the folder (:func:`run_lock`): one writer a folder.
 
 Every file goes through :func:`atomic_path`: written under a temporary name in the same folder,
 renamed into place only once complete, so an interrupted command never leaves half a file.
@@ -21,12 +22,15 @@ import csv
 import dataclasses
 import json
 import os
+import socket
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from bodyimage_lite.config import ModelConfig
+from bodyimage_lite.config import ModelConfig, SettingError
 from bodyimage_lite.model import BodyImageNet
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -37,6 +41,75 @@ LOSS_FIELDS = ("iteration", "loss", "l_rec", "l_err", "lr", "alpha")
 
 class ModelFileError(ValueError):
     """A model file is missing, foreign, or made for another architecture or resolution."""
+
+
+class RunLockedError(SettingError):
+    """Another process is training into the run folder (its lock names it)."""
+
+
+LOCK_NAME = ".lock"
+
+
+def _alive(pid: int) -> bool:
+    """Is process ``pid`` running on this host? (A pid of another host cannot be checked.)"""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):
+        return True  # it exists, owned by someone else (or the platform cannot tell): assume held
+    return True
+
+
+@contextlib.contextmanager
+def run_lock(folder):
+    """Hold ``folder/.lock`` while training into ``folder``: a second process is refused with a
+    :class:`RunLockedError` that names the holder (process id, host, start time, command). A lock
+    whose process is gone (same host, no such pid: a killed run) is stale and taken over, with a
+    note. The lock file is written whole under a temporary name and linked into place, so it is
+    never half-written and two processes cannot both take it."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    lock = folder / LOCK_NAME
+    me = {
+        "pid": os.getpid(),
+        "host": socket.gethostname(),
+        "started": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "command": " ".join(sys.argv)[:300],
+    }
+    tmp = folder / f".lock.{os.getpid()}.tmp"
+    tmp.write_text(json.dumps(me))
+    try:
+        for _ in range(3):  # more tries after removing a stale lock or a lock just released
+            try:
+                os.link(tmp, lock)
+                break
+            except FileExistsError:
+                holder = read_json(lock)
+                if holder is None:  # released between the two calls: try again
+                    continue
+                stale = holder.get("host") == me["host"] and not _alive(int(holder.get("pid", -1)))
+                if not stale:
+                    raise RunLockedError(
+                        f"{folder} is being trained into by process {holder.get('pid', '?')} on "
+                        f"{holder.get('host', '?')} since {holder.get('started', '?')} "
+                        f"({holder.get('command', '?')}); wait for it to finish, or train into another "
+                        f"folder. If that process is gone, delete {lock}.",
+                        "out",
+                    ) from None
+                print(f"note: {lock} was left by process {holder.get('pid')}, which is gone; taking it over")
+                with contextlib.suppress(FileNotFoundError):
+                    lock.unlink()
+        else:
+            raise RunLockedError(f"could not take the lock {lock}; another process took it first", "out")
+    finally:
+        tmp.unlink(missing_ok=True)
+    try:
+        yield lock
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            if (read_json(lock) or {}).get("pid") == me["pid"]:
+                lock.unlink()
 
 
 @contextlib.contextmanager

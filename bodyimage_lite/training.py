@@ -34,6 +34,7 @@ from bodyimage_lite.runs import (
     load_model,
     model_path,
     read_json,
+    run_lock,
     save_model,
     save_torch,
     write_json,
@@ -296,12 +297,21 @@ def train(
     ``resume``: continue from ``checkpoint.pt`` exactly (same RNG streams, same final weights).
     ``until``: stop after that iteration with a checkpoint written (``resume`` continues later).
     ``loss_fn(s_hat, e_hat, s) -> (L_rec, L_err)``: replaces :func:`paper_losses` (lesson 03).
-    Ctrl-C writes a checkpoint, then raises KeyboardInterrupt.
+    Ctrl-C writes a checkpoint, then raises KeyboardInterrupt. The run folder is locked while it
+    trains (:func:`bodyimage_lite.runs.run_lock`): a second process is refused, naming this one.
     """
     out = Path(out)
     device = resolve_device(cfg.device)
     precision = resolve_precision(cfg.precision, device)
     _check_settings(cfg, out, resume)
+    with run_lock(out):  # one process a run folder
+        return _train(data, out, cfg, resume, progress, progress_sample, until, loss_fn, device, precision)
+
+
+def _train(
+    data, out, cfg, resume, progress, progress_sample, until, loss_fn, device, precision
+) -> TrainingResult:
+    """:func:`train`'s work, done while the run folder is locked."""
     micro_batch = resolve_micro_batch(cfg.micro_batch, cfg.batch_size, device, precision)
     h, w = data.size
     arm = data.arm

@@ -217,3 +217,48 @@ def test_one_chunk_is_the_plain_step_bit_for_bit():
                 opt.step()
         weights.append([p.detach().clone() for p in net.parameters()])
     assert all(torch.equal(a, b) for a, b in zip(*weights))
+
+
+def test_a_second_trainer_into_a_locked_folder_is_refused_and_a_killed_ones_lock_is_stale(
+    small_dataset, small_dataset_path, tmp_path, capsys
+):
+    import os
+    import socket
+    import subprocess
+    import sys
+    import time
+
+    run = tmp_path / "run"
+    first = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "bodyimage_lite.cli",
+            "train",
+            "--data",
+            str(small_dataset_path),
+            "--out",
+            str(run),
+        ]
+        + ["--profile", "ci", "--iterations", "100000", "--checkpoint-every", "100000"],
+        env={**os.environ, "OMP_NUM_THREADS": "1"},
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.monotonic() + 90
+        while not (run / ".lock").exists() and time.monotonic() < deadline and first.poll() is None:
+            time.sleep(0.2)
+        assert (run / ".lock").exists(), "the first trainer never took the lock"
+        with pytest.raises(SettingError) as refused:
+            train(small_dataset, run, profile("ci"), progress=False)
+        said = str(refused.value)
+        assert f"being trained into by process {first.pid} on {socket.gethostname()} since " in said
+        assert "train into another folder" in said and refused.value.setting == "out"
+    finally:
+        first.kill()
+        first.wait()
+    assert (run / ".lock").exists()  # a killed process cannot clean up
+    result = train(small_dataset, run, profile("ci"), progress=False)
+    assert result.finished and not (run / ".lock").exists()
+    assert f"was left by process {first.pid}, which is gone; taking it over" in capsys.readouterr().out
