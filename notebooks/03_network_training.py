@@ -19,7 +19,7 @@
 # 4. train the network with **your** loss, watch the predicted errors change, and read the pretrained model's
 #    loss curves.
 #
-# **Estimated time:** 30 minutes (the training run in section 4 takes one to two minutes).
+# **Estimated time:** 30 minutes (the training run in section 4 takes about four minutes on a 2-core laptop).
 #
 # **Prerequisites.** Lesson 1 (Eq. 1: the body is the predictable part) and lesson 2 (the images $\mathbf s$, in
 # [0, 1], and the motor states $\mathbf m$). PyTorch tensors and `.abs()`, `.mean()`, autograd.
@@ -33,7 +33,7 @@
 # %%
 # %matplotlib inline
 # Setup. With BODYIMAGE_FAST=1 set, the lesson uses small data sets (240 training samples) and a
-# training run of seconds (the kit's "ci" profile); otherwise the kit's data sets and a run of about a minute.
+# training run of seconds (the kit's "ci" profile); otherwise the kit's data sets and a run of a few minutes.
 # The pretrained model is used either way.
 import tempfile
 from pathlib import Path
@@ -42,7 +42,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import torch
 
-from bodyimage_lite import checks, figures, inference, lessons, runs, threshold, training
+from bodyimage_lite import checks, figures, inference, lessons, masks, runs, threshold, training
 from bodyimage_lite.config import ModelConfig, profile
 from bodyimage_lite.model import BodyImageNet, count_parameters, format_layer_table, layer_table
 
@@ -195,11 +195,14 @@ for it in (0, 12_500, 25_000, 49_999):
 # %% [markdown]
 # The kit's profiles keep both shapes and change the length, the batch and the LR peak (`config.PROFILES`):
 #
-# | profile | iterations × batch | images | LR peak | on this kit's CPU |
-# |---|---|---|---|---|
-# | `paper` | 50,000 × 100 | 5 M | 1e-3 | about 3.5 h at the measured ~400 images/s (docs/speed.md: 398 images/s at batch 100 on a Xeon with AMX-BF16) |
-# | `quick` (`make reproduce`) | 11,000 × 32 | 352 k | 2e-3 | 16.8 min measured; 82.4 % mask match |
-# | the pretrained model | 20,000 × 32 | 640 k | 2e-3 | 63 min measured on one thread; 83.2 % mask match |
+# | profile | iterations × batch | images | LR peak | 2-core Xeon with AMX-BF16 | 2-core EPYC, AVX2 only |
+# |---|---|---|---|---|---|
+# | `paper` | 50,000 × 100 | 5 M | 1e-3 | about 3.5 h (398 images/s) | about 26 h (54 images/s) |
+# | `quick` (`make reproduce`) | 11,000 × 32 | 352 k | 2e-3 | 16.8 min measured; 82.4 % mask match | about 1.5 h (the warm-up of `make reproduce`: 61 images/s) |
+# | the pretrained model | 20,000 × 32 | 640 k | 2e-3 | 63 min measured on one thread; 83.2 % mask match | about 2.4 h (74.5 images/s) |
+# | `lesson` (section 4), 30 × 40 images, 16 filters | 3,500 × 32 | 112 k | 2e-3 | not measured | 3.8 min measured |
+#
+# (docs/speed.md has the commands: the images/s come from `benchmarks/bench_training.py`.)
 
 # %%
 pretrained_cfg = profile("paper", **runs.read_json(runs.PRETRAINED / "config.json")["train"])
@@ -223,19 +226,23 @@ fig = figures.schedules_figure(
 #
 # `training.train(data, folder, cfg, loss_fn=paper_losses)` runs the kit's training loop (Adam, the LR and α
 # schedules you wrote, batches drawn with replacement) with **your** `paper_losses` in place of the kit's. The run
-# here is short: the quick profile's settings for a few hundred iterations. It is stopped twice on the way
-# (`until=`, which writes a checkpoint) and resumed, and each time we look at the predicted errors $\hat{\mathbf e}$
-# of the same 100 training motor states that lesson 4 uses.
+# here is the kit's `lesson` profile, made to fit a class: **30 × 40 images instead of 60 × 80** (each 2 × 2 block
+# of the data averaged, `train_ds.halved()`) and **16 filters instead of 32**, about a sixteenth of the arithmetic an
+# image, so that 112 k images (3,500 iterations of 32) fit in about four minutes on a 2-core laptop. The losses, the schedules and the rest
+# of the network are the paper's; everything after this section goes back to the paper's 60 × 80 and 32 filters.
+# The run is stopped twice on the way (`until=`, which writes a checkpoint) and resumed, and each time we look at
+# the predicted errors $\hat{\mathbf e}$ of the same 100 training motor states that lesson 4 uses.
 
 # %%
-cfg_live = profile("ci") if lessons.is_fast() else profile("quick", iterations=600, checkpoint_every=200)
+small_ds = train_ds.halved()  # 30 x 40: a quarter of the pixels
+cfg_live = profile("ci") if lessons.is_fast() else profile("lesson")
 stops = [cfg_live.iterations // 3, 2 * cfg_live.iterations // 3, cfg_live.iterations]
 run_dir = Path(tempfile.mkdtemp(prefix="lesson03_")) / "run"
 states = threshold.threshold_states(train_ds.motor, n_states=100, seed=0)
 errors_at = {}
 for stop in stops:
     result = training.train(
-        train_ds, run_dir, cfg_live, resume=stop != stops[0], until=stop, progress=False, loss_fn=paper_losses
+        small_ds, run_dir, cfg_live, resume=stop != stops[0], until=stop, progress=False, loss_fn=paper_losses
     )
     errors_at[f"your run, iteration {result.iteration:,}"] = inference.run_errors(run_dir, states)
     last = np.loadtxt(run_dir / "losses.csv", delimiter=",", skiprows=1, ndmin=2)[-1]
@@ -249,23 +256,28 @@ fig = figures.losses_figure(
 )
 
 # %% [markdown]
-# **The body mode appearing.** Below, the histogram of all $100 \times 60 \times 80 \times 3$ predicted errors at
-# each stop of your run, and, on the right, the pretrained model's after 20,000 iterations (its intermediate
-# checkpoints are not shipped, so only its end point is shown). The y axis is logarithmic so that a small mode shows.
-# In a few hundred iterations the errors form one broad lump: the world's. A low-error tail, the body, starts to
-# grow on the left; after 20,000 iterations it is a mode of its own. Lesson 4 puts the threshold between the two.
+# **The body mode appearing.** Below, the histogram of all $100 \times 30 \times 40 \times 3$ predicted errors at
+# each stop of your run, and, on the right, the pretrained model's ($100 \times 60 \times 80 \times 3$) after 20,000
+# iterations of the paper's size (its intermediate checkpoints are not shipped, so only its end point is shown). The
+# y axis is logarithmic so that a small mode shows. At the first stop the errors form one broad lump: the world's.
+# Then a low-error mode, the body, grows on the left of it: by the end of your run the kit's GMM test (lesson 4)
+# finds it, about a tenth of the components. Lesson 4 puts the threshold between the two modes.
 
 # %%
 _, pretrained_errors = inference.predict(net, states)
 fig = figures.error_histograms_figure({**errors_at, "pretrained, iteration 20,000": pretrained_errors})
 
 # %% [markdown]
-# And what the two models predict for four training samples (the paper's Fig. 4 layout, without the mask): your
-# short run's image is a blur of the average scene, with at most a ghost of the arm; the pretrained model has the
-# arm, and a low predicted error (dark) on it.
+# And what the two models predict for four training samples (the paper's Fig. 4 layout), each with its body mask
+# $\hat{\mathbf e} \le T$ (lesson 4 finds each model's $T$ from its own errors; all three colour channels under $T$
+# shown white): your short run's image is a blur of the average scene with a grey ghost of the arm, yet its
+# predicted error is already low along the arm, and its mask already has the arm's shape, only thinner (the outline
+# and the hand are still missing); the pretrained model's image is sharp and its mask covers the whole arm.
 
 # %%
 your_net, _ = runs.load_model(result.model_file)
+your_T = threshold.threshold_for_model(your_net, small_ds.motor, lessons.LENIENT)[0].threshold
+print(f"your run's T = {your_T:.3f}; the pretrained model's T = {T:.3f}")
 idx = np.flatnonzero(train_ds.body_mask().mean((1, 2)) > 0.05)[:4]
 yours_s, yours_e = inference.predict(your_net, train_ds.motor[idx])
 pre_s, pre_e = inference.predict(net, train_ds.motor[idx])
@@ -275,8 +287,10 @@ fig = figures.legible(
             ("ground truth s", train_ds.images[idx]),
             ("your ŝ", yours_s),
             ("your ê (0-0.3)", yours_e.mean(-1) / 0.3),
+            ("your mask", masks.body_mask(yours_e, your_T).all(-1).astype(np.float32)),
             ("pretrained ŝ", pre_s),
             ("pretrained ê\n(0-0.3)", pre_e.mean(-1) / 0.3),
+            ("pretrained mask", masks.body_mask(pre_e, T).all(-1).astype(np.float32)),
         ],
         vmax={"your ê (0-0.3)": 1.0, "pretrained ê\n(0-0.3)": 1.0},
         cell=(1.8, 1.4),
