@@ -1,6 +1,6 @@
 """Training speed: the kit's step against a plain reference, measured in the same run.
 
-Run:  .venv/bin/python benchmarks/bench_training.py [--images 320] [--rounds 3] [--quick-run]
+Run:  .venv/bin/python benchmarks/bench_training.py [--images 320] [--rounds 3] [--batch 100|32] [--no-compile] [--quick-run]
 
 The plain reference is the same network as anyone would first write it: eager fp32, NCHW,
 out-of-place SELU, the whole batch at once. Against it, on the same batch of the same network:
@@ -110,9 +110,17 @@ def describe_machine(threads: int) -> tuple[hardware.CPU, str, dict]:
     peaks = {p: hardware.peak_flops(info, threads, p) for p in ("fp32", precision)}
     for p, (peak, how) in peaks.items():
         print(f"peak {p}: {peak / 1e9:.0f} GFLOP/s ({how})" if peak else f"peak {p}: unknown ({how})")
-    measured = hardware.matmul_flops(threads)
-    print(f"measured fp32 peak: {measured / 1e9:.0f} GFLOP/s (a 1536 x 1536 matrix product, best of 5)")
+    measured = hardware.matmul_flops(threads, repeats=10)
+    print(
+        f"measured fp32 matrix product: {measured / 1e9:.0f} GFLOP/s (1536 x 1536, best of 10; on a shared VM "
+        "it drifts by tens of per cent, so the shares below are of the clock's peak)"
+    )
     return info, precision, {"clock": peaks, "matmul": measured}
+
+
+def _peak(peaks: dict, precision: str) -> float:
+    """The clock's peak for ``precision`` (FLOP/s), or the measured matrix product where it is unknown."""
+    return peaks["clock"].get(precision, (None,))[0] or peaks["matmul"]
 
 
 def bench_batch(batch: int, filters: int, args, precision: str, peaks: dict, target: float | None) -> dict:
@@ -143,16 +151,18 @@ def bench_batch(batch: int, filters: int, args, precision: str, peaks: dict, tar
         setup = f", compile {v.setup_seconds:.0f} s" if "compile" in v.name else ""
         print(
             f"    {v.name:20s} {v.rate:6.1f} images/s (runs: {', '.join(f'{r:.0f}' for r in v.rates)}) "
-            f"ratio {v.rate / plain:.2f}x; {v.rate * per_image / peaks['matmul']:.0%} of the measured peak{extra}{setup}"
+            f"ratio {v.rate / plain:.2f}x; {v.rate * per_image / _peak(peaks, v.precision):.0%} of the "
+            f"{v.precision} peak{extra}{setup}"
         )
     kit = variants[2].rate
-    ceiling = peaks["matmul"] / per_image
+    ceiling = _peak(peaks, precision) / per_image
     if target:
         verdict = "met" if kit / plain >= target else "NOT met"
         print(
-            f"    target kit >= {target:.1f}x plain: {verdict} ({kit / plain:.2f}x). At the measured peak a step "
-            f"would run {ceiling:.0f} images/s, {ceiling / plain:.1f}x plain: the plain step already uses "
-            f"{plain / ceiling:.0%} of the machine, so {target:.1f}x needs {target * plain / ceiling:.0%}"
+            f"    target kit >= {target:.1f}x plain: {verdict} ({kit / plain:.2f}x). At the {precision} peak a step "
+            f"would run {ceiling:.0f} images/s, {ceiling / plain:.1f}x plain; the plain step uses "
+            f"{plain * per_image / _peak(peaks, 'fp32'):.0%} of the fp32 peak, and {target:.1f}x needs the kit at "
+            f"{target * plain / ceiling:.0%} of the {precision} peak"
         )
     return {"batch": batch, **{v.name: v.rate for v in variants}, "ceiling": ceiling}
 
@@ -193,6 +203,7 @@ def main() -> None:
     ap.add_argument("--images", type=int, default=320, help="images a timed round trains (at least 3 steps)")
     ap.add_argument("--rounds", type=int, default=3, help="timed rounds per variant; the median is reported")
     ap.add_argument("--no-compile", action="store_true", help="skip the torch.compile variant")
+    ap.add_argument("--batch", type=int, choices=(100, 32), help="only this batch (default: both)")
     ap.add_argument("--quick-run", action="store_true")
     args = ap.parse_args()
     threads = torch.get_num_threads()
@@ -201,7 +212,8 @@ def main() -> None:
     targets = TARGETS.get(kind, (None, None))
     quick = profile("quick")
     for (batch, filters), target in zip(((100, 32), (quick.batch_size, quick.filters)), targets):
-        bench_batch(batch, filters, args, precision, peaks, target)
+        if args.batch in (None, batch):
+            bench_batch(batch, filters, args, precision, peaks, target)
     quick_profile(args)
 
 
