@@ -53,12 +53,33 @@ LOCK_NAME = ".lock"
 def _alive(pid: int) -> bool:
     """Is process ``pid`` running on this host? (A pid of another host cannot be checked.)"""
     try:
+        import psutil  # lazy: an optional tool (Jupyter brings it), not needed to train
+    except ImportError:
+        psutil = None
+    if psutil is not None:
+        return psutil.pid_exists(pid)
+    if os.name == "nt":
+        return True  # os.kill(pid, 0) would end the process there; the refusal says how to clear a lock
+    try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
-    except (PermissionError, OSError):
-        return True  # it exists, owned by someone else (or the platform cannot tell): assume held
+    except OSError:
+        return True  # it exists, owned by someone else: assume held
     return True
+
+
+def _take(lock: Path, tmp: Path, record: dict) -> None:
+    """Create ``lock`` holding ``record``, or FileExistsError: linked from ``tmp`` (written whole), or,
+    where the file system has no hard links (some network and cloud drives), created exclusively."""
+    try:
+        os.link(tmp, lock)
+    except FileExistsError:
+        raise
+    except OSError:
+        fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        with os.fdopen(fd, "w") as f:
+            f.write(json.dumps(record))
 
 
 @contextlib.contextmanager
@@ -82,10 +103,14 @@ def run_lock(folder):
     try:
         for _ in range(3):  # more tries after removing a stale lock or a lock just released
             try:
-                os.link(tmp, lock)
+                _take(lock, tmp, me)
                 break
             except FileExistsError:
-                holder = read_json(lock)
+                try:
+                    holder = read_json(lock)
+                except ValueError:  # being written by the other process (no hard links here)
+                    time.sleep(0.2)
+                    holder = read_json(lock) or {}
                 if holder is None:  # released between the two calls: try again
                     continue
                 stale = holder.get("host") == me["host"] and not _alive(int(holder.get("pid", -1)))

@@ -262,3 +262,19 @@ def test_a_second_trainer_into_a_locked_folder_is_refused_and_a_killed_ones_lock
     result = train(small_dataset, run, profile("ci"), progress=False)
     assert result.finished and not (run / ".lock").exists()
     assert f"was left by process {first.pid}, which is gone; taking it over" in capsys.readouterr().out
+
+
+def test_the_lock_works_without_hard_links(small_dataset, tmp_path, monkeypatch):
+    import os
+
+    from bodyimage_lite import runs
+
+    def no_links(src, dst):
+        raise PermissionError("this file system has no hard links")
+
+    monkeypatch.setattr(os, "link", no_links)
+    with runs.run_lock(tmp_path / "run") as lock:
+        assert json.loads(lock.read_text())["pid"] == os.getpid()
+        with pytest.raises(SettingError, match=f"being trained into by process {os.getpid()}"):
+            train(small_dataset, tmp_path / "run", profile("ci"), progress=False)
+    assert not lock.exists()
