@@ -46,9 +46,9 @@ from bodyimage_lite.threshold import ThresholdError, threshold_for_model
 CHECKPOINT_FORMAT = "bodyimage_lite.checkpoint/1"
 # On a CPU in fp32 (no bf16 units), a batch is run forward and backward in chunks of at most this
 # many images, their gradients summed before the one Adam step: the activations of 16 images (about
-# 12 MB a layer) stay in the caches, those of 100 do not, and the step per image ran 1.4x faster at
-# batch 100 and 1.3x at batch 32 on a 2-core AVX2 EPYC (benchmarks/bench_training.py, docs/speed.md).
-# The same step up to float rounding.
+# 12 MB a layer) stay in the caches, those of 100 do not: against whole batches the step per image ran
+# 1.1-1.4x faster at batch 100 and 1.3x at batch 32 on a 2-core AVX2 EPYC (benchmarks/bench_training.py,
+# docs/speed.md). The same step up to float rounding.
 CPU_FP32_CHUNK = 16
 DEAD_ROWS = 30  # logged rows (10 iterations each) of e_hat == 0 everywhere before we call it dead
 
