@@ -193,7 +193,7 @@ PANEL_SELECTORS = tuple(
 # slider must be there, not just the first few Voila has drawn.
 _READY_JS = """({panels, joints}) => {
   const imgs = panels.map(s => document.querySelector(s));
-  const sliders = document.querySelectorAll('.bi-joint .widget-readout');
+  const sliders = document.querySelectorAll('.bi-joint .bi-entry input');
   const status = document.querySelector('.bi-status .bi-update');
   const want = joints === null ? (status ? +status.dataset.joints : NaN) : joints;
   return status !== null && sliders.length === want &&
@@ -256,18 +256,18 @@ _ARM_JS = """({count, must, timeoutMs}) => {
 
 
 def set_slider_by_typing(page, joint: str, value: float) -> None:
-    """Type ``value`` into the readout of ``joint``'s slider and press Enter (as a student would)."""
-    readout = page.locator(f".bi-joint-{joint} .widget-readout")
+    """Type ``value`` into ``joint``'s entry box and press Enter (as a student would)."""
+    readout = page.locator(f".bi-joint-{joint} .bi-entry input")
     readout.fill(f"{value:.2f}")
     readout.press("Enter")
 
 
 def measure_round_trip(page, joint: str, value: float, must=MUST_CHANGE, timeout: float = 15) -> dict:
-    """Set ``joint`` to ``value`` by its readout and time it: seconds from the Enter key to the
+    """Set ``joint`` to ``value`` by its entry box and time it: seconds from the Enter key to the
     frame after the new images of ``must`` are decoded (``round_trip``), and to the status line's
     update (``to_status``), as the page's own clock (performance.now) measures them."""
     count = update_count(page)
-    readout = page.locator(f".bi-joint-{joint} .widget-readout")
+    readout = page.locator(f".bi-joint-{joint} .bi-entry input")
     readout.fill(f"{value:.2f}")
     page.evaluate(_ARM_JS, {"count": count, "must": list(must), "timeoutMs": int(timeout * 1000)})
     readout.press("Enter")
@@ -328,7 +328,12 @@ def measure_round_trips(page, n: int = 20, joint: str = "RShoulderPitch", pause:
 
 
 def _readout_value(page, joint: str) -> float:
-    return float(page.inner_text(f".bi-joint-{joint} .widget-readout").strip().replace("\u2212", "-"))
+    return joint_value(page, joint)
+
+
+def joint_value(page, joint: str) -> float:
+    """The angle ``joint``'s entry box shows (rad)."""
+    return float(page.input_value(f".bi-joint-{joint} .bi-entry input").strip().replace("\u2212", "-"))
 
 
 def summarise_round_trips(results: list[dict]) -> dict:

@@ -138,7 +138,7 @@ class TestVoilaApp:
         with screenshots(page, "app_loaded"):
             assert startup < STARTUP_LIMIT, f"the app took {startup:.1f} s to show (limit {STARTUP_LIMIT} s)"
             for joint in ("RShoulderPitch", "RShoulderRoll", "RElbowRoll", "RElbowYaw"):
-                assert page.locator(f".bi-joint-{joint} .widget-readout").is_visible(), joint
+                assert page.locator(f".bi-joint-{joint} .bi-entry input").is_visible(), joint
             assert _number(page.locator(".bi-threshold .widget-readout").inner_text()) == 0.091
             for sel in B.PANEL_SELECTORS:
                 img = page.locator(sel)
@@ -169,7 +169,7 @@ class TestVoilaApp:
             assert after[".bi-panel-render"] != before[".bi-panel-render"], "the true render did not change"
             assert after[".bi-panel-posture"] != before[".bi-panel-posture"]
             assert B.readout_text(page, "mask_match") != mask_before
-            assert _number(page.locator(".bi-joint-RShoulderPitch .widget-readout").inner_text()) == -0.3
+            assert B.joint_value(page, "RShoulderPitch") == -0.3
             # drag the RElbowYaw handle to the right
             handle = page.locator(".bi-joint-RElbowYaw .noUi-handle")
             box = handle.bounding_box()
@@ -182,10 +182,76 @@ class TestVoilaApp:
             page.mouse.up()
             _wait_until_quiet(page)
             assert B.update_count(page) > count
-            assert _number(page.locator(".bi-joint-RElbowYaw .widget-readout").inner_text()) > 0.1
+            assert B.joint_value(page, "RElbowYaw") > 0.1
             after = B.panel_digests(page)
             assert after[".bi-panel-image"] != before[".bi-panel-image"]
             assert after[".bi-panel-render"] != before[".bi-panel-render"]
+
+    def test_typed_angles_are_checked_a_comma_is_a_point_and_play_starts_where_the_arm_is(self, app):
+        page, _, _ = app
+        _wait_until_quiet(page, quiet=0.3)
+        with screenshots(page, "app_entry"):
+            entry = page.locator(".bi-joint-RShoulderPitch .bi-entry input")
+            error = ".bi-joint-RShoulderPitch .bi-entry-error"
+            count = B.update_count(page)
+            B.set_slider_by_typing(page, "RShoulderPitch", -0.3)
+            _wait_until_quiet(page, quiet=0.5)
+            before = B.update_count(page)
+            assert before > count or B.joint_value(page, "RShoulderPitch") == -0.3
+            for typed, said in (("9", "9 rad is outside RShoulderPitch's range"), ("abc", "is not a number")):
+                entry.fill(typed)
+                entry.press("Enter")
+                page.wait_for_function(
+                    "([sel, said]) => document.querySelector(sel).innerText.includes(said)", arg=[error, said]
+                )
+                assert B.joint_value(page, "RShoulderPitch") == -0.3  # the box shows the posture again
+            assert "to" in page.inner_text(".bi-joint-RShoulderPitch .bi-range")  # the joint's range
+            time.sleep(0.5)
+            assert B.update_count(page) == before  # a refused value redraws nothing
+            entry.fill("-0,5")  # a decimal comma
+            entry.press("Enter")
+            page.wait_for_function(
+                f"() => +document.querySelector('.bi-status .bi-update').dataset.count > {before}"
+            )
+            assert B.joint_value(page, "RShoulderPitch") == -0.5 and page.inner_text(error).strip() == ""
+            count = B.update_count(page)
+            page.locator(".bi-play button").first.click()  # play: sweeps RShoulderPitch from -0.5
+            page.wait_for_function(
+                f"() => +document.querySelector('.bi-status .bi-update').dataset.count >= {count + 2}",
+                timeout=30_000,
+            )
+            page.locator(".bi-play button").nth(1).click()
+            _wait_until_quiet(page)
+            stopped = B.joint_value(page, "RShoulderPitch")
+            assert -0.5 < stopped <= 1.0, (
+                f"play should go on from -0.5, not from the range's start: {stopped}"
+            )
+            time.sleep(1.0)
+            assert B.joint_value(page, "RShoulderPitch") == stopped  # stopping keeps the posture
+
+    def test_the_map_is_recomputed_only_when_asked(self, app):
+        page, _, _ = app
+        _wait_until_quiet(page, quiet=0.3)
+        with screenshots(page, "app_map_request"):
+            assert "colour: body fraction" in page.inner_text(".bi-map-legend")
+            page.select_option(".bi-map-colour select", "mask match")
+            page.wait_for_function(
+                "() => document.querySelector('.bi-readout-map_note').innerText.includes('update map')"
+            )
+            time.sleep(1.0)
+            assert "colour: body fraction" in page.inner_text(".bi-map-legend")  # not recomputed yet
+            page.click(".bi-update-map")
+            page.wait_for_function(
+                "() => document.querySelector('.bi-map-legend').innerText.includes('colour: mask match')",
+                timeout=60_000,
+            )
+            assert "update map" not in page.inner_text(".bi-readout-map_note")
+            page.select_option(".bi-map-colour select", "body fraction")  # as the other tests expect it
+            page.click(".bi-update-map")
+            page.wait_for_function(
+                "() => document.querySelector('.bi-map-legend').innerText.includes('colour: body fraction')",
+                timeout=60_000,
+            )
 
     def test_worst_sample_map_cell_and_play_move_the_posture(self, app):
         page, _, _ = app
@@ -203,8 +269,8 @@ class TestVoilaApp:
             page.wait_for_function(
                 f"() => +document.querySelector('.bi-status .bi-update').dataset.count > {count}"
             )
-            assert _number(page.inner_text(".bi-joint-RShoulderPitch .widget-readout")) == -1.0
-            assert _number(page.inner_text(".bi-joint-RShoulderRoll .widget-readout")) == 0.0
+            assert B.joint_value(page, "RShoulderPitch") == -1.0
+            assert B.joint_value(page, "RShoulderRoll") == 0.0
             assert page.inner_text(".bi-cell-0-0").strip() == "●"
             count = B.update_count(page)
             page.locator(".bi-play button").first.click()  # play: sweeps RShoulderPitch
@@ -318,7 +384,7 @@ def test_lesson_06_runs_in_jupyterlab_and_renders_the_explorer(browser, tmp_path
             widget = page.locator(".jp-OutputArea-output .bi-explorer")
             widget.wait_for(state="visible", timeout=60_000)
             assert widget.count() == 1
-            assert widget.locator(".bi-joint .widget-readout").count() == 4
+            assert widget.locator(".bi-joint .bi-entry input").count() == 4
             assert widget.locator(".bi-panel-image").evaluate("e => e.naturalWidth") > 0
             assert widget.locator(".bi-panel-render").evaluate("e => e.naturalWidth") > 0
             shown = page.locator(".jp-OutputArea-output").all_inner_texts()

@@ -70,7 +70,7 @@ def test_a_six_joint_model_gets_a_slider_per_joint_over_its_ranges(net6):
     for name, (lo, hi) in zip(HEAD_JOINTS, HEAD_ARM.joint_ranges):
         s = ex.ui.sliders[name]
         assert (s.min, s.max) == (lo, hi) and lo <= s.value <= hi
-        assert f"bi-joint-{name}" in s._dom_classes
+        assert f"bi-joint-{name}" in ex.ui.joint_rows[name]._dom_classes
     ui = ex.ui
     assert ui.map_x.options == ui.map_y.options == ui.play_joint.options == HEAD_JOINTS
     assert "data-joints='6'" in ui.status.value  # what the browser waits for
@@ -265,9 +265,9 @@ def test_the_voila_app_shows_six_sliders_for_a_head_model(net6, tmp_path):
             page = browser.new_page(viewport={"width": 1280, "height": 1600})
             page.goto(f"http://127.0.0.1:{port}/", timeout=120_000)
             B.wait_for_app(page, timeout=120)
-            assert page.locator(".bi-joint .widget-readout").count() == 6
+            assert page.locator(".bi-joint .bi-entry input").count() == 6
             for joint in HEAD_JOINTS:
-                assert page.locator(f".bi-joint-{joint} .widget-readout").is_visible(), joint
+                assert page.locator(f".bi-joint-{joint} .bi-entry input").is_visible(), joint
             before = B.panel_digests(page)
             count = B.update_count(page)
             B.set_slider_by_typing(page, "HeadYaw", -0.6)

@@ -470,3 +470,22 @@ def test_app_build_serves_the_shipped_model_with_its_data(pretrained):
     assert ex.test_scores is not None
     w = app.build()
     assert "bi-explorer" in w._dom_classes and "built in" not in w.explorer.ui.status.value
+
+
+def test_a_typed_angle_is_a_number_in_the_joints_range_and_a_comma_is_a_decimal_point():
+    from bodyimage_lite.explorer.views import parse_angle
+
+    assert parse_angle("0.5", "RShoulderPitch") == 0.5
+    assert parse_angle(" -0,25 ", "RShoulderPitch") == -0.25
+    assert parse_angle("\u22120.3", "RShoulderPitch") == pytest.approx(-0.3)  # a typographic minus
+    lo, hi = ARM.joint_ranges[0]
+    assert parse_angle(f"{lo}", ARM.joint_names[0]) == lo  # both ends are in range
+    assert parse_angle(f"{hi}", ARM.joint_names[0]) == hi
+    with pytest.raises(ValueError, match="“abc” is not a number: type an angle in radians"):
+        parse_angle("abc", "RShoulderPitch")
+    with pytest.raises(ValueError, match=r"9 rad is outside RShoulderPitch's range, -1\.00 to 1\.00 rad"):
+        parse_angle("9", "RShoulderPitch")
+    with pytest.raises(ValueError, match="not an angle"):
+        parse_angle("nan", "RShoulderPitch")
+    with pytest.raises(ValueError, match="there is no joint 'Knee'"):
+        parse_angle("0", "Knee")

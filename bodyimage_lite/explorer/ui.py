@@ -22,7 +22,14 @@ import ipywidgets as W
 import numpy as np
 
 from bodyimage_lite.explorer import draw
-from bodyimage_lite.explorer.views import MAP_QUANTITIES, MIN_ARM_SHARE, UNDEFINED, VIEW_TITLES, sweep_values
+from bodyimage_lite.explorer.views import (
+    MAP_QUANTITIES,
+    MIN_ARM_SHARE,
+    UNDEFINED,
+    VIEW_TITLES,
+    parse_angle,
+    sweep_values,
+)
 from bodyimage_lite.masks import AGREEMENT
 
 # name: title. The network's panels, then the truth's, then the posture.
@@ -104,7 +111,9 @@ class ExplorerUI:
         self._marker = None
 
         # --- controls ---
-        self.sliders = {}
+        # Each joint: a slider, a box to type an angle in (refused, with the reason, when it is not a
+        # number or outside the joint's range; a comma reads as a decimal point), the range, a message.
+        self.sliders, self.entries, self.entry_errors, self.joint_rows = {}, {}, {}, {}
         for name, (lo, hi), value in zip(arm.joint_names, arm.joint_ranges, explorer.motor):
             s = W.FloatSlider(
                 value=float(value),
@@ -112,14 +121,33 @@ class ExplorerUI:
                 max=hi,
                 step=0.01,
                 description=name,
-                readout_format=".2f",
+                readout=False,
                 continuous_update=True,
                 style=SLIDER_STYLE,
-                layout=W.Layout(width="420px"),
+                layout=W.Layout(width="330px"),
             )
-            s.add_class("bi-joint").add_class(f"bi-joint-{name}")
             s.observe(self._on_joint, names="value")
-            self.sliders[name] = s
+            s.observe(lambda change, name=name: self._show_entry(name), names="value")
+            entry = W.Text(
+                value=f"{value:.2f}",
+                continuous_update=False,
+                tooltip=f"type an angle in radians and press Enter ({lo:.2f} to {hi:.2f})",
+                layout=W.Layout(width="64px"),
+            )
+            entry.add_class("bi-entry")
+            entry.observe(lambda change, name=name: self._on_entry(name, change), names="value")
+            span = W.HTML(f"<span class='bi-range'>{lo:.2f} to {hi:.2f} rad</span>")
+            error = W.HTML("")
+            error.add_class("bi-entry-error")
+            row = W.VBox([W.HBox([s, entry, span]), error])
+            row.add_class("bi-joint").add_class(f"bi-joint-{name}")
+            self.sliders[name], self.entries[name], self.entry_errors[name], self.joint_rows[name] = (
+                s,
+                entry,
+                error,
+                row,
+            )
+        self._entry_quiet = False  # True while the kernel writes an entry's text itself
         self.t_slider = W.FloatSlider(
             value=explorer.threshold,
             min=0.0,
@@ -163,9 +191,18 @@ class ExplorerUI:
             style={"description_width": "50px"},
             layout=W.Layout(width="220px"),
         )
-        self.play = W.Play(value=0, min=0, max=self.sweep_steps - 1, step=1, interval=300, description="play")
+        self.play = W.Play(
+            value=0,
+            min=0,
+            max=self.sweep_steps - 1,
+            step=1,
+            interval=300,
+            description="play",
+            tooltip="sweep the chosen joint from its current angle to the end of its range; stop keeps the posture",
+        )
         self.play.add_class("bi-play")
         self.play.observe(self._on_play, names="value")
+        self.play.observe(self._on_playing, names="playing")
         self.play_joint.observe(self._on_play_joint, names="value")
         self.worst_button = W.Button(description="worst test sample", layout=W.Layout(width="180px"))
         self.worst_button.add_class("bi-worst")
@@ -188,10 +225,17 @@ class ExplorerUI:
             style=small,
             layout=W.Layout(width="220px"),
         )
-        self.map_button = W.Button(description="update map", layout=W.Layout(width="120px"))
+        self.map_quantity.add_class("bi-map-colour")
+        self.map_button = W.Button(
+            description="update map",
+            tooltip="compute the map for the chosen joints and colour, at the current posture (a few seconds)",
+            layout=W.Layout(width="120px"),
+        )
+        self.map_button.add_class("bi-update-map")
         self.map_button.on_click(lambda _: self.compute_map())
+        # a map takes seconds: it is recomputed only when asked for
         for d in (self.map_x, self.map_y, self.map_quantity):
-            d.observe(lambda _: self.compute_map(), names="value")
+            d.observe(lambda _: self._map_stale(), names="value")
         n = self.map_steps
         self.cells = [
             [self._cell(r, c) for c in range(n)] for r in range(n)
@@ -203,6 +247,7 @@ class ExplorerUI:
         self.grid.add_class("bi-map")
         self.map_axes = W.HTML("")
         self.map_legend = W.HTML("")
+        self.map_legend.add_class("bi-map-legend")
 
         self.root = self._layout()
         self.root.add_class("bi-explorer")
@@ -239,7 +284,7 @@ class ExplorerUI:
         )
         controls = W.VBox(
             [
-                *self.sliders.values(),
+                *self.joint_rows.values(),
                 self.t_slider,
                 self.readouts["nearest"],
                 W.HBox([self.play_joint, self.play]),
@@ -522,8 +567,48 @@ class ExplorerUI:
             return
         self.ex.set_threshold(change["new"])
 
+    def _show_entry(self, name: str) -> None:
+        """The entry box follows its slider (a drag, a sweep, a jump to a test sample)."""
+        self._entry_quiet = True
+        try:
+            self.entries[name].value = f"{self.sliders[name].value:.2f}"
+        finally:
+            self._entry_quiet = False
+
+    def _on_entry(self, name: str, change) -> None:
+        if self._entry_quiet:
+            return
+        try:
+            value = parse_angle(change["new"], name, self.arm)
+        except ValueError as e:
+            self.entry_errors[name].value = f"<span class='bi-note'>{html.escape(str(e))}</span>"
+            self._show_entry(name)  # the posture is kept, and so is the box's text
+            return
+        self.entry_errors[name].value = ""
+        self.sliders[name].value = value
+        self._show_entry(name)
+
+    def _on_playing(self, change) -> None:
+        """Play starts from the chosen joint's current angle (the sweep step nearest to it)."""
+        if not change["new"]:
+            return
+        joint = self.play_joint.value
+        steps = sweep_values(joint, self.sweep_steps, self.arm)
+        self._quiet = True
+        try:
+            self.play.value = int(np.argmin(np.abs(steps - self.ex.joints[joint])))
+        finally:
+            self._quiet = False
+
+    def _map_stale(self) -> None:
+        self.readouts["map_note"].value = (
+            "<span class='bi-note'>the joints or the colour changed: press “update map” to draw the new map "
+            "(the map shown is still the old one)</span>"
+        )
+
     def _on_play(self, change) -> None:
-        if self._quiet:
+        # Only while playing: the stop button's return to the first step must not move the arm.
+        if self._quiet or not self.play.playing:
             return
         joint = self.play_joint.value
         self.ex.set_joint(joint, float(sweep_values(joint, self.sweep_steps, self.arm)[change["new"]]))

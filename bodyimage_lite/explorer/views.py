@@ -46,3 +46,25 @@ def sweep_values(joint: str, n_steps: int, arm: ArmConfig = ARM) -> np.ndarray:
     if int(n_steps) < 2:
         raise ValueError(f"a sweep needs at least 2 steps; got {n_steps}")
     return np.linspace(lo, hi, int(n_steps))
+
+
+def parse_angle(text: str, joint: str, arm: ArmConfig = ARM) -> float:
+    """An angle a student typed for ``joint``, in rad: a number ("0.5"; "-0,5" too, a comma read as the
+    decimal point) inside the joint's sampling range. ValueError saying what is wrong otherwise."""
+    lo, hi = arm.joint_ranges[joint_index(joint, arm)]
+    cleaned = str(text).strip().replace(",", ".").replace("\u2212", "-")
+    try:
+        value = float(cleaned)
+    except ValueError:
+        raise ValueError(
+            f"“{str(text).strip()}” is not a number: type an angle in radians, e.g. 0.5"
+        ) from None
+    if not np.isfinite(value):
+        raise ValueError(
+            f"“{str(text).strip()}” is not an angle: type a number between {lo:.2f} and {hi:.2f}"
+        )
+    if not lo <= value <= hi:
+        raise ValueError(
+            f"{value:g} rad is outside {joint}'s range, {lo:.2f} to {hi:.2f} rad: the arm was not babbled there"
+        )
+    return value
