@@ -145,6 +145,15 @@ class TestVoilaApp:
                 assert img.is_visible(), sel
                 assert img.evaluate("e => e.naturalWidth") > 0, sel
             assert "%" in B.readout_text(page, "mask_match") and "rad" in B.readout_text(page, "nearest")
+            # every colour in the page has a legend
+            legends = {
+                ".bi-mask-legend": ("all three are body", "none is", "only R is"),
+                ".bi-posture-legend": ("upper arm", "forearm", "hand", "camera", "nearest training posture"),
+                ".bi-explorer": ("correct: world", "correct: body", "missed", "extra"),
+            }
+            for where, words in legends.items():
+                text = page.inner_text(where)
+                assert all(w in text for w in words), (where, text[:300])
             assert page.locator(".bi-map button").count() == 13 * 13
             assert page.locator(".bi-colour-bar .bi-t-marker").count() == 1
             assert "correct: body" in page.inner_text(".bi-explorer") and "missed" in page.inner_text(

@@ -69,6 +69,39 @@ CSS = """
 """
 
 
+# Every colour in the page has its words (the agreement's come from masks.AGREEMENT, the error's from
+# its colour bar, the map's from its legend).
+MASK_LEGEND = (
+    "mask ê ≤ T, one component (R, G, B) at a time:",
+    [
+        ("#ffffff", "all three are body"),
+        ("#000000", "none is"),
+        ("#ff0000", "only R is (likewise green, blue; yellow: R and G; cyan: G and B; magenta: R and B)"),
+    ],
+)
+POSTURE_LEGEND = (
+    "posture:",
+    [
+        (draw.ARM_COLOURS[0], "upper arm"),
+        (draw.ARM_COLOURS[1], "forearm"),
+        (draw.ARM_COLOURS[2], "hand"),
+        (draw.BODY_COLOUR, "torso, head and left arm"),
+        (draw.CAMERA_COLOUR, "camera and its line of sight"),
+        (draw.GHOST_COLOUR, "the nearest training posture"),
+    ],
+)
+
+
+def _legend(legend, css_class: str):
+    title, items = legend
+    swatches = "".join(
+        f"<span class='bi-swatch' style='background:{c}'></span>{html.escape(words)}" for c, words in items
+    )
+    w = W.HTML(f"<div class='bi-legend'>{html.escape(title)}{swatches}</div>")
+    w.add_class(css_class)
+    return w
+
+
 def _blank(h: int = 60, w: int = 80) -> np.ndarray:
     return np.full((h, w, 3), 235, np.uint8)
 
@@ -293,7 +326,9 @@ class ExplorerUI:
             ],
             layout=W.Layout(width="460px"),
         )
-        top = W.HBox([controls, self._titled("posture")])
+        top = W.HBox(
+            [controls, W.VBox([self._titled("posture"), _legend(POSTURE_LEGEND, "bi-posture-legend")])]
+        )
         network = W.HBox(
             [
                 self._titled("image"),
@@ -302,6 +337,7 @@ class ExplorerUI:
                 self._titled("masked"),
             ]
         )
+        network = W.VBox([network, _legend(MASK_LEGEND, "bi-mask-legend")])
         scores = W.VBox(
             [self.readouts["mask_match"], self.readouts["appearance_match"], self.readouts["body"]],
             layout=W.Layout(margin="24px 0 0 12px"),
