@@ -125,6 +125,8 @@ def test_map_play_worst_and_nearest_are_in_the_models_joints(head_explorer, net6
     ex.go_to_cell(2, 0)
     assert ex.joints["HeadYaw"] == pytest.approx(-0.85) and ex.joints["HeadPitch"] == pytest.approx(-0.15)
     ui.play_joint.value = "HeadPitch"
+    ui.play.playing = True  # starts at the step nearest the current HeadPitch, the range's end
+    assert ui.play.value == ui.sweep_steps - 1
     ui.play.value = ui.sweep_steps - 1
     assert ex.joints["HeadPitch"] == pytest.approx(-0.15) and ui.play.value == ui.sweep_steps - 1
     ui.play.value = 0

@@ -361,9 +361,16 @@ def test_clicking_a_map_cell_sets_the_sliders_there(with_truth):
 def test_play_sweeps_the_chosen_joint(with_truth):
     ui = with_truth.ui
     ui.play_joint.value = "RElbowRoll"
-    for k in (3, 5, ui.sweep_steps - 1):
+    with_truth.set_joint("RElbowRoll", 0.42)
+    ui.play.playing = True  # Play pressed: the sweep starts at the step nearest the current angle
+    assert ui.play.value == round(0.42 * (ui.sweep_steps - 1))
+    assert with_truth.joints["RElbowRoll"] == pytest.approx(0.42)  # starting does not jump
+    for k in (ui.play.value + 1, ui.play.value + 3, ui.sweep_steps - 1):
         ui.play.value = k
         assert with_truth.joints["RElbowRoll"] == pytest.approx(k / (ui.sweep_steps - 1))
+    ui.play.playing = False  # stop: the player goes back to its first step, the posture stays
+    ui.play.value = 0
+    assert with_truth.joints["RElbowRoll"] == pytest.approx(1.0)
     ui.play_joint.value = "RShoulderPitch"
     assert ui.play.value == 0 and with_truth.joints["RElbowRoll"] == pytest.approx(
         1.0
