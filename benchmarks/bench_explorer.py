@@ -6,7 +6,7 @@ Run:  .venv/bin/python benchmarks/bench_explorer.py [--changes 20] [--no-browser
    median time of one redraw of every panel (prediction, render of the truth, the PNGs).
 2. In headless Chromium (Debian's, driven by Playwright), the Voila app of ``make explorer``:
    the start-up (Voila started -> the app on screen), then ``--changes`` changes typed into the
-   RShoulderPitch readout, each timed from the Enter key to the frame after the new predicted
+   RShoulderPitch entry box, each timed from the Enter key to the frame after the new predicted
    image and true render are decoded (the page's own clock). Target: median under 0.2 s.
 
 Prints the figures and writes them to build/browser/bench_explorer.json; ``--screenshot`` saves a
