@@ -361,9 +361,16 @@ def test_clicking_a_map_cell_sets_the_sliders_there(with_truth):
 def test_play_sweeps_the_chosen_joint(with_truth):
     ui = with_truth.ui
     ui.play_joint.value = "RElbowRoll"
-    for k in (3, 5, ui.sweep_steps - 1):
+    with_truth.set_joint("RElbowRoll", 0.42)
+    ui.play.playing = True  # Play pressed: the sweep starts at the step nearest the current angle
+    assert ui.play.value == round(0.42 * (ui.sweep_steps - 1))
+    assert with_truth.joints["RElbowRoll"] == pytest.approx(0.42)  # starting does not jump
+    for k in (ui.play.value + 1, ui.play.value + 3, ui.sweep_steps - 1):
         ui.play.value = k
         assert with_truth.joints["RElbowRoll"] == pytest.approx(k / (ui.sweep_steps - 1))
+    ui.play.playing = False  # stop: the player goes back to its first step, the posture stays
+    ui.play.value = 0
+    assert with_truth.joints["RElbowRoll"] == pytest.approx(1.0)
     ui.play_joint.value = "RShoulderPitch"
     assert ui.play.value == 0 and with_truth.joints["RElbowRoll"] == pytest.approx(
         1.0
@@ -470,3 +477,22 @@ def test_app_build_serves_the_shipped_model_with_its_data(pretrained):
     assert ex.test_scores is not None
     w = app.build()
     assert "bi-explorer" in w._dom_classes and "built in" not in w.explorer.ui.status.value
+
+
+def test_a_typed_angle_is_a_number_in_the_joints_range_and_a_comma_is_a_decimal_point():
+    from bodyimage_lite.explorer.views import parse_angle
+
+    assert parse_angle("0.5", "RShoulderPitch") == 0.5
+    assert parse_angle(" -0,25 ", "RShoulderPitch") == -0.25
+    assert parse_angle("\u22120.3", "RShoulderPitch") == pytest.approx(-0.3)  # a typographic minus
+    lo, hi = ARM.joint_ranges[0]
+    assert parse_angle(f"{lo}", ARM.joint_names[0]) == lo  # both ends are in range
+    assert parse_angle(f"{hi}", ARM.joint_names[0]) == hi
+    with pytest.raises(ValueError, match="“abc” is not a number: type an angle in radians"):
+        parse_angle("abc", "RShoulderPitch")
+    with pytest.raises(ValueError, match=r"9 rad is outside RShoulderPitch's range, -1\.00 to 1\.00 rad"):
+        parse_angle("9", "RShoulderPitch")
+    with pytest.raises(ValueError, match="not an angle"):
+        parse_angle("nan", "RShoulderPitch")
+    with pytest.raises(ValueError, match="there is no joint 'Knee'"):
+        parse_angle("0", "Knee")
