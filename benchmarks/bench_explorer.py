@@ -40,7 +40,7 @@ def in_kernel(n: int) -> dict:
     t = time.perf_counter()
     explorer = app.build().explorer
     build_s = time.perf_counter() - t
-    slider = explorer.sliders["RShoulderPitch"]
+    slider = explorer.ui.sliders["RShoulderPitch"]
     totals, predict, truth = [], [], []
     for v in B.round_trip_values(n):
         t = time.perf_counter()
