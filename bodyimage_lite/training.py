@@ -134,6 +134,15 @@ def training_step(model, opt, m, x, alpha: float, loss_fn, device, precision: st
     return l_rec_sum + alpha * l_err_sum, l_rec_sum, l_err_sum
 
 
+def _model_config(data, cfg: TrainConfig) -> ModelConfig:
+    """The network a run of ``cfg`` on ``data`` trains: the data's image size and joints, the run's filters."""
+    h, w = data.size
+    arm = data.arm
+    return ModelConfig(
+        height=h, width=w, filters=cfg.filters, init=cfg.init, n_motor=arm.n_joints, joints=arm.joint_names
+    )
+
+
 def measure_speed(data, cfg: TrainConfig, seconds: float = 10.0) -> float:
     """This machine's training speed for ``cfg`` on ``data``, in images/s: a throwaway network of the
     run's size trained for about ``seconds`` (after two untimed steps, which set the kernels up) on
@@ -141,13 +150,9 @@ def measure_speed(data, cfg: TrainConfig, seconds: float = 10.0) -> float:
     device = resolve_device(cfg.device)
     precision = resolve_precision(cfg.precision, device)
     micro_batch = resolve_micro_batch(cfg.micro_batch, cfg.batch_size, device, precision)
-    h, w = data.size
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(cfg.seed)
-        mcfg = ModelConfig(
-            height=h, width=w, filters=cfg.filters, n_motor=data.arm.n_joints, joints=data.arm.joint_names
-        )
-        model = prepare_model(BodyImageNet(mcfg), device)
+        model = prepare_model(BodyImageNet(_model_config(data, cfg)), device)
         opt = torch.optim.Adam(model.parameters(), lr=cfg.lr_start)
         tensors = TrainingData(data, device)
         steps, t0 = 0, None
@@ -313,11 +318,7 @@ def _train(
 ) -> TrainingResult:
     """:func:`train`'s work, done while the run folder is locked."""
     micro_batch = resolve_micro_batch(cfg.micro_batch, cfg.batch_size, device, precision)
-    h, w = data.size
-    arm = data.arm
-    mcfg = ModelConfig(
-        height=h, width=w, filters=cfg.filters, init=cfg.init, n_motor=arm.n_joints, joints=arm.joint_names
-    )
+    mcfg = _model_config(data, cfg)
     ckpt_path = out / "checkpoint.pt"
     loss_fn = loss_fn or functools.partial(paper_losses, detach_error_target=cfg.detach_error_target)
 
