@@ -21,7 +21,9 @@ pepper: $(STAMP)
 reproduce: setup
 	$(BIN)/bodyimage reproduce --profile quick
 
+# The tests also start a local Ray cluster (the sweeps' engine): kit.py installs Ray once.
 test: setup lint
+	$(PYTHON) kit.py setup --venv $(VENV) --with-ray
 	BODYIMAGE_FAST=1 $(BIN)/python -m pytest
 
 lint: $(STAMP)

@@ -10,7 +10,8 @@ macOS ``make reproduce`` and ``make test`` call it; on Windows::
 
 Commands: ``setup`` (install only), ``reproduce``, ``test``, ``lint``; ``install-here`` installs into the
 running Python with no venv (the lessons' Colab cell, ``notebooks/colab_cell.py``). ``--venv DIR`` keeps one
-environment per Python side by side (``--venv .venv-3.13``); ``--no-simulator`` installs the kit
+environment per Python side by side (``--venv .venv-3.13``); ``--with-ray`` adds Ray, the sweeps'
+distributed engine (``test`` installs it, the tests start a local Ray cluster); ``--no-simulator`` installs the kit
 without pybullet and qibullet (for a platform without a pybullet wheel: the lessons that read data sets
 made elsewhere still run). A second run reinstalls nothing unless the pins changed.
 
@@ -71,8 +72,9 @@ def _venv_version(python: Path) -> tuple[int, int] | None:
     return tuple(int(x) for x in out.stdout.split()) if out.returncode == 0 else None
 
 
-def setup(venv_dir: Path, simulator: bool = True) -> Path:
-    """Make ``venv_dir`` with this Python and install the pinned environment; return its interpreter."""
+def setup(venv_dir: Path, simulator: bool = True, ray: bool = False) -> Path:
+    """Make ``venv_dir`` with this Python and install the pinned environment; return its interpreter.
+    ``ray``: also the sweeps' engine (the ``ray`` extra), which the tests need and the main job does not."""
     version = sys.version_info[:2]
     pins = pins_for(version)
     python = venv_python(venv_dir)
@@ -93,11 +95,14 @@ def setup(venv_dir: Path, simulator: bool = True) -> Path:
     for f in (pins, ROOT / "requirements" / "no-deps.txt", ROOT / "pyproject.toml"):
         digest.update(f.read_bytes())
     digest.update(b"simulator" if simulator else b"no simulator")
-    if stamp.exists() and stamp.read_text() == digest.hexdigest():
+    # The stamp: the digest, then the optional extras installed beside it (kept once installed).
+    have, *installed = stamp.read_text().split("\n") if stamp.exists() else [""]
+    wanted = set(installed) | ({"ray"} if ray else set())
+    if have == digest.hexdigest() and wanted <= set(installed):
         stamp.touch()  # make compares its date with the pins'
         return python
-    _install(python, pins, ["dev", "sim"] if simulator else ["dev"])
-    stamp.write_text(digest.hexdigest())
+    _install(python, pins, ["dev", *(["sim"] if simulator else []), *sorted(wanted)])
+    stamp.write_text("\n".join([digest.hexdigest(), *sorted(wanted)]))
     return python
 
 
@@ -126,12 +131,15 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("command", choices=["setup", "reproduce", "test", "lint", "install-here"])
     ap.add_argument("--venv", default=".venv", help="the virtual environment (default .venv)")
     ap.add_argument("--no-simulator", action="store_true", help="install without pybullet and qibullet")
+    ap.add_argument(
+        "--with-ray", action="store_true", help="also install Ray, the sweeps' engine (`test` always does)"
+    )
     ap.add_argument("pytest_args", nargs="*", help="for `test`: arguments passed on to pytest (after --)")
     args = ap.parse_args(argv)
     if args.command == "install-here":
         install_here(simulator=not args.no_simulator)
         return
-    python = setup(ROOT / args.venv, simulator=not args.no_simulator)
+    python = setup(ROOT / args.venv, simulator=not args.no_simulator, ray=args.with_ray or args.command == "test")
     cli = [python, "-m", "bodyimage_lite.cli"]
     if args.command == "setup":
         return

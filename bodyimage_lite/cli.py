@@ -31,6 +31,7 @@ from bodyimage_lite.experiments.ablation import run_ablation
 from bodyimage_lite.experiments.ceiling import run_ceiling
 from bodyimage_lite.experiments.decomposition import run_decomposition
 from bodyimage_lite.experiments.sample_efficiency import SCENARIO_OF_DIMENSION, run_sample_efficiency
+from bodyimage_lite.experiments.sweep import ENGINES
 from bodyimage_lite.experiments.time_to_quality import SCHEDULES, run_time_to_quality
 from bodyimage_lite.figures import background_stats_figure, dataset_figure, save_figure
 from bodyimage_lite.inference import predict_file
@@ -147,10 +148,35 @@ def _cmd_reproduce(args) -> None:
 
 def _cmd_ablate(args) -> None:
     results = run_ablation(
-        args.out, args.iterations, args.data_dir, args.n_train, args.n_test, args.workers, only=args.only
+        args.out,
+        args.iterations,
+        args.seeds,
+        args.engine,
+        args.address,
+        args.workers,
+        args.data_dir,
+        args.n_train,
+        args.n_val,
+        only=args.only,
     )
     print((Path(args.out) / "ablation.md").read_text())
-    print(f"wrote {Path(args.out) / 'ablation.md'} ({len(results['rows'])} variants)")
+    print(f"wrote {Path(args.out) / 'ablation.md'} ({len(results['rows'])} variants x {args.seeds} seed(s))")
+
+
+def _sweep_arguments(p) -> None:
+    """A sweep's engine flags (experiments.sweep.run_sweep)."""
+    p.add_argument(
+        "--engine",
+        default="local",
+        choices=ENGINES,
+        help="local: a process pool on this machine (default); ray: Ray tasks (docs/experiments.md)",
+    )
+    p.add_argument(
+        "--address", default=None, help="with --engine ray: a running cluster (auto, or HOST:PORT)"
+    )
+    p.add_argument(
+        "--workers", type=int, default=None, help="runs at a time, one thread each (default: the cores)"
+    )
 
 
 def _cmd_babbling(args) -> None:
@@ -342,11 +368,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--out", default="runs/ablation", help="where runs and the table go (default runs/ablation)"
     )
-    p.add_argument("--iterations", type=int, default=3000, help="training budget per variant (batch 32)")
+    p.add_argument("--iterations", type=int, default=3000, help="training budget per run (batch 32)")
+    p.add_argument("--seeds", type=int, default=1, help="training seeds a variant (default 1)")
+    _sweep_arguments(p)
     p.add_argument("--data-dir", default="data/ablation", help="where the variants' data sets go")
     p.add_argument("--n-train", type=int, default=8000)
-    p.add_argument("--n-test", type=int, default=2000)
-    p.add_argument("--workers", type=int, default=None)
+    p.add_argument(
+        "--n-val", type=int, default=2000, help="validation samples (seed 2) each run is scored on"
+    )
     p.add_argument("--only", nargs="*", default=None, help="variant names to run (default: all)")
     p.set_defaults(func=_cmd_ablate)
 

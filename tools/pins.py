@@ -1,7 +1,7 @@
 """Write the exact pins for every supported Python: ``python tools/pins.py`` (needs ``uv`` on PATH or
 in the running environment).
 
-For each Python in ``PYTHONS`` it runs ``uv pip compile pyproject.toml --extra dev --extra sim --universal`` into
+For each Python in ``PYTHONS`` it runs ``uv pip compile pyproject.toml --extra dev --extra sim --extra ray --universal`` into
 ``requirements/py3.X.txt``: one file per Python, valid on Linux, macOS and Windows (environment markers
 choose the pybullet build, pywinpty, appnope, torch's CUDA libraries on Linux). An existing file's
 versions are kept where they still resolve (uv reads it as preferences), and a new Python starts from
@@ -25,6 +25,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 REQUIREMENTS = ROOT / "requirements"
 PYTHONS = ("3.11", "3.12", "3.13")
+EXTRAS = ("dev", "sim", "ray")  # every optional extra of pyproject.toml: one pin file serves them all
 NO_DEPS = (
     "# Installed with --no-deps, after the pins (kit.py): qibullet declares a dependency on the official\n"
     "# `pybullet`, which would be built from source where the kit uses the fork `pybullet-arm64`.\n"
@@ -49,7 +50,7 @@ def find_uv() -> str:
 
 def compile_command(uv: str, version: str) -> list[str]:
     """uv's command for one Python's file, run in the repository root."""
-    cmd = [uv, "pip", "compile", "pyproject.toml", "--extra", "dev", "--extra", "sim", "--universal"]
+    cmd = [uv, "pip", "compile", "pyproject.toml", *(a for e in EXTRAS for a in ("--extra", e)), "--universal"]
     cmd += ["--python-version", version, "--quiet", "-o", f"requirements/py{version}.txt"]
     return cmd + ["--custom-compile-command", "python tools/pins.py"]
 
@@ -91,18 +92,7 @@ def check() -> int:
             shutil.copy(f, copy / "requirements" / f.name)
         uv = find_uv()
         for version in PYTHONS:
-            out = f"requirements/py{version}.txt"
-            cmd = [uv, "pip", "compile", "pyproject.toml", "--extra", "dev", "--extra", "sim", "--universal"]
-            cmd += [
-                "--python-version",
-                version,
-                "--quiet",
-                "-o",
-                out,
-                "--custom-compile-command",
-                "python tools/pins.py",
-            ]
-            subprocess.run(cmd, cwd=copy, check=True)
+            subprocess.run(compile_command(uv, version), cwd=copy, check=True)
         (copy / "requirements" / "no-deps.txt").write_text(NO_DEPS)
         differ = [
             f.name

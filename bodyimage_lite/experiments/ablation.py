@@ -1,11 +1,12 @@
 """The ablation: each of the kit's deviations from the authors' pipeline switched alone.
 
 Every variant trains the same network on the same budget (the quick profile's settings with a
-given number of iterations) and is evaluated on a test set made the same way as its training
-set; the default is trained with two seeds so that a reader sees what is noise. The threshold
-variants need no training: they are read off the default run's evaluation. Results go to
-``OUT/ablation.json`` and ``OUT/ablation.md``; a variant already evaluated is not redone, so an
-interrupted ablation continues where it stopped.
+given number of iterations), with ``seeds`` training seeds, and is scored on a validation set
+(seed 2) made the same way as its training set: the variants are compared, so the test set is
+left alone. The threshold variants need no training: they are read off the default runs. The runs
+are one sweep (``experiments.sweep``: on this machine or on a Ray cluster); results go to
+``OUT/ablation.json`` and ``OUT/ablation.md``, each row the mean and spread over its seeds. A run
+already done is not redone, so an interrupted ablation continues where it stopped.
 """
 
 from __future__ import annotations
@@ -13,12 +14,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from bodyimage_lite.config import PAPER_THRESHOLD, TEST_SEED, TRAIN_SEED, profile
-from bodyimage_lite.dataset import ensure_dataset
-from bodyimage_lite.evaluation import evaluate
-from bodyimage_lite.runs import read_json, write_json, write_text
-from bodyimage_lite.threshold import ThresholdError
-from bodyimage_lite.training import train_or_resume
+from bodyimage_lite.config import PAPER_THRESHOLD, TRAIN_SEED, VALIDATION_SEED, SettingError
+from bodyimage_lite.experiments.sweep import DataSpec, RunSpec, run_sweep, seed_cell, seed_summary
+from bodyimage_lite.runs import write_json, write_text
 
 
 @dataclass(frozen=True)
@@ -28,12 +26,11 @@ class Variant:
     name: str
     what: str
     data: dict = field(default_factory=dict)  # generate_dataset options: pipeline, backgrounds
-    train: dict = field(default_factory=dict)  # TrainConfig overrides: seed, init, precision
+    train: dict = field(default_factory=dict)  # TrainConfig overrides: init, precision
 
 
 VARIANTS = (
     Variant("default", "the kit's choices (area-averaged data, PyTorch init, mixed backgrounds, bf16)"),
-    Variant("default, seed 1", "the same, another training seed: the run-to-run spread", train={"seed": 1}),
     Variant(
         "nearest downsampling",
         "the authors' nearest-neighbour resize, composite at 60x80",
@@ -46,99 +43,137 @@ VARIANTS = (
 )
 
 
-def _data_sets(data_dir: Path, options: dict, n_train: int, n_test: int, workers):
-    """The (train, test) pair for these data options, generated once into ``data_dir``."""
+def _data(data_dir: Path, options: dict, n_train: int, n_val: int) -> tuple[DataSpec, DataSpec]:
+    """The (train, validation) data sets of these data options, made once into ``data_dir``."""
     tag = "_".join(f"{k}-{v}" for k, v in sorted(options.items())) or "default"
-    return [
-        ensure_dataset(Path(data_dir) / f"{split}_{tag}_n{n}.npz", n, seed, workers=workers, **options)
-        for split, n, seed in (("train", n_train, TRAIN_SEED), ("test", n_test, TEST_SEED))
-    ]
+    return tuple(
+        DataSpec(str(Path(data_dir).resolve() / f"{split}_{tag}_n{n}.npz"), n, seed, dict(options))
+        for split, n, seed in (("train", n_train, TRAIN_SEED), ("val", n_val, VALIDATION_SEED))
+    )
+
+
+def ablation_sweep(out, iterations: int, seeds: int, data_dir, n_train: int, n_val: int, only=None):
+    """The ablation's runs: every variant (or those in ``only``) x training seeds 0 .. seeds-1,
+    each in ``OUT/<variant>/seed<s>``."""
+    names = [v.name for v in VARIANTS]
+    unknown = sorted(set(only or ()) - set(names))
+    if unknown:
+        raise SettingError(f"unknown variant(s) {unknown}; the variants are: {', '.join(names)}", "only")
+    if seeds < 1:
+        raise SettingError(f"seeds must be at least 1; got {seeds}", "seeds")
+    out = Path(out).resolve()
+    specs = []
+    for v in VARIANTS:
+        if only and v.name not in only:
+            continue
+        train, val = _data(data_dir, v.data, n_train, n_val)
+        settings = {"profile": "quick", "iterations": iterations, "checkpoint_every": 500, **v.train}
+        for seed in range(seeds):
+            folder = out / v.name.replace(" ", "_").replace(",", "") / f"seed{seed}"
+            specs.append(RunSpec(v.name, seed, str(folder), train, val, settings))
+    return specs
 
 
 def run_ablation(
     out="runs/ablation",
     iterations: int = 3000,
+    seeds: int = 1,
+    engine: str = "local",
+    address=None,
+    workers=None,
     data_dir="data/ablation",
     n_train: int = 8000,
-    n_test: int = 2000,
-    workers=None,
+    n_val: int = 2000,
     only=None,
+    progress: bool = True,
 ) -> dict:
-    """Train and evaluate every variant (or those named in ``only``); write and return the table.
+    """Train and score every variant with ``seeds`` seeds (a sweep on ``engine``); write and return
+    the table's data: ``{"iterations", "seeds", "rows": {variant: {"what", "runs", ...summaries}}}``.
 
-    ``iterations``: the training budget per variant (batch 32, the quick profile's LR peak and
-    schedule shapes). The default variant's data are the kit's own ``data/pepper_*.npz`` when
-    they are the standard sets, else they are generated into ``data_dir`` like the others.
+    ``iterations``: the training budget per run (batch 32, the quick profile's LR peak and
+    schedule shapes). ``engine``, ``address``, ``workers``: as :func:`experiments.sweep.run_sweep`.
     """
+    specs = ablation_sweep(out, iterations, seeds, data_dir, n_train, n_val, only)
+    runs = run_sweep(specs, engine=engine, workers=workers, address=address, progress=progress)
+    what = {v.name: v.what for v in VARIANTS}
+    rows: dict = {}
+    for spec, r in zip(specs, runs):
+        rows.setdefault(spec.name, {"what": what[spec.name], "runs": []})["runs"].append(r)
+    for row in rows.values():
+        row.update(_summaries(row["runs"], seeds))
+    results = {"iterations": iterations, "seeds": seeds, "n_val": n_val, "rows": rows}
     out = Path(out)
-    results = read_json(out / "ablation.json") or {"iterations": iterations, "rows": {}}
-    if results["iterations"] != iterations:
-        raise ValueError(f"{out} holds an ablation at {results['iterations']} iterations; use another folder")
-    for v in VARIANTS:
-        if (only and v.name not in only) or v.name in results["rows"]:
-            continue
-        print(f"--- {v.name}: {v.what}")
-        train_ds, test_ds = _data_sets(data_dir, v.data, n_train, n_test, workers)
-        run = out / v.name.replace(" ", "_").replace(",", "")
-        cfg = profile("quick", iterations=iterations, checkpoint_every=500, **v.train)
-        train_or_resume(train_ds, run, cfg)
-        try:
-            m = evaluate(run, test_ds, train_ds, figures=False)
-        except ThresholdError as e:  # an honest row: this budget found no body mode for this variant
-            results["rows"][v.name] = {"what": v.what, "failed": str(e)}
-            write_json(out / "ablation.json", results)
-            continue
-        results["rows"][v.name] = {
-            "what": v.what,
-            "threshold": m["threshold"],
-            "kit": m["protocols"]["kit"],
-            "authors": m["protocols"]["authors"],
-            "by_method": {
-                k: {"threshold": d["threshold"]["threshold"], "mask_match": d["mask_match"]}
-                for k, d in m["by_method"].items()
-            },
-            "at_paper_threshold": m["at_paper_threshold"]["kit"],
-            "minutes": read_json(run / "config.json").get("timing", {}).get("seconds_this_session", 0) / 60,
-        }
-        write_json(out / "ablation.json", results)
+    write_json(out / "ablation.json", results)
     write_text(out / "ablation.md", ablation_table(results))
     return results
 
 
-def _pct(s: dict) -> str:
-    return f"{100 * s['mean']:.1f} ± {100 * s['std']:.1f} %"
+def _summaries(runs: list[dict], asked: int) -> dict:
+    """A row's scores over its seeds: runs that failed or found no body mode count as missing."""
+    ok = [r for r in runs if "threshold" in r]
+
+    def over(get):
+        return seed_summary([get(r) for r in ok], asked)
+
+    return {
+        "threshold": over(lambda r: r["threshold"]),
+        "mask_match": over(lambda r: r["kit"]["mask_match"]["mean"]),
+        "appearance_match": over(lambda r: r["kit"]["appearance_match"]["mean"]),
+        "authors_mask_match": over(lambda r: r["authors"]["mask_match"]["mean"]),
+        "paper_t_mask_match": over(lambda r: r["at_paper_threshold"]["mask_match"]["mean"]),
+        "paper_t_appearance_match": over(lambda r: r["at_paper_threshold"]["appearance_match"]["mean"]),
+        "by_method": {
+            m: {
+                "threshold": over(lambda r, m=m: r["by_method"][m]["threshold"]),
+                "mask_match": over(lambda r, m=m: r["by_method"][m]["mask_match"]["mean"]),
+            }
+            for m in (ok[0]["by_method"] if ok else {})
+        },
+        "no_body_mode": sum("no_body_mode" in r for r in runs),
+        "errors": [f"seed {r['seed']}: {r['error']}" for r in runs if "error" in r],
+        "minutes": max((r.get("minutes", 0) for r in runs), default=0),
+    }
 
 
 def ablation_table(results: dict) -> str:
-    """The markdown table of :func:`run_ablation`'s results, threshold rows from the default run."""
-    rows = results["rows"]
+    """The markdown table of :func:`run_ablation`'s results, threshold rows from the default runs.
+
+    Each score: the mean over seeds of the validation set's mean, ± the sample standard deviation
+    over seeds, and n (the seeds in; "n = 2 of 3" when a row is short: no body mode, or failed).
+    """
+    rows, seeds = results["rows"], results["seeds"]
     lines = [
-        f"Each variant: {results['iterations']} iterations of 32 ({results['iterations'] * 32 // 1000} k images), "
-        "the quick profile's LR peak and schedule shapes; test set of seed 1, made like its training set.",
+        f"Each run: {results['iterations']} iterations of 32 ({results['iterations'] * 32 // 1000} k images), "
+        f"the quick profile's LR peak and schedule shapes; {seeds} training seed(s) a variant; scored on "
+        f"a validation set ({results['n_val']} samples, seed {VALIDATION_SEED}) made like its training set. "
+        "Each cell: mean over seeds ± their standard deviation (n seeds).",
         "",
-        "| variant | what changes | T | mask match (kit) | appearance (kit) | mask match (authors) | train min |",
-        "|---|---|---|---|---|---|---|",
+        "| variant | what changes | T | mask match (kit) | appearance (kit) | mask match (authors) "
+        "| no body mode | train min a run |",
+        "|---|---|---|---|---|---|---|---|",
     ]
-    order = [v.name for v in VARIANTS if v.name in rows] + [
-        n for n in rows if n not in {v.name for v in VARIANTS}
-    ]
-    for name, r in ((n, rows[n]) for n in order):
-        if "failed" in r:
-            lines.append(f"| {name} | {r['what']} | no body mode found at this budget | | | | |")
-            continue
+    for name, r in rows.items():
         lines.append(
-            f"| {name} | {r['what']} | {r['threshold']:.3f} | {_pct(r['kit']['mask_match'])} | "
-            f"{_pct(r['kit']['appearance_match'])} | {_pct(r['authors']['mask_match'])} | {r['minutes']:.1f} |"
+            f"| {name} | {r['what']} | {seed_cell(r['threshold'], percent=False)} | {seed_cell(r['mask_match'])} "
+            f"| {seed_cell(r['appearance_match'])} | {seed_cell(r['authors_mask_match'])} "
+            f"| {r['no_body_mode']} of {seeds} | {r['minutes']:.1f} |"
         )
-    if "failed" not in rows.get("default", {"failed": ""}):
-        d = rows["default"]
+    d = rows.get("default")
+    if d and d["mask_match"]["n"]:
         for method, b in d["by_method"].items():
             lines.append(
-                f"| threshold `{method}` | default run | {b['threshold']:.3f} | {_pct(b['mask_match'])} | | | |"
+                f"| threshold `{method}` | default runs | {seed_cell(b['threshold'], percent=False)} "
+                f"| {seed_cell(b['mask_match'])} | | | | |"
             )
-        t = PAPER_THRESHOLD
         lines.append(
-            f"| threshold {t} | default run, the paper's fixed T | {t} | {_pct(d['at_paper_threshold']['mask_match'])} "
-            f"| {_pct(d['at_paper_threshold']['appearance_match'])} | | |"
+            f"| threshold {PAPER_THRESHOLD} | default runs, the paper's fixed T | {PAPER_THRESHOLD} "
+            f"| {seed_cell(d['paper_t_mask_match'])} | {seed_cell(d['paper_t_appearance_match'])} | | | |"
         )
+    errors = [f"- {name}, {e}" for name, r in rows.items() for e in r["errors"]]
+    if errors:
+        lines += [
+            "",
+            "Runs that failed (each run's `run.log` says why; run the ablation again to retry):",
+            *errors,
+        ]
     return "\n".join(lines) + "\n"
