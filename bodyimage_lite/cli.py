@@ -181,7 +181,17 @@ def _sweep_arguments(p) -> None:
 
 def _cmd_babbling(args) -> None:
     run_sample_efficiency(
-        args.out, args.sizes, args.dims, args.iterations, args.k, args.n_test, args.data_dir, args.workers
+        args.out,
+        args.sizes,
+        args.dims,
+        args.iterations,
+        args.k,
+        args.n_test,
+        args.data_dir,
+        args.workers,
+        seeds=args.seeds,
+        engine=args.engine,
+        address=args.address,
     )
     print((Path(args.out) / "babbling.md").read_text())
     print(f"wrote {Path(args.out) / 'babbling.md'} and {Path(args.out) / 'sample_efficiency.png'}")
@@ -190,9 +200,19 @@ def _cmd_babbling(args) -> None:
 def _cmd_time_to_quality(args) -> None:
     if not Path(args.val).exists():
         print(f"{args.val} is missing: generating the validation set (500 samples, seed {VALIDATION_SEED})")
-    val_ds = ensure_dataset(args.val, 500, VALIDATION_SEED, workers=args.workers)
+    ensure_dataset(args.val, 500, VALIDATION_SEED, workers=args.workers)
     only = [s for s in SCHEDULES if s.key in args.only] if args.only else SCHEDULES
-    run_time_to_quality(load_dataset(args.data), val_ds, args.out, args.images, args.points, only)
+    run_time_to_quality(
+        args.data,
+        args.val,
+        args.out,
+        args.images,
+        args.points,
+        only,
+        engine=args.engine,
+        address=args.address,
+        workers=args.workers,
+    )
     print(f"wrote {Path(args.out) / 'time_to_quality.json'} and {Path(args.out) / 'time_to_quality.png'}")
 
 
@@ -404,7 +424,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--data-dir", default="data/babbling", help="where its data sets go (default data/babbling)"
     )
-    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--seeds", type=int, default=1, help="training seeds a row (default 1)")
+    _sweep_arguments(p)
     p.set_defaults(func=_cmd_babbling)
 
     p = sub.add_parser(
@@ -420,7 +441,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--only", nargs="*", choices=[s.key for s in SCHEDULES], help="schedules to run (default all)"
     )
-    p.add_argument("--workers", type=int, default=None)
+    _sweep_arguments(p)
     p.set_defaults(func=_cmd_time_to_quality)
     return ap
 

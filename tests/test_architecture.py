@@ -37,7 +37,7 @@ LAYERS = [
     # the command line
     ["cli"],
 ]
-LAZY = ("pybullet", "qibullet", "playwright", "voila", "psutil", "ctypes", "uv")
+LAZY = ("pybullet", "qibullet", "playwright", "voila", "psutil", "ctypes", "uv", "ray")
 
 
 def _modules() -> dict[str, Path]:

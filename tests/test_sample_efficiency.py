@@ -25,13 +25,13 @@ def test_sample_efficiency_writes_table_and_plot_and_continues(tmp_path):
         assert 1e-4 <= row["knn_truth_t"]["threshold"] <= 0.1
         assert 0 <= row["knn_truth_t"]["mask_match"]["mean"] <= 1
     # the runs differ only in how many samples they saw, and the 6-D ones babbled the head
-    config = (tmp_path / "b" / "6d_n12" / "config.json").read_text()
+    config = (tmp_path / "b" / "6d_n12" / "seed0" / "config.json").read_text()
     assert '"n": 12' in config and '"subset_of": 24' in config and "HeadYaw" in config
     assert (tmp_path / "b" / "sample_efficiency.png").stat().st_size > 10_000
     assert "| 6 | 24 |" in (tmp_path / "b" / "babbling.md").read_text()
-    stamp = (tmp_path / "b" / "4d_n12" / "model.pt").stat().st_mtime_ns
+    stamp = (tmp_path / "b" / "4d_n12" / "seed0" / "model.pt").stat().st_mtime_ns
     sample_efficiency.run_sample_efficiency(workers=1, progress=False, **kw)  # nothing is redone
-    assert (tmp_path / "b" / "4d_n12" / "model.pt").stat().st_mtime_ns == stamp
+    assert (tmp_path / "b" / "4d_n12" / "seed0" / "model.pt").stat().st_mtime_ns == stamp
     c = sample_efficiency.curves(results)
     assert list(c[4]["n"]) == [12, 24] and c[6]["knn"].shape == (2,)
     assert not np.isnan(c[6]["knn_truth_t"]).any()
@@ -40,7 +40,7 @@ def test_sample_efficiency_writes_table_and_plot_and_continues(tmp_path):
     write_json(tmp_path / "b" / "babbling.json", results)
     again = sample_efficiency.run_sample_efficiency(workers=1, progress=False, **kw)
     assert "knn_truth_t" in again["rows"]["4d_n24"]
-    assert (tmp_path / "b" / "4d_n12" / "model.pt").stat().st_mtime_ns == stamp
+    assert (tmp_path / "b" / "4d_n12" / "seed0" / "model.pt").stat().st_mtime_ns == stamp
     with pytest.raises(SettingError, match="another output folder"):
         sample_efficiency.run_sample_efficiency(workers=1, progress=False, **{**kw, "iterations": 11})
 

@@ -94,7 +94,7 @@ def test_local_engine_runs_a_sweep_and_does_not_redo_a_finished_run(data, tmp_pa
     assert [(r["name"], r["seed"]) for r in results] == [("tiny", 0), ("tiny", 1)]
     # two seeds: two different runs (their losses differ), each scored on the validation set
     assert results[0]["last_losses"]["loss"] != results[1]["last_losses"]["loss"]
-    assert all(r["validation"]["seed"] == 2 and r["iterations"] == 20 for r in results)
+    assert all(r["scored_on"]["seed"] == 2 and r["iterations"] == 20 for r in results)
     for s in (0, 1):
         assert (tmp_path / f"seed{s}" / "result.json").exists() and (
             tmp_path / f"seed{s}" / "run.log"

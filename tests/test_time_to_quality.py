@@ -22,13 +22,13 @@ def test_warmup_rises_to_the_peak_then_falls_as_before():
     assert lr_at(plain, 0) == cfg.lr_start and lr_at(plain, 999) == pytest.approx(cfg.lr_end)
 
 
-def test_curves_are_written_scored_on_validation_and_continue(small_dataset, tmp_path):
+def test_curves_are_written_scored_on_validation_and_continue(small_dataset_path, tmp_path):
     schedules = (
         ttq.Schedule("a", "plain"),
         ttq.Schedule("b", "warm", {"warmup_fraction": 0.5, "batch_size": 16}),
     )
-    kw = dict(out=tmp_path / "t", images=64, points=2, schedules=schedules, progress=False)
-    results = ttq.run_time_to_quality(small_dataset, small_dataset, **kw)
+    kw = dict(out=tmp_path / "t", images=64, points=2, schedules=schedules, progress=False, workers=2)
+    results = ttq.run_time_to_quality(small_dataset_path, small_dataset_path, **kw)
     assert set(results["curves"]) == {"plain", "warm"}
     plain, warm = results["curves"]["plain"], results["curves"]["warm"]
     assert plain["iteration"] == [1, 2] and warm["iteration"] == [2, 4]  # 64 images of 32, of 16
@@ -36,10 +36,10 @@ def test_curves_are_written_scored_on_validation_and_continue(small_dataset, tmp
     assert all(m is None or 0 <= m <= 1 for m in plain["mask_match"] + warm["mask_match"])
     assert (tmp_path / "t" / "time_to_quality.png").stat().st_size > 10_000
     stamp = (tmp_path / "t" / "a" / "model.pt").stat().st_mtime_ns
-    ttq.run_time_to_quality(small_dataset, small_dataset, **kw)  # nothing is retrained
+    ttq.run_time_to_quality(small_dataset_path, small_dataset_path, **kw)  # nothing is retrained
     assert (tmp_path / "t" / "a" / "model.pt").stat().st_mtime_ns == stamp
     with pytest.raises(SettingError, match="another budget"):
-        ttq.run_time_to_quality(small_dataset, small_dataset, **{**kw, "images": 128})
+        ttq.run_time_to_quality(small_dataset_path, small_dataset_path, **{**kw, "images": 128})
 
 
 def test_a_warmup_fraction_outside_the_run_is_refused(small_dataset, tmp_path):

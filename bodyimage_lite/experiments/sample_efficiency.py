@@ -21,36 +21,18 @@ from pathlib import Path
 
 import numpy as np
 
-from bodyimage_lite.config import TEST_SEED, TRAIN_SEED, SettingError, ThresholdConfig, profile
-from bodyimage_lite.dataset import ensure_dataset
-from bodyimage_lite.evaluation import evaluate
+from bodyimage_lite.config import TEST_SEED, TRAIN_SEED, SettingError, ThresholdConfig
+from bodyimage_lite.experiments.sweep import DataSpec, RunSpec, run_sweep, seed_cell, seed_summary
 from bodyimage_lite.figures import sample_efficiency_figure, save_figure
 from bodyimage_lite.metrics import mask_match, summarise
 from bodyimage_lite.runs import PRETRAINED, read_json, write_json, write_text
 from bodyimage_lite.threshold import ThresholdError, fit_threshold, threshold_states
-from bodyimage_lite.training import train_or_resume
 from bodyimage_lite.variance import knn_conditional_variance
 
 SCENARIO_OF_DIMENSION = {4: "paper", 6: "head"}
 SIZES = (1000, 2000, 4000, 8000, 16000)
 ESTIMATES = ("network", "knn", "knn_truth_t")  # the network; kNN with the paper's rule; kNN, T from truth
 SHIPPED = PRETRAINED / "babbling" / "babbling.json"
-
-
-def babbling_data(dims: int, n_train: int, n_test: int = 2000, data_dir="data/babbling", workers=None):
-    """The (train, test) data sets for ``dims`` motor dimensions, generated once into ``data_dir``.
-
-    Training: seed 0, ``n_train`` samples (a run on n samples takes the first n); test: seed 1.
-    """
-    if dims not in SCENARIO_OF_DIMENSION:
-        raise SettingError(f"dims must be one of {sorted(SCENARIO_OF_DIMENSION)}; got {dims}", "dims")
-    scenario = SCENARIO_OF_DIMENSION[dims]
-    return [
-        ensure_dataset(
-            Path(data_dir) / f"{scenario}_{split}_n{n}.npz", n, seed, workers=workers, scenario=scenario
-        )
-        for split, n, seed in (("train", n_train, TRAIN_SEED), ("test", n_test, TEST_SEED))
-    ]
 
 
 def _knn_variance_at(train_ds, k: int, motor) -> np.ndarray:
@@ -100,6 +82,46 @@ def knn_scores_truth_t(train_ds, test_ds, k: int = 10, n_fit: int = 300, seed: i
     return {"threshold": best, "mask_match": summarise(mask_match(var_test <= best, test_ds.body_mask()))}
 
 
+def babbling_sweep(out, sizes, dims, iterations: int, seeds: int, n_test: int, data_dir) -> list[RunSpec]:
+    """The experiment's network runs: (dimension, samples) x training seeds, each in
+    ``OUT/<d>d_n<n>/seed<s>``, trained on the first n samples of the largest training set."""
+    specs = []
+    for d in dims:
+        scenario = SCENARIO_OF_DIMENSION[d]
+        train, test = (
+            DataSpec(
+                str(Path(data_dir).resolve() / f"{scenario}_{split}_n{n}.npz"),
+                n,
+                seed,
+                {"scenario": scenario},
+            )
+            for split, n, seed in (("train", sizes[-1], TRAIN_SEED), ("test", n_test, TEST_SEED))
+        )
+        settings = {"profile": "quick", "iterations": iterations, "checkpoint_every": 500}
+        for n in sizes:
+            for seed in range(seeds):
+                folder = Path(out).resolve() / f"{d}d_n{n}" / f"seed{seed}"
+                specs.append(RunSpec(f"{d}d_n{n}", seed, str(folder), train, test, settings, n_use=n))
+    return specs
+
+
+def _network_cell(runs: list[dict], seeds: int) -> dict:
+    """A row's network scores: one seed's as they are; several seeds': the mean over seeds, and
+    their summary under ``seeds`` (``experiments.sweep.seed_summary``)."""
+    ok = [r for r in runs if "threshold" in r]
+    if not ok:
+        why = next((r.get("no_body_mode") or r.get("error") for r in runs), "no run finished")
+        return {"failed": why}
+    if seeds == 1:
+        return {"threshold": ok[0]["threshold"], **ok[0]["kit"]}
+    mm = seed_summary([r["kit"]["mask_match"]["mean"] for r in ok], seeds)
+    return {
+        "threshold": float(np.mean([r["threshold"] for r in ok])),
+        "mask_match": {"mean": mm["mean"], "std": mm["spread"], "n": mm["n"]},
+        "seeds": mm,
+    }
+
+
 def run_sample_efficiency(
     out="runs/babbling",
     sizes=SIZES,
@@ -110,8 +132,13 @@ def run_sample_efficiency(
     data_dir="data/babbling",
     workers=None,
     progress: bool = True,
+    seeds: int = 1,
+    engine: str = "local",
+    address=None,
 ) -> dict:
-    """Train and score one network per (dimension, number of samples), and the kNN estimate beside it.
+    """Train and score one network per (dimension, number of samples, seed), and the kNN estimate
+    beside it. The networks are one sweep (``experiments.sweep``; ``engine``, ``address``,
+    ``workers`` as there); this measures, it chooses nothing, so the runs are scored on the test set.
 
     ``iterations``: optimiser steps per run (batch 32, the quick profile's LR peak and schedule
     shapes), the same for every n. Writes and returns the results (see the module docstring).
@@ -119,6 +146,9 @@ def run_sample_efficiency(
     sizes = sorted(int(n) for n in sizes)
     if not sizes or sizes[0] < k:
         raise SettingError(f"sizes must be numbers of samples of at least k = {k}; got {sizes}", "sizes")
+    unknown = sorted(set(dims) - set(SCENARIO_OF_DIMENSION))
+    if unknown:
+        raise SettingError(f"dims must be among {sorted(SCENARIO_OF_DIMENSION)}; got {unknown}", "dims")
     out = Path(out)
     results = read_json(out / "babbling.json") or {"iterations": iterations, "k": k, "rows": {}}
     if results["iterations"] != iterations or results["k"] != k:
@@ -127,35 +157,25 @@ def run_sample_efficiency(
             "use another output folder",
             "out",
         )
+    results["seeds"] = seeds
+    specs = babbling_sweep(out, sizes, dims, iterations, seeds, n_test, data_dir)
+    runs = run_sweep(specs, engine=engine, workers=workers, address=address, progress=progress)
+    by_row: dict = {}
+    for spec, r in zip(specs, runs):
+        by_row.setdefault(spec.name, (spec, []))[1].append(r)
+    for key, (spec, row_runs) in by_row.items():
+        row = results["rows"].get(key, {"dims": int(key.split("d_")[0]), "n": spec.n_use})
+        row["network"] = _network_cell(row_runs, seeds)
+        row["minutes"] = max(r.get("minutes", 0) for r in row_runs)
+        if "knn" not in row or "knn_truth_t" not in row:
+            ds, test_ds = spec.train.ensure(workers).subset(spec.n_use), spec.score_on.ensure(workers)
+            row["knn"] = knn_scores(ds, test_ds, k)
+            row["knn_truth_t"] = knn_scores_truth_t(ds, test_ds, k)
+        results["rows"][key] = row
     for d in dims:
-        train_full, test_ds = babbling_data(d, sizes[-1], n_test, data_dir, workers)
         # the score of predicting no body anywhere: the test images without the arm (IoU 1 each)
-        empty = float(np.mean(~test_ds.body_mask().any((1, 2))))
-        results.setdefault("empty_mask", {})[str(d)] = empty
-        for n in sizes:
-            key = f"{d}d_n{n}"
-            row = results["rows"].get(key, {"dims": d, "n": n})
-            if set(ESTIMATES) <= set(row):
-                continue
-            print(f"--- {d} motor dimensions, {n} samples, {iterations} iterations")
-            ds = train_full.subset(n)
-            run = out / key
-            if "network" not in row:
-                cfg = profile("quick", iterations=iterations, checkpoint_every=500)
-                train_or_resume(ds, run, cfg, progress=progress)
-                try:
-                    m = evaluate(run, test_ds, ds, figures=False, progress=progress)
-                    row["network"] = {"threshold": m["threshold"], **m["protocols"]["kit"]}
-                except ThresholdError as e:  # an honest row: no body mode at this budget
-                    row["network"] = {"failed": str(e)}
-                timing = read_json(run / "config.json").get("timing", {})
-                row["minutes"] = timing.get("seconds_this_session", 0) / 60
-            if "knn" not in row:
-                row["knn"] = knn_scores(ds, test_ds, k)
-            if "knn_truth_t" not in row:
-                row["knn_truth_t"] = knn_scores_truth_t(ds, test_ds, k)
-            results["rows"][key] = row
-            write_json(out / "babbling.json", results)
+        test_ds = next(s.score_on for s in specs if s.name.startswith(f"{d}d_")).ensure(workers)
+        results.setdefault("empty_mask", {})[str(d)] = float(np.mean(~test_ds.body_mask().any((1, 2))))
     write_json(out / "babbling.json", results)
     write_text(out / "babbling.md", babbling_table(results))
 
@@ -214,11 +234,18 @@ def babbling_table(results: dict) -> str:
         if "failed" in r:
             return "no body mode"
         t = f" (T = {r['threshold']:.3g})" if "threshold" in r else ""
+        if "seeds" in r:  # several training seeds: the spread over seeds
+            return f"{seed_cell(r['seeds'])}{t}"
         return f"{100 * r['mask_match']['mean']:.1f} ± {100 * r['mask_match']['std']:.1f} %{t}"
 
     lines = [
         f"Each network: {results['iterations']} iterations of 32 on the first n samples (seed 0); kNN: "
-        f"k = {results['k']}; test sets of seed 1. Mask match, kit protocol.",
+        f"k = {results['k']}; test sets of seed 1. Mask match, kit protocol"
+        + (
+            f"; networks: mean ± spread over {results['seeds']} training seeds (n)."
+            if results.get("seeds", 1) > 1
+            else " (± the spread over the test samples)."
+        ),
         "",
         "| motor dims | samples | network (T: paper's rule) | kNN estimate (T: paper's rule) "
         "| kNN estimate (T from training truth) | train min |",

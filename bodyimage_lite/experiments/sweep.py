@@ -1,8 +1,8 @@
 """Sweeps: many training runs (variant x seed x budget), on this machine or on a Ray cluster.
 
 A sweep is a list of :class:`RunSpec`; each run is one call of :func:`execute_run`, which makes its
-data sets if they are missing, trains (or resumes from its checkpoint), evaluates on the
-*validation* set, and writes ``result.json`` into its run folder, with everything it printed in
+data sets if they are missing, trains (or resumes from its checkpoint), is scored (on a
+*validation* set wherever runs are compared, never the test set), and writes ``result.json`` into its run folder, with everything it printed in
 ``run.log`` beside it. A run whose ``result.json`` is there is not redone, so a sweep run again
 continues where it stopped: a killed worker's run resumes from its last checkpoint (its stale
 lock is taken over, ``runs.run_lock``), and nothing is half-written (``runs.atomic_path``).
@@ -39,11 +39,11 @@ from threadpoolctl import threadpool_limits
 from tqdm.auto import tqdm
 
 from bodyimage_lite.config import SettingError, profile
-from bodyimage_lite.dataset import ensure_dataset
-from bodyimage_lite.evaluation import evaluate
-from bodyimage_lite.runs import read_json, write_json
-from bodyimage_lite.threshold import ThresholdError
-from bodyimage_lite.training import train_or_resume
+from bodyimage_lite.dataset import ensure_dataset, load_dataset
+from bodyimage_lite.evaluation import evaluate, score_model
+from bodyimage_lite.runs import load_checkpoint_model, read_json, write_json
+from bodyimage_lite.threshold import ThresholdError, threshold_for_model
+from bodyimage_lite.training import DeadErrorBranchError, train, train_or_resume
 
 ENGINES = ("local", "ray")
 RESULT = "result.json"
@@ -68,24 +68,35 @@ class DataSpec:
         """The data set, generated first if the file is missing (``dataset.ensure_dataset``)."""
         return ensure_dataset(Path(self.path), self.n, self.seed, workers=workers, **self.options)
 
+    @classmethod
+    def of(cls, path) -> DataSpec:
+        """The spec of an existing data set file (its size, seed and options read from it)."""
+        meta = load_dataset(path).meta
+        options = {k: meta[k] for k in ("backgrounds", "pipeline", "scenario") if k in meta}
+        return cls(str(Path(path).resolve()), int(meta["n"]), int(meta["seed"]), options)
+
 
 @dataclass(frozen=True)
 class RunSpec:
-    """One run of a sweep: the row it belongs to (``name``), its training seed, its folder and data.
+    """One run of a sweep: the row it belongs to (``name``), its training seed, its folder and data:
+    ``train``, and ``score_on``, the set it is scored on (a validation set wherever runs are compared
+    to choose among them, as in the ablation; never the test set then).
 
     ``settings``: the training profile's name under ``"profile"`` (default ``quick``) and any
     ``TrainConfig`` overrides (iterations, init, precision, device, ...); ``seed`` is the training
     seed (initial weights, batch order), the data being the same for every seed. ``n_use``: train
-    on the first n samples of the training set only (0: all of them).
+    on the first n samples of the training set only (0: all of them). ``stops``: iterations at which
+    the run stops and its checkpoint is scored (a curve, :func:`_curve`); empty: scored once, at the end.
     """
 
     name: str
     seed: int
     folder: str
     train: DataSpec
-    val: DataSpec
+    score_on: DataSpec
     settings: dict = field(default_factory=dict)
     n_use: int = 0
+    stops: tuple = ()
 
     def config(self):
         """The run's TrainConfig."""
@@ -126,7 +137,7 @@ def _scores(m: dict) -> dict:
 
 
 def execute_run(spec: RunSpec, workers=1) -> dict:
-    """Make the data if missing, train or resume, evaluate on validation; write and return the result.
+    """Make the data if missing, train or resume, score on ``score_on``; write and return the result.
 
     The result: the spec's name, seed and folder, the last row of ``losses.csv``, the training
     minutes, and the validation scores (:func:`_scores`), or ``"no_body_mode"`` with the reason when
@@ -142,26 +153,67 @@ def execute_run(spec: RunSpec, workers=1) -> dict:
     train_ds = spec.train.ensure(workers)
     if spec.n_use:
         train_ds = train_ds.subset(spec.n_use)
-    val_ds = spec.val.ensure(workers)
-    train_or_resume(train_ds, folder, cfg, progress=False)
+    scored_ds = spec.score_on.ensure(workers)
+    if spec.stops:
+        curve = _curve(spec, cfg, train_ds, scored_ds)
+    else:
+        train_or_resume(train_ds, folder, cfg, progress=False)
     record = read_json(folder / "config.json") or {}
-    losses = (folder / "losses.csv").read_text().splitlines()
+    losses = (folder / "losses.csv").read_text().splitlines() if (folder / "losses.csv").exists() else [""]
     header, last = losses[0].split(","), losses[-1].split(",")
     result = {
         "name": spec.name,
         "seed": spec.seed,
         "folder": str(folder),
         "iterations": cfg.iterations,
-        "last_losses": {k: float(v) for k, v in zip(header, last)},
+        "last_losses": {k: float(v) for k, v in zip(header, last) if v},
         "minutes": record.get("timing", {}).get("seconds_this_session", 0) / 60,  # the last sitting
-        "validation": {"path": spec.val.path, "n": spec.val.n, "seed": spec.val.seed},
+        "scored_on": {"path": spec.score_on.path, "n": spec.score_on.n, "seed": spec.score_on.seed},
     }
-    try:
-        result.update(_scores(evaluate(folder, val_ds, train_ds, figures=False, progress=False)))
-    except ThresholdError as e:
-        result["no_body_mode"] = str(e)
+    if spec.stops:
+        result["curve"] = curve
+        result["minutes"] = curve["minutes"][-1] if curve["minutes"] else 0.0
+    else:
+        try:
+            result.update(_scores(evaluate(folder, scored_ds, train_ds, figures=False, progress=False)))
+        except ThresholdError as e:
+            result["no_body_mode"] = str(e)
     write_json(folder / RESULT, result)
     return result
+
+
+CURVE_FIELDS = ("iteration", "minutes", "mask_match", "appearance_match", "threshold")
+
+
+def _curve(spec: RunSpec, cfg, train_ds, scored_ds) -> dict:
+    """Train up to each of ``spec.stops`` in turn; at each, T from training motor states (the paper's
+    procedure) and the checkpoint's scores on ``score_on``. Minutes: this process's CPU time in
+    training, the stops excluded. The points so far are kept in ``curve.json``, so a run stopped
+    half-way continues from its last point. A point with no body mode yet has scores None; an error
+    branch that died ends the curve (``died``)."""
+    folder = Path(spec.folder)
+    curve = read_json(folder / "curve.json") or {**{k: [] for k in CURVE_FIELDS}, "died": None}
+    for stop in spec.stops[len(curve["iteration"]) :]:
+        t0 = time.process_time()
+        try:
+            train(
+                train_ds, folder, cfg, resume=(folder / "checkpoint.pt").exists(), progress=False, until=stop
+            )
+        except DeadErrorBranchError as e:
+            curve["died"] = str(e)
+            break
+        minutes = (time.process_time() - t0) / 60 + (curve["minutes"][-1] if curve["minutes"] else 0.0)
+        model, _ = load_checkpoint_model(folder)
+        try:
+            choice, _ = threshold_for_model(model, train_ds.motor)
+            summary = score_model(model, choice.threshold, scored_ds).summary()
+            scores = (summary["mask_match"]["mean"], summary["appearance_match"]["mean"], choice.threshold)
+        except ThresholdError:
+            scores = (None, None, None)
+        for k, v in zip(CURVE_FIELDS, (stop, minutes, *scores)):
+            curve[k].append(v)
+        write_json(folder / "curve.json", curve)
+    return curve
 
 
 def _guarded(spec: RunSpec, threads: int) -> dict:
@@ -193,6 +245,8 @@ def _guarded(spec: RunSpec, threads: int) -> dict:
 def _one_line(spec: RunSpec, r: dict) -> str:
     if "error" in r:
         return f"failed: {spec.label}: {r['error']} (log: {r['log']})"
+    if "curve" in r:
+        return f"done: {spec.label}: {len(r['curve']['iteration'])} points ({r['minutes']:.1f} min)"
     if "no_body_mode" in r:
         return f"done: {spec.label}: no body mode yet ({r['minutes']:.1f} min)"
     mm = r["kit"]["mask_match"]["mean"]
@@ -320,7 +374,7 @@ def run_sweep(
     workers = int(workers or os.cpu_count() or 1)
     results = {s.folder: read_json(Path(s.folder) / RESULT) for s in specs}
     todo = [s for s in specs if results[s.folder] is None]
-    for data in {d.path: d for s in todo for d in (s.train, s.val)}.values():
+    for data in {d.path: d for s in todo for d in (s.train, s.score_on)}.values():
         data.ensure(workers)
     bar = _Progress(len(specs), len(specs) - len(todo), progress)
     try:
