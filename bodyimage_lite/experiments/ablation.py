@@ -30,7 +30,11 @@ class Variant:
 
 
 VARIANTS = (
-    Variant("default", "the kit's choices (area-averaged data, PyTorch init, mixed backgrounds, bf16)"),
+    Variant(
+        "default",
+        "the kit's choices (area-averaged data, PyTorch init, mixed backgrounds, precision auto: bf16 "
+        "where the CPU has it)",
+    ),
     Variant(
         "nearest downsampling",
         "the authors' nearest-neighbour resize, composite at 60x80",
@@ -39,7 +43,11 @@ VARIANTS = (
     Variant("Glorot init", "the authors' Glorot-uniform weights and zero biases", train={"init": "glorot"}),
     Variant("photos only", "backgrounds: package photographs only", data={"backgrounds": "photos"}),
     Variant("rooms only", "backgrounds: procedural rooms only", data={"backgrounds": "rooms"}),
-    Variant("fp32", "full precision instead of bf16 autocast", train={"precision": "fp32"}),
+    Variant(
+        "fp32",
+        "full precision always (on a CPU without bf16, the default is fp32 too)",
+        train={"precision": "fp32"},
+    ),
 )
 
 
@@ -132,6 +140,7 @@ def _summaries(runs: list[dict], asked: int) -> dict:
         "no_body_mode": sum("no_body_mode" in r for r in runs),
         "errors": [f"seed {r['seed']}: {r['error']}" for r in runs if "error" in r],
         "minutes": max((r.get("minutes", 0) for r in runs), default=0),
+        "precision": "/".join(sorted({r["machine"]["precision"] for r in runs if "machine" in r})) or "?",
     }
 
 
@@ -148,27 +157,33 @@ def ablation_table(results: dict) -> str:
         f"a validation set ({results['n_val']} samples, seed {VALIDATION_SEED}) made like its training set. "
         "Each cell: mean over seeds ± their standard deviation (n seeds).",
         "",
-        "| variant | what changes | T | mask match (kit) | appearance (kit) | mask match (authors) "
-        "| no body mode | train min a run |",
+        "| variant | what changes | precision | T | mask match (kit) | appearance (kit) | mask match (authors) "
+        "| no body mode |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for name, r in rows.items():
         lines.append(
-            f"| {name} | {r['what']} | {seed_cell(r['threshold'], percent=False)} | {seed_cell(r['mask_match'])} "
-            f"| {seed_cell(r['appearance_match'])} | {seed_cell(r['authors_mask_match'])} "
-            f"| {r['no_body_mode']} of {seeds} | {r['minutes']:.1f} |"
+            f"| {name} | {r['what']} | {r['precision']} | {seed_cell(r['threshold'], percent=False)} "
+            f"| {seed_cell(r['mask_match'])} | {seed_cell(r['appearance_match'])} "
+            f"| {seed_cell(r['authors_mask_match'])} | {r['no_body_mode']} of {seeds} |"
         )
     d = rows.get("default")
     if d and d["mask_match"]["n"]:
         for method, b in d["by_method"].items():
             lines.append(
-                f"| threshold `{method}` | default runs | {seed_cell(b['threshold'], percent=False)} "
-                f"| {seed_cell(b['mask_match'])} | | | | |"
+                f"| threshold `{method}` | default runs | | {seed_cell(b['threshold'], percent=False)} "
+                f"| {seed_cell(b['mask_match'])} | | | |"
             )
         lines.append(
-            f"| threshold {PAPER_THRESHOLD} | default runs, the paper's fixed T | {PAPER_THRESHOLD} "
-            f"| {seed_cell(d['paper_t_mask_match'])} | {seed_cell(d['paper_t_appearance_match'])} | | | |"
+            f"| threshold {PAPER_THRESHOLD} | default runs, the paper's fixed T | | {PAPER_THRESHOLD} "
+            f"| {seed_cell(d['paper_t_mask_match'])} | {seed_cell(d['paper_t_appearance_match'])} | | |"
         )
+    # the cost, outside the table: it is the one thing two engines (or machines) do not share
+    longest = max((r["minutes"] for r in rows.values()), default=0)
+    lines += [
+        "",
+        f"Training: at most {longest:.1f} min a run (its last sitting; each run's result.json has its own).",
+    ]
     errors = [f"- {name}, {e}" for name, r in rows.items() for e in r["errors"]]
     if errors:
         lines += [

@@ -38,6 +38,7 @@ import torch
 from threadpoolctl import threadpool_limits
 from tqdm.auto import tqdm
 
+from bodyimage_lite import hardware
 from bodyimage_lite.config import SettingError, profile
 from bodyimage_lite.dataset import ensure_dataset, load_dataset
 from bodyimage_lite.evaluation import evaluate, score_model
@@ -159,6 +160,7 @@ def execute_run(spec: RunSpec, workers=1) -> dict:
     else:
         train_or_resume(train_ds, folder, cfg, progress=False)
     record = read_json(folder / "config.json") or {}
+    env = read_json(folder / "environment.json") or {}
     losses = (folder / "losses.csv").read_text().splitlines() if (folder / "losses.csv").exists() else [""]
     header, last = losses[0].split(","), losses[-1].split(",")
     result = {
@@ -169,6 +171,11 @@ def execute_run(spec: RunSpec, workers=1) -> dict:
         "last_losses": {k: float(v) for k, v in zip(header, last) if v},
         "minutes": record.get("timing", {}).get("seconds_this_session", 0) / 60,  # the last sitting
         "scored_on": {"path": spec.score_on.path, "n": spec.score_on.n, "seed": spec.score_on.seed},
+        # what the run really used (precision "auto" is bf16 only where the CPU has it)
+        "machine": {
+            **{k: env.get(k) for k in ("device", "precision", "threads", "micro_batch")},
+            "cpu": hardware.cpu().model,
+        },
     }
     if spec.stops:
         result["curve"] = curve
