@@ -178,9 +178,9 @@ def kernels_memory(procs) -> int:
     return total
 
 
-def voila_command(port: int) -> list[str]:
-    """The command ``make explorer`` runs, on ``port``."""
-    return [sys.executable, "-m", "bodyimage_lite.explorer.app", "--port", str(port)]
+def voila_command(port: int, *extra: str) -> list[str]:
+    """The command ``make explorer`` runs, on ``port`` (``extra``: more of its flags)."""
+    return [sys.executable, "-m", "bodyimage_lite.explorer.app", "--port", str(port), *extra]
 
 
 # --- in the page ---------------------------------------------------------------------------------

@@ -37,7 +37,19 @@ LAYERS = [
     # the command line
     ["cli"],
 ]
-LAZY = ("pybullet", "qibullet", "playwright", "voila", "psutil", "ctypes", "uv", "ray")
+LAZY = (
+    "pybullet",
+    "qibullet",
+    "playwright",
+    "voila",
+    "psutil",
+    "ctypes",
+    "uv",
+    "ray",
+    "jupyter_server",
+    "tornado",
+    "traitlets",  # the explorer's server only (explorer/app.py)
+)
 
 
 def _modules() -> dict[str, Path]:

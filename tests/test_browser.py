@@ -132,6 +132,31 @@ def test_reloading_or_closing_the_page_leaves_no_kernel_behind(browser):
     assert left == 0, f"{left} kernel(s) still running {3 * IDLE_TIMEOUT} s after the page was closed"
 
 
+def test_a_full_server_says_so_and_serves_again_when_a_page_closes(browser):
+    """One page more than --max-pages gets a page saying the explorer is full and what to do; once the
+    first page is gone (closed, its kernel culled), a reload gets the explorer."""
+    port = B.free_port()
+    env = {**os.environ, "BODYIMAGE_KERNEL_IDLE_TIMEOUT": str(IDLE_TIMEOUT)}
+    cmd = B.voila_command(port, "--max-pages", "1")
+    with B.serve(cmd, port, OUT / "voila_full.log", env=env, timeout=120) as server:
+        first, second = browser.new_page(viewport=VIEWPORT), browser.new_page(viewport=VIEWPORT)
+        first.goto(f"http://127.0.0.1:{port}/", timeout=120_000)
+        B.wait_for_app(first, timeout=120)
+        reply = second.goto(f"http://127.0.0.1:{port}/", timeout=120_000)
+        text = second.inner_text("body")
+        screenshots(second, "explorer_full")
+        assert reply.status == 503 and "The explorer is full: 1 page is open" in text, text[:500]
+        assert "Close an explorer tab" in text and "reload this page" in text and "Traceback" not in text
+        assert len(B.kernels(server)) == 1
+        first.close(run_before_unload=True)
+        deadline = time.monotonic() + 3 * IDLE_TIMEOUT
+        while B.kernels(server) and time.monotonic() < deadline:
+            time.sleep(0.5)
+        second.goto(f"http://127.0.0.1:{port}/", timeout=120_000)
+        B.wait_for_app(second, timeout=120)
+        second.close()
+
+
 class TestVoilaApp:
     def test_app_starts_and_shows_the_sliders_and_every_panel(self, app):
         page, startup, errors = app

@@ -39,6 +39,38 @@ MODEL_ENV = "BODYIMAGE_EXPLORER_MODEL"  # the model the app serves (unset: the s
 # the environment variable sets another (the browser test uses a short one).
 KERNEL_IDLE_TIMEOUT = int(os.environ.get("BODYIMAGE_KERNEL_IDLE_TIMEOUT", "300"))
 CULL_INTERVAL = max(1, min(30, KERNEL_IDLE_TIMEOUT // 4))
+# Pages (one kernel each, about 0.5 GB) the server serves at once; one more gets a page saying the
+# explorer is full (``--max-pages``; the teacher's guide gives what one server measured).
+MAX_PAGES = int(os.environ.get("BODYIMAGE_MAX_PAGES", "30"))
+
+
+def full_message(max_pages: int) -> str:
+    """What a student sees when every one of the server's ``max_pages`` pages is taken."""
+    minutes = max(1, round(KERNEL_IDLE_TIMEOUT / 60))
+    return (
+        f"The explorer is full: {max_pages} {'page is' if max_pages == 1 else 'pages are'} open on this "
+        "server, as many as it serves at once. "
+        f"Close an explorer tab you no longer use, or wait: a tab that is closed frees its place at once, "
+        f"one whose connection is lost after about {minutes} min. Then reload this page. "
+        '(Teacher: the server\'s --max-pages sets the limit; see docs/teaching.md, "A shared server".)'
+    )
+
+
+def limited_kernel_manager(max_pages: int):
+    """Jupyter's kernel manager, refusing a kernel beyond ``max_pages`` with an HTTP 503 whose
+    message (:func:`full_message`) Voila shows as the page."""
+    # lazy: only the Voila server needs Jupyter's server classes, not the package or the lessons
+    from jupyter_server.services.kernels.kernelmanager import AsyncMappingKernelManager
+    from tornado.web import HTTPError
+
+    class LimitedKernelManager(AsyncMappingKernelManager):
+        async def start_kernel(self, *args, **kwargs):
+            if kwargs.get("kernel_id") is None and len(self.list_kernel_ids()) >= max_pages:
+                self.log.warning("explorer full: %d kernels running, a page was refused", max_pages)
+                raise HTTPError(503, full_message(max_pages), reason="The explorer is full")
+            return await super().start_kernel(*args, **kwargs)
+
+    return LimitedKernelManager
 
 
 def chosen_model():
@@ -136,12 +168,20 @@ def main(argv=None) -> int:
         "--port", type=int, default=DEFAULT_PORT, help=f"the port to serve on (default {DEFAULT_PORT})"
     )
     parser.add_argument(
+        "--max-pages",
+        type=int,
+        default=MAX_PAGES,
+        help=f"pages served at once, one kernel (about 0.5 GB) each (default {MAX_PAGES}; $BODYIMAGE_MAX_PAGES)",
+    )
+    parser.add_argument(
         "--model",
         default=None,
         help=f"the model to explore: a run folder, a model.pt or 'pretrained' (default: ${MODEL_ENV}, "
         "else the shipped model), e.g. data/pretrained/scenarios/head",
     )
     args = parser.parse_args(argv)
+    if args.max_pages < 1:
+        parser.error(f"--max-pages must be at least 1; got {args.max_pages}")
     if args.model is not None:
         os.environ[MODEL_ENV] = args.model  # Voila's kernels inherit the server's environment
     try:
@@ -150,11 +190,18 @@ def main(argv=None) -> int:
         parser.error(str(e))
     if model is not None:  # absolute: Voila's kernel resolves it from notebooks/explorer/
         os.environ[MODEL_ENV] = str(Path(model).resolve())
+    from traitlets.config import Config  # lazy, with Voila: the server's own tools
     from voila.app import Voila
 
     shown = "the shipped model" if model is None else model
-    print(f"the explorer of {shown}: http://127.0.0.1:{args.port}/ (Ctrl-C stops it)", flush=True)
-    Voila.launch_instance(argv=voila_argv(args.port), tornado_settings=TORNADO_SETTINGS)
+    print(
+        f"the explorer of {shown}: http://127.0.0.1:{args.port}/ (at most {args.max_pages} pages at once; "
+        "Ctrl-C stops it)",
+        flush=True,
+    )
+    config = Config()
+    config.VoilaConfiguration.multi_kernel_manager_class = limited_kernel_manager(args.max_pages)
+    Voila.launch_instance(argv=voila_argv(args.port), tornado_settings=TORNADO_SETTINGS, config=config)
     return 0
 
 
