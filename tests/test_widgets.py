@@ -405,6 +405,54 @@ def test_worst_skips_frames_where_the_arm_is_barely_in_view(net):
     )
 
 
+def test_empty_frames_have_their_own_button_emptiest_first(net):
+    motors = ARM.sample(np.random.default_rng(0), 4)
+    values = np.array([0.0, 0.3, 1.0, 0.9])
+    shares = np.array([0.001, 0.05, 0.0, 0.3])  # samples 0 and 2: the arm (almost) out of view
+    ex = MotorExplorer(net, 0.1, truth=None, test_scores=(motors, values, shares))
+    ex.widget()
+    assert ex.empty_frames == 2 and not ex.ui.empty_button.disabled
+    assert "2 test postures where the arm covers less than 2 %" in ex.ui.empty_button.tooltip
+    ex.ui.empty_button.click()
+    assert np.allclose(ex.motor, motors[2])  # no arm at all first
+    said = ex.ui.readouts["worst"].value
+    assert "#2, one of the 2 empty frames" in said and "covers 0.0 % of the image" in said
+    ex.ui.empty_button.click()
+    assert np.allclose(ex.motor, motors[0]) and "covers 0.1 %" in ex.ui.readouts["worst"].value
+    ex.ui.worst_button.click()  # and "worst" never lands on one of them
+    assert np.allclose(ex.motor, motors[1])
+    no_shares = MotorExplorer(net, 0.1, truth=None, test_scores=(motors, values))
+    no_shares.widget()
+    assert no_shares.empty_frames == 0 and no_shares.ui.empty_button.disabled
+    with pytest.raises(ValueError, match="less than 2 %"):
+        no_shares.go_to_empty()
+
+
+def test_the_map_marks_cells_where_the_arm_is_out_of_view(net):
+    ex = MotorExplorer(net, 0.1, truth=None)
+    ex.widget()
+    jm = ex.compute_map(steps=3)
+    assert jm.out_of_view is None  # a body-fraction map has no truth: nothing to mark
+    ex.ui.draw_map()
+    assert "×" not in [b.description for row in ex.ui.cells for b in row]
+    assert "also marks where the arm is out of view" in ex.ui.map_legend.value
+    truth = np.zeros((3, 3, *jm.e_hat.shape[2:4]), bool)
+    truth[:, 1:, :30, :40] = True  # the arm over a quarter of the image, except in the first column
+    truth[2, 2] = False
+    truth[2, 2, :2, :2] = True  # 4 pixels: out of view too
+    jm.true_mask, jm.quantity = truth, "mask match"
+    jm.rethreshold(0.1)
+    np.testing.assert_array_equal(jm.out_of_view, [[1, 0, 0], [1, 0, 0], [1, 0, 1]])
+    ex.ui.draw_map()
+    marks = [[b.description for b in row] for row in ex.ui.cells]  # row 0 on screen: the top (y high)
+    for r, c in [(0, 0), (1, 0), (2, 0), (0, 2)]:
+        assert marks[r][c] in ("×", "●"), (r, c, marks)
+    assert sum(m == "×" for row in marks for m in row) + sum(m == "●" for row in marks for m in row) >= 4
+    assert marks[1][1] in (" ", "●") and "×" not in (marks[1][1], marks[2][1])
+    assert "× the arm is (almost) out of view there" in ex.ui.map_legend.value
+    assert "a few pixels decide this score" in ex.ui.cells[0][0].tooltip
+
+
 def test_a_score_that_is_undefined_reads_n_a_and_says_why(scene):
     torch.manual_seed(0)
     sure = BodyImageNet(ModelConfig(filters=8)).eval()

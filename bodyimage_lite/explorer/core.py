@@ -96,6 +96,14 @@ class JointMap:
         held = [j for j in range(arm.n_joints) if arm.joint_names[j] not in (self.x_joint, self.y_joint)]
         return bool(np.allclose(m[held], self.held[held], atol=1e-9))
 
+    @property
+    def out_of_view(self) -> np.ndarray | None:
+        """(ny, nx) bool: cells whose true render shows the arm over less than :data:`MIN_ARM_SHARE` of
+        the image (out of view: their mask match rests on a few pixels); None without the truth."""
+        if self.true_mask is None:
+            return None
+        return self.true_mask.mean((2, 3)) < MIN_ARM_SHARE
+
     def rethreshold(self, threshold: float) -> None:
         """Recompute ``values`` for another T (no new predictions)."""
         self.threshold = float(threshold)
@@ -168,6 +176,7 @@ class MotorExplorer:
         self._truth_key = None
         self._truth = None
         self._worst_rank = -1
+        self._empty_rank = -1
         self.joint_map: JointMap | None = None
         self.timings: dict = {}
         self.ui = None
@@ -358,9 +367,14 @@ class MotorExplorer:
                 if len(motors) != len(values) or (share is not None and len(share) != len(values)):
                     raise ValueError(f"test_scores: {len(motors)} postures but {len(values)} mask matches")
                 order = np.argsort(values, kind="stable")
+                empty = order[:0]
                 if share is not None:
-                    order = order[np.asarray(share)[order] >= MIN_ARM_SHARE]
-                spec = (motors, values, order, share is not None)
+                    share = np.asarray(share, np.float64)
+                    in_view = share[order] >= MIN_ARM_SHARE
+                    # (almost) empty frames on their own, least arm first: a few pixels decide their score
+                    empty = order[~in_view][np.argsort(share[order[~in_view]], kind="stable")]
+                    order = order[in_view]
+                spec = (motors, values, order, share is not None, empty, share)
             self._scores = spec if spec is not None else False
         return self._scores[:2] if self._scores else None
 
@@ -378,7 +392,7 @@ class MotorExplorer:
                 "no per-sample test scores for this model: pass test_scores=(postures, mask_match) "
                 "(`bodyimage evaluate` writes per_sample_metrics.npz)"
             )
-        motors, values, order, _ = self._scores
+        motors, values, order = self._scores[:3]
         if not len(order):
             raise ValueError(
                 f"no test sample shows the arm over at least {100 * MIN_ARM_SHARE:.0f} % of the image"
@@ -398,6 +412,27 @@ class MotorExplorer:
     def worst_rank(self) -> int:
         """The rank of the last worst-sample jump (-1: none yet)."""
         return self._worst_rank
+
+    @property
+    def empty_frames(self) -> int:
+        """How many test samples show the arm over less than :data:`MIN_ARM_SHARE` of the image
+        (0 without test scores, or without the arm's share of each image)."""
+        return len(self._scores[4]) if self.test_scores is not None else 0
+
+    def go_to_empty(self, rank: int | None = None) -> tuple[int, float, float]:
+        """Jump to a test posture whose frame is (almost) empty of arm, the emptiest first (``rank``,
+        or by default the next after the last jump): (test index, its mask match, the arm's share
+        of the image). They are kept out of "worst": there a few stray pixels decide the score."""
+        if not self.empty_frames:
+            raise ValueError(
+                f"no test sample shows the arm over less than {100 * MIN_ARM_SHARE:.0f} % of the image "
+                "(or the test scores hold no arm shares)"
+            )
+        motors, values, _, _, empty, share = self._scores
+        self._empty_rank = self._empty_rank + 1 if rank is None else int(rank)
+        i = int(empty[self._empty_rank % len(empty)])
+        self.set_motor(motors[i])
+        return i, float(values[i]), float(share[i])
 
     # --- the two-joint map ----------------------------------------------------------------------
     def compute_map(

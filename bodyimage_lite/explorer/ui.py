@@ -51,6 +51,7 @@ PANEL_W, PANEL_H = 240, 180
 # A cell's text: ipywidgets' button keeps its old text when given an empty description, so the
 # unmarked cells hold a space.
 MARK, NO_MARK = "●", " "
+OUT_MARK = "×"  # a map cell where the arm is (almost) out of view
 POSTURE_SIZE = 180  # each of the stick figure's three views, pixels
 
 CSS = """
@@ -142,6 +143,7 @@ class ExplorerUI:
         self._quiet = False  # True while the kernel moves sliders itself (no second refresh)
         self.map_steps, self.sweep_steps = int(map_steps), int(sweep_steps)
         self._marker = None
+        self._marks: dict = {}  # (row on screen, column) -> the cell's own mark: " " or "×"
 
         # --- controls ---
         # Each joint: a slider, a box to type an angle in (refused, with the reason, when it is not a
@@ -240,6 +242,9 @@ class ExplorerUI:
         self.worst_button = W.Button(description="worst test sample", layout=W.Layout(width="180px"))
         self.worst_button.add_class("bi-worst")
         self.worst_button.on_click(self._on_worst)
+        self.empty_button = W.Button(description="empty frames", layout=W.Layout(width="140px"))
+        self.empty_button.add_class("bi-empty")
+        self.empty_button.on_click(self._on_empty)
 
         # --- the two-joint map ---
         joints = list(arm.joint_names)
@@ -284,6 +289,13 @@ class ExplorerUI:
 
         self.root = self._layout()
         self.root.add_class("bi-explorer")
+        self.empty_button.disabled = not explorer.empty_frames
+        self.empty_button.tooltip = (
+            f"the {explorer.empty_frames} test postures where the arm covers less than "
+            f"{100 * MIN_ARM_SHARE:.0f} % of the image, emptiest first: a few pixels decide their mask match"
+            if explorer.empty_frames
+            else "no test sample with the arm (almost) out of view, or no arm shares in the test scores"
+        )
         if explorer.test_scores is None:
             self.worst_button.disabled = True
             self.worst_button.tooltip = "no per-sample test scores for this model"
@@ -321,7 +333,7 @@ class ExplorerUI:
                 self.t_slider,
                 self.readouts["nearest"],
                 W.HBox([self.play_joint, self.play]),
-                W.HBox([self.worst_button]),
+                W.HBox([self.worst_button, self.empty_button]),
                 self.readouts["worst"],
             ],
             layout=W.Layout(width="460px"),
@@ -505,21 +517,39 @@ class ExplorerUI:
         vmax = 1.0 if jm.quantity == "mask match" else max(float(jm.values.max()), 1e-6)
         n_rows = len(jm.y_values)
         colours = draw.colourise(jm.values, vmax)
+        out = jm.out_of_view
+        self._marks = {}
         for row in range(n_rows):
             for col in range(len(jm.x_values)):
-                b = self.cells[n_rows - 1 - row][col]
+                screen = (n_rows - 1 - row, col)
+                b = self.cells[screen[0]][screen[1]]
                 rgb = colours[row, col]
+                gone = out is not None and bool(out[row, col])
+                self._marks[screen] = OUT_MARK if gone else NO_MARK
                 with b.hold_sync():
                     b.style.button_color = draw.hex_colour(rgb)
                     b.style.text_color = "black" if rgb @ (0.299, 0.587, 0.114) > 140 else "white"
+                    b.description = MARK if screen == self._marker else self._marks[screen]
                     b.tooltip = (
                         f"{jm.x_joint} = {jm.x_values[col]:+.2f}, {jm.y_joint} = {jm.y_values[row]:+.2f} rad: "
                         f"{jm.quantity} {_pct(jm.values[row, col])}"
+                        + (
+                            f" (× the arm covers under {100 * MIN_ARM_SHARE:.0f} % of the image here: "
+                            "a few pixels decide this score)"
+                            if gone
+                            else ""
+                        )
                     )
+        note = (
+            f"<div>× the arm is (almost) out of view there (under {100 * MIN_ARM_SHARE:.0f} % of the image): "
+            "a few pixels decide its mask match</div>"
+            if out is not None
+            else "<div>(the mask-match map also marks where the arm is out of view)</div>"
+        )
         self.map_legend.value = (
             f"<div>colour: {html.escape(jm.quantity)} at T = {jm.threshold:.3f}, "
             f"<span style='display:inline-block;width:120px;height:10px;vertical-align:middle;"
-            f"background:{draw.gradient_css(direction='to right')}'></span> 0 to {_pct(vmax)}</div>"
+            f"background:{draw.gradient_css(direction='to right')}'></span> 0 to {_pct(vmax)}</div>{note}"
         )
         held = ", ".join(
             f"{n} = {jm.held[j]:+.2f}"
@@ -544,7 +574,9 @@ class ExplorerUI:
         cell = (len(jm.y_values) - 1 - row, col)
         if cell != self._marker:
             if self._marker is not None:
-                self.cells[self._marker[0]][self._marker[1]].description = NO_MARK
+                self.cells[self._marker[0]][self._marker[1]].description = self._marks.get(
+                    self._marker, NO_MARK
+                )
             self.cells[cell[0]][cell[1]].description = MARK
             self._marker = cell
         stale = not jm.is_for(self.ex.motor)
@@ -664,6 +696,14 @@ class ExplorerUI:
         self.readouts["worst"].value = (
             f"test sample #{i}, {nth} {self._pool()}: mask match {_pct(value)} on the test set. "
             "Click again for the next."
+        )
+
+    def _on_empty(self, _button=None) -> None:
+        i, value, share = self.ex.go_to_empty()
+        self.readouts["worst"].value = (
+            f"test sample #{i}, one of the {self.ex.empty_frames} empty frames: the arm covers "
+            f"{100 * share:.1f} % of the image, so a few pixels decide its mask match "
+            f"({_pct(value)} on the test set); “worst test sample” leaves these out. Click again for the next."
         )
 
     def _pool(self) -> str:
