@@ -299,6 +299,13 @@ class TestVoilaApp:
             worst = B.readout_text(page, "worst")  # among the frames that show the arm, not almost empty ones
             assert "the worst of the" in worst and "where the arm covers at least 2 % of the image" in worst
             count = B.update_count(page)
+            page.click(".bi-empty")  # the (almost) empty frames, on their own
+            page.wait_for_function(
+                f"() => +document.querySelector('.bi-status .bi-update').dataset.count > {count}"
+            )
+            empty = B.readout_text(page, "worst")
+            assert "empty frames: the arm covers" in empty and "leaves these out" in empty
+            count = B.update_count(page)
             page.click(".bi-cell-0-0")  # top left: RShoulderPitch at its lowest, RShoulderRoll at its highest
             page.wait_for_function(
                 f"() => +document.querySelector('.bi-status .bi-update').dataset.count > {count}"
