@@ -20,7 +20,11 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
+import matplotlib.pyplot as plt
+from matplotlib.figure import Figure
+
 from bodyimage_lite import runs
+from bodyimage_lite.figures import LESSON_STYLE, projector_png
 from bodyimage_lite.config import TEST_SEED, TRAIN_SEED, ThresholdConfig, TrainConfig, profile
 from bodyimage_lite.dataset import DatasetError, ensure_dataset, load_dataset
 from bodyimage_lite.pepper import require_simulator, simulator_missing
@@ -42,6 +46,22 @@ def _show(path: Path) -> str:
     """A path relative to the repository when it is inside it (for messages)."""
     p, root = Path(path), runs.REPO_ROOT
     return str(p.relative_to(root)) if p.is_relative_to(root) else str(p)
+
+
+def use_projector_style() -> bool:
+    """The lessons' figure style (``figures/lesson.mplstyle``: 120 dpi, 12 pt), and, in a notebook,
+    every figure shown through :func:`figures.projector_png` (texts a figure sets smaller raised to
+    12 pt). Returns whether the notebook hook is in place (False outside IPython)."""
+    plt.style.use(LESSON_STYLE)
+    try:
+        from IPython import get_ipython  # lazy: a notebook's front-end, absent in a plain script
+    except ImportError:
+        return False
+    shell = get_ipython()
+    if shell is None or not hasattr(shell, "display_formatter"):
+        return False
+    shell.display_formatter.formatters["image/png"].for_type(Figure, projector_png)
+    return True
 
 
 def is_fast() -> bool:

@@ -41,7 +41,7 @@ from bodyimage_lite import checks, figures, lessons, metrics, variance
 from bodyimage_lite.config import ARM
 from bodyimage_lite.experiments import ceiling
 
-plt.rcParams["figure.dpi"] = 90
+lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
 train_ds, test_ds = lessons.lesson_data()
 
 # %% [markdown]

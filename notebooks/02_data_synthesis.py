@@ -43,7 +43,7 @@ from bodyimage_lite.scene import PepperScene
 
 require_simulator("Lesson 02 (it renders Pepper)")  # where pybullet has no wheel: says what to do instead
 
-plt.rcParams["figure.dpi"] = 90
+lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
 train_ds, test_ds = lessons.lesson_data()
 
 # %% [markdown]
@@ -63,7 +63,7 @@ print(np.round(motor, 3))
 fig, axes = plt.subplots(1, 4, figsize=(11, 2.3), sharey=True, layout="constrained")
 for j, ax in enumerate(axes):
     ax.hist(train_ds.motor[:, j], bins=20, color="0.6")
-    ax.set_title(ARM.joint_names[j], fontsize=10)
+    ax.set_title(ARM.joint_names[j])
     ax.set_xlabel("rad")
 axes[0].set_ylabel("samples")
 plt.show()

@@ -48,7 +48,7 @@ from bodyimage_lite.model import BodyImageNet, count_parameters, format_layer_ta
 
 train_ds, test_ds = lessons.lesson_data()
 net, T, source = lessons.lesson_model(train_ds)
-plt.rcParams["figure.dpi"] = 90
+lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
 
 # %% [markdown]
 # ## 1. The architecture (Sec. II-B, Fig. 2)

@@ -42,7 +42,7 @@ from bodyimage_lite.config import ARM, PAPER_RESULTS
 
 train_ds, test_ds = lessons.lesson_data()
 net, T_stored, source = lessons.lesson_model(train_ds)
-plt.rcParams["figure.dpi"] = 90
+lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
 
 # %% [markdown]
 # ## 1. The predicted errors (Sec. IV, Fig. 5)

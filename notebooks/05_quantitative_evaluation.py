@@ -40,7 +40,7 @@ from IPython.display import Markdown, display
 
 from bodyimage_lite import analysis, checks, evaluation, figures, inference, lessons, metrics, report
 
-plt.rcParams.update({"figure.dpi": 90, "font.size": 10})
+lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
 train_ds, test_ds = lessons.lesson_data()
 net, T, source = lessons.lesson_model(train_ds)
 

@@ -41,7 +41,7 @@ from bodyimage_lite.config import ARM
 from bodyimage_lite.pixels import area_downsample
 from bodyimage_lite.scene import PepperScene
 
-plt.rcParams.update({"figure.dpi": 80, "font.size": 10})
+lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
 train_ds, test_ds = lessons.lesson_data()
 net, T, source = lessons.lesson_model(train_ds)
 scene = PepperScene()

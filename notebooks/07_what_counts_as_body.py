@@ -46,7 +46,7 @@ import numpy as np
 
 from bodyimage_lite import checks, evaluation, figures, lessons, masks, metrics, threshold
 
-plt.rcParams.update({"figure.dpi": 90, "font.size": 10})
+lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
 tool_net, tool_T, tool_ds = lessons.scenario_lesson("tool")
 dis_net, dis_T, dis_ds = lessons.scenario_lesson("distractor")
 
@@ -343,7 +343,7 @@ for ax, (label, ds, sc, t) in zip(
     ax.axvline(t, color="k", ls=":", lw=1.2)
     ax.set_title(f"{label}, T = {t:.3f}")
     ax.set_xlabel("predicted error ê")
-    ax.legend(fontsize=9)
+    ax.legend()
     print(
         f"{label}: arm components in the mask {sc.pred_mask[arm3].mean():.1%}, "
         f"world components {sc.pred_mask[world3].mean():.1%}; mask match {sc.mask_match.mean():.1%}"

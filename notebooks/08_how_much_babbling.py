@@ -54,7 +54,7 @@ from bodyimage_lite.config import profile
 from bodyimage_lite.experiments import sample_efficiency
 from bodyimage_lite.threshold import ThresholdError
 
-plt.rcParams.update({"figure.dpi": 90, "font.size": 10})
+lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
 train_ds, test_ds = lessons.lesson_data()
 results = sample_efficiency.load_results()
 curves = sample_efficiency.curves(results)
@@ -356,7 +356,7 @@ for value, style, failed, label in ((my_match, "*", "x", "your network"), (knn_m
     )
 ticks = sorted(set(sizes) | {len(mine)})
 ax.set_xticks(ticks, [f"{n:,}" for n in ticks], rotation=45)
-ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1))
+ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1))
 fig.set_size_inches(9.5, 4.0)
 fig.tight_layout()
 plt.show()

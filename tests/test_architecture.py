@@ -46,9 +46,10 @@ LAZY = (
     "ctypes",
     "uv",
     "ray",
-    "jupyter_server",
+    "jupyter_server",  # these three: the explorer's server only (explorer/app.py)
     "tornado",
-    "traitlets",  # the explorer's server only (explorer/app.py)
+    "traitlets",
+    "IPython",  # a notebook front-end only (lessons.use_projector_style)
 )
 
 

@@ -13,11 +13,15 @@ Each function takes arrays (or plain results), never a model, and returns a matp
 """
 
 from bodyimage_lite.figures.common import (
+    LESSON_STYLE,
+    PROJECTOR_DPI,
+    PROJECTOR_MIN_FONT,
     agreement_cmap,
     agreement_legend,
     image_grid,
     legends_below,
     legible,
+    projector_png,
     save_figure,
 )
 from bodyimage_lite.figures.data import (
@@ -60,6 +64,10 @@ from bodyimage_lite.figures.scores import (
 )
 
 __all__ = [
+    "LESSON_STYLE",
+    "PROJECTOR_DPI",
+    "PROJECTOR_MIN_FONT",
+    "projector_png",
     "agreement_cmap",
     "agreement_figure",
     "agreement_legend",

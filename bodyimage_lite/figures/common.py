@@ -3,6 +3,7 @@ the masked image and the agreement colours (:data:`bodyimage_lite.masks.AGREEMEN
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -57,6 +58,20 @@ def legible(fig, min_size: float = 10):
         if text.get_fontsize() < min_size:
             text.set_fontsize(min_size)
     return fig
+
+
+# The lessons' figure style (a matplotlib style file in the package) and its floor for a projector.
+LESSON_STYLE = Path(__file__).with_name("lesson.mplstyle")
+PROJECTOR_DPI, PROJECTOR_MIN_FONT = 120, 12
+
+
+def projector_png(fig, dpi: int = PROJECTOR_DPI, min_font: float = PROJECTOR_MIN_FONT) -> bytes:
+    """``fig`` as PNG bytes for a projector: every text raised to at least ``min_font`` points
+    (:func:`legible`), drawn at ``dpi`` (written into the PNG), trimmed to its contents."""
+    legible(fig, min_font)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    return buf.getvalue()
 
 
 def agreement_cmap():
