@@ -139,7 +139,9 @@ def main(argv: list[str] | None = None) -> None:
     if args.command == "install-here":
         install_here(simulator=not args.no_simulator)
         return
-    python = setup(ROOT / args.venv, simulator=not args.no_simulator, ray=args.with_ray or args.command == "test")
+    python = setup(
+        ROOT / args.venv, simulator=not args.no_simulator, ray=args.with_ray or args.command == "test"
+    )
     cli = [python, "-m", "bodyimage_lite.cli"]
     if args.command == "setup":
         return

@@ -34,19 +34,35 @@ from bodyimage_lite.experiments.sample_efficiency import SCENARIO_OF_DIMENSION, 
 from bodyimage_lite.experiments.sweep import ENGINES
 from bodyimage_lite.experiments.time_to_quality import SCHEDULES, run_time_to_quality
 from bodyimage_lite.figures import background_stats_figure, dataset_figure, save_figure
-from bodyimage_lite.inference import predict_file
+from bodyimage_lite.inference import predict, predict_file
 from bodyimage_lite.metrics import PROTOCOLS
 from bodyimage_lite.pepper import PepperSetupError, setup_pepper
 from bodyimage_lite.render_check import check_renders, summary
 from bodyimage_lite.report import reproduce, results_table
-from bodyimage_lite.runs import ModelFileError, load_threshold, model_path
+from bodyimage_lite.runs import ModelFileError, load_model, load_threshold, model_path
 from bodyimage_lite.scenarios import SCENARIOS
-from bodyimage_lite.threshold import METHODS, ThresholdError
+from bodyimage_lite.threshold import METHODS, ThresholdError, component_fits, threshold_states
 from bodyimage_lite.training import run_training
 
 
 def _cmd_setup_pepper(args) -> None:
     setup_pepper(accept_license=args.accept_license, install_python=args.install_python)
+
+
+def _cmd_gmm_components(args) -> None:
+    model, _ = load_model(model_path(args.model))
+    _, errors = predict(model, threshold_states(load_dataset(args.data).motor))
+    print(
+        f"GMMs on the predicted errors of 100 training motor states ({errors.size:,} values, a "
+        f"{min(errors.size, 200_000):,}-value subset; 5 starts, seed 0); T stays the 2-component rule's:"
+    )
+    for f in component_fits(errors, args.k):
+        cross = "none" if f["lowest_crossing"] is None else f"{f['lowest_crossing']:.3f}"
+        means = ", ".join(f"{m:.3f}" for m in f["means"])
+        weights = ", ".join(f"{w:.2f}" for w in f["weights"])
+        print(
+            f"  k = {f['k']}: means {means}; weights {weights}; BIC {f['bic']:.4g}; lowest crossing {cross}"
+        )
 
 
 def _cmd_ceiling(args) -> None:
@@ -255,6 +271,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="if no Python 3.5-3.9 is found, let uv install one without asking (or BODYIMAGE_INSTALL_PYTHON=1)",
     )
     p.set_defaults(func=_cmd_setup_pepper)
+
+    p = sub.add_parser(
+        "gmm-components", help="what GMMs of 2, 3, 4 components make of a model's errors (lesson 04)"
+    )
+    p.add_argument("--model", default="pretrained", help="a run folder, a model.pt or 'pretrained'")
+    p.add_argument("--data", default="data/pepper_train.npz", help="its training set (the motor states)")
+    p.add_argument("--k", type=int, nargs="+", default=[2, 3, 4], help="numbers of components")
+    p.set_defaults(func=_cmd_gmm_components)
 
     p = sub.add_parser("ceiling", help="the best mask match the data allow: e* from K backgrounds a posture")
     p.add_argument("--postures", type=int, default=100, help="random postures (default 100)")

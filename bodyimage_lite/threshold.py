@@ -196,6 +196,37 @@ def fit_gmm(errors, method: str = "gmm", cfg: ThresholdConfig = ThresholdConfig(
     return fit
 
 
+def component_fits(errors, ks=(2, 3, 4), cfg: ThresholdConfig = ThresholdConfig()) -> list[dict]:
+    """GMMs of ``k`` components for each k in ``ks``, on the same errors and subsample as
+    :func:`fit_gmm` (raw domain, ``cfg.n_init`` starts, ``cfg.seed``): what a mixture of more than
+    two components does with the errors (lesson 04, Think! 4.2). Each: {"k", "means", "weights",
+    "stds" (lists, by increasing mean), "bic", "lowest_crossing": where the two lowest components'
+    weighted densities are equal (:func:`gmm_crossing`), or None}. Not a threshold rule: T stays
+    :func:`fit_threshold`'s."""
+    e = np.asarray(errors, np.float64).ravel()
+    if e.size > cfg.max_values:
+        e = np.random.default_rng(cfg.seed).choice(e, cfg.max_values, replace=False)
+    x = e.reshape(-1, 1)
+    out = []
+    for k in ks:
+        gmm = GaussianMixture(n_components=int(k), n_init=cfg.n_init, random_state=cfg.seed).fit(x)
+        order = np.argsort(gmm.means_.ravel())
+        means, weights = gmm.means_.ravel()[order], gmm.weights_[order]
+        stds = np.sqrt(gmm.covariances_.ravel()[order])
+        crossing = gmm_crossing(weights[:2], means[:2], stds[:2]) if k >= 2 else None
+        out.append(
+            {
+                "k": int(k),
+                "means": means.tolist(),
+                "weights": weights.tolist(),
+                "stds": stds.tolist(),
+                "bic": float(gmm.bic(x)),
+                "lowest_crossing": crossing,
+            }
+        )
+    return out
+
+
 def fit_threshold(
     errors, cfg: ThresholdConfig = ThresholdConfig(), method: str | None = None
 ) -> ThresholdChoice:

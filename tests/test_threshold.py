@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from bodyimage_lite.config import ThresholdConfig
-from bodyimage_lite.threshold import ThresholdError, fit_gmm, fit_threshold, gmm_crossing
+from bodyimage_lite.threshold import ThresholdError, component_fits, fit_gmm, fit_threshold, gmm_crossing
 
 
 def _errors(rng, body=0.15, n=60_000, world=((0.2, 0.05, 1.0),)):
@@ -92,3 +92,17 @@ def test_bad_input(rng):
         fit_threshold(np.ones(100), method="otsu")
     with pytest.raises(ValueError, match="finite"):
         fit_threshold(np.array([np.nan] * 20))
+
+
+def test_component_fits_recover_a_known_mixture_and_its_lowest_crossing():
+    rng = np.random.default_rng(0)
+    errors = np.concatenate(
+        [rng.normal(0.02, 0.005, 2000), rng.normal(0.12, 0.01, 3000), rng.normal(0.2, 0.01, 5000)]
+    )
+    two, three = component_fits(np.abs(errors), ks=(2, 3))
+    np.testing.assert_allclose(three["means"], [0.02, 0.12, 0.2], atol=2e-3)
+    np.testing.assert_allclose(three["weights"], [0.2, 0.3, 0.5], atol=0.01)
+    assert three["bic"] < two["bic"]  # three components describe three modes better
+    # the lowest crossing: between the body-like mode and the next one, as gmm_crossing puts it
+    want = gmm_crossing(three["weights"][:2], three["means"][:2], three["stds"][:2])
+    assert three["lowest_crossing"] == pytest.approx(want) and 0.02 < want < 0.12

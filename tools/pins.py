@@ -50,7 +50,14 @@ def find_uv() -> str:
 
 def compile_command(uv: str, version: str) -> list[str]:
     """uv's command for one Python's file, run in the repository root."""
-    cmd = [uv, "pip", "compile", "pyproject.toml", *(a for e in EXTRAS for a in ("--extra", e)), "--universal"]
+    cmd = [
+        uv,
+        "pip",
+        "compile",
+        "pyproject.toml",
+        *(a for e in EXTRAS for a in ("--extra", e)),
+        "--universal",
+    ]
     cmd += ["--python-version", version, "--quiet", "-o", f"requirements/py{version}.txt"]
     return cmd + ["--custom-compile-command", "python tools/pins.py"]
 
