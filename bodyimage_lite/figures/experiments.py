@@ -22,6 +22,7 @@ def sample_efficiency_figure(curves: dict, results: dict):
     """
 
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    any_failed = False
     for (d, c), colour in zip(sorted(curves.items()), ("tab:blue", "tab:orange", "tab:green")):
         for what, style, label in (
             ("network", "-o", "network"),
@@ -33,7 +34,10 @@ def sample_efficiency_figure(curves: dict, results: dict):
                 continue  # results made before that estimate existed
             ax.plot(c["n"], y, style, color=colour, label=f"{d} motor dims: {label}")
             failed = np.isnan(y)
+            any_failed |= bool(failed.any())
             ax.plot(c["n"][failed], np.zeros(failed.sum()), "x", color=colour, ms=9, mew=2)
+    if any_failed:  # the marks at 0 explained in the legend, not only in this docstring
+        ax.plot([], [], "x", color="0.3", ms=9, mew=2, label="x at 0: that run found no body mode")
     empty = sorted(results.get("empty_mask", {}).items())
     if empty:
         for _, share in empty:
