@@ -19,7 +19,7 @@
 # 4. compute how fast the data needed grows with the number of joints (Exercise 1.3);
 # 5. name two things that break the method: a world that does not vary, and too few samples for the motor dimension.
 #
-# **Estimated time:** about 25 minutes (3 coding exercises, 4 Think! questions).
+# **Time:** about 38 minutes for a first reading, timed section by section ([how](../docs/teaching.md#how-the-lessons-were-timed)): 3 coding exercises, 4 Think! questions.
 #
 # **Prerequisites:** numpy (broadcasting, `argsort`, `var`), what a variance and a conditional variance are.
 # No neural network yet: that comes in lesson 3.
@@ -28,6 +28,8 @@
 
 # %% [markdown]
 # ## 0. Setup
+#
+# *About 1 min; about 2 of 38 min by the end of this section.*
 # The lesson's data sets: the kit's full ones when you made them, else small ones generated once (a minute or two).
 
 # %%
@@ -47,6 +49,8 @@ train_ds, test_ds = lessons.lesson_data()
 # %% [markdown]
 # ## 1. The hypothesis (Sec. II-A, Eq. 1)
 #
+# *About 1 min; about 3 of 38 min by the end of this section.*
+#
 # A motor state $\mathbf m$ (4 joint angles) and a sensory state $\mathbf s$ (an image; each R, G and B value of each
 # pixel is one component $s_i$). If component $s_i$ shows the body, it is a fixed function of $\mathbf m$; if it shows
 # the world, it changes with the world:
@@ -58,6 +62,8 @@ train_ds, test_ds = lessons.lesson_data()
 
 # %% [markdown]
 # ## 2. A toy world
+#
+# *About 1 min; about 4 of 38 min by the end of this section.*
 # Two joints, three body components (a smooth function of $\mathbf m$) and three world components (uniform random in [0, 1]).
 
 # %%
@@ -84,6 +90,8 @@ print("1/12 =", round(variance.UNIFORM_VARIANCE, 3))
 
 # %% [markdown]
 # ## 3. Without revisiting: k nearest neighbours (Eq. 1 from data)
+#
+# *About 15 min; about 19 of 38 min by the end of this section.*
 #
 # A robot never meets exactly the same $\mathbf m$ twice. Instead, for each sample take the $k$ samples whose motor
 # states are nearest (Euclidean distance, each joint normalised to [-1, 1]) and treat them as "the same $\mathbf m$".
@@ -221,6 +229,8 @@ print(
 # %% [markdown]
 # ## 4. Symmetrising the implication (Sec. II-A)
 #
+# *About 7 min; about 26 of 38 min by the end of this section.*
+#
 # Eq. 1 says *body ⇒ low variance*. To **find** the body we use *low variance ⇒ body*: a threshold $T$ on the
 # variance. The paper does exactly this, with the network's predicted error in place of the kNN variance (lessons 3–4).
 #
@@ -290,6 +300,8 @@ print(f"best T here: {best:.3f}, mean IoU {max(mean_iou):.2f}")
 
 # %% [markdown]
 # ## 5. What breaks it
+#
+# *About 11 min; about 37 of 38 min by the end of this section.*
 # ### 5.1 A world that does not vary (Sec. II-A: "an environment which exhibits a sufficient amount of variability")
 #
 # > **Think! 1.3** Before you run the next cell: if the green wall were never replaced (a static world), which
@@ -385,6 +397,8 @@ for d, n in ((4, 2000), (6, 2000), (6, n6)):
 
 # %% [markdown]
 # ## Summary
+#
+# *About 1 min; about 38 min in all.*
 # - Eq. 1 (Sec. II-A): body components have (near) zero variance given the motor state; world components do not.
 # - A kNN estimate (your `knn_variance`) measures it without revisiting postures; k trades noise against the body's
 #   own motion between neighbours, which biases the body's estimate upwards for every k.

@@ -19,7 +19,7 @@
 # 4. explain what area averaging does to the arm's outline, and how the authors' nearest-neighbour pipeline differs;
 # 5. explain why the green wall is replaced by backgrounds that vary at every component.
 #
-# **Estimated time:** about 25 minutes (3 coding exercises, 3 Think! questions).
+# **Time:** about 31 minutes for a first reading, timed section by section ([how](../docs/teaching.md#how-the-lessons-were-timed)): 3 coding exercises, 3 Think! questions.
 #
 # **Prerequisites:** lesson 1 (Eq. 1: the world must vary); numpy (`np.where`, `reshape`, `mean` over axes).
 #
@@ -28,6 +28,8 @@
 
 # %% [markdown]
 # ## 0. Setup
+#
+# *About 1 min; about 2 of 31 min by the end of this section.*
 
 # %%
 # %matplotlib inline
@@ -48,6 +50,8 @@ train_ds, test_ds = lessons.lesson_data()
 
 # %% [markdown]
 # ## 1. Motor babbling (Sec. III-A)
+#
+# *About 1 min; about 3 of 31 min by the end of this section.*
 # Each posture draws the four right-arm joints uniformly and independently in the paper's ranges (radians).
 
 # %% tags=["nbval-check-output"]
@@ -70,6 +74,8 @@ plt.show()
 
 # %% [markdown]
 # ## 2. The scene (Sec. III-A)
+#
+# *About 2 min; about 5 of 31 min by the end of this section.*
 # qibullet's Pepper, turned by yaw 1.25π, head pitched and turned right towards the arm, the bottom camera at
 # 320×240, and a green wall behind. Everything in view is either the wall or the arm; pybullet's segmentation buffer
 # gives the body mask exactly. `scene.render(m)` sets the posture and returns the RGB frame and that mask.
@@ -103,6 +109,8 @@ print("same pixels:", np.array_equal(again, render), "| same mask:", np.array_eq
 
 # %% [markdown]
 # ## 3. Compositing (Sec. III-A, Fig. 3)
+#
+# *About 5 min; about 10 of 31 min by the end of this section.*
 # The green wall is replaced by a background. The kit draws one from a mix of photographs and drawn rooms (section 6);
 # here one, at the camera's 240×320:
 
@@ -155,6 +163,8 @@ fig = figures.panels_figure(
 
 # %% [markdown]
 # ## 4. From 240×320 to 60×80 (Sec. III-A)
+#
+# *About 9 min; about 19 of 31 min by the end of this section.*
 # The paper feeds the network 60×80 images. The kit composites at full size, then shrinks by 4 in each direction,
 # each output pixel the **mean** of a 4×4 block of the camera's pixels (area averaging, a box filter).
 #
@@ -236,6 +246,8 @@ fig = figures.panels_figure(
 
 # %% [markdown]
 # ## 5. Mixed pixels, and the authors' pipeline (Sec. II-A, docs/authors_pipeline.md)
+#
+# *About 4 min; about 24 of 31 min by the end of this section.*
 # Look at the zoom: along the arm's outline a 60×80 pixel averages arm and background pixels. Its value is partly
 # the arm's and partly the background's. That breaks an assumption of the paper: that no sensory component is "due to
 # a mixed contribution of the body and the environment" (Sec. II-A). The authors' own code did not mix: it resized
@@ -277,6 +289,8 @@ fig = figures.panels_figure(
 
 # %% [markdown]
 # ## 6. Backgrounds (Sec. III-A)
+#
+# *About 5 min; about 29 of 31 min by the end of this section.*
 # The paper replaced the green by photographs a real Pepper took in an office (not public). The kit draws from
 # photographs shipped with installed packages (cropped, flipped, colour-jittered) and procedurally drawn rooms,
 # half and half (`mixed`).
@@ -307,6 +321,8 @@ fig = figures.legible(figures.background_stats_figure(stack))
 
 # %% [markdown]
 # ## 7. The data set (like the paper's Fig. 3)
+#
+# *About 1 min; about 30 of 31 min by the end of this section.*
 # The arm on green, the background drawn for it, the composite, and the ground-truth mask, for the lesson's training set.
 
 # %%
@@ -324,6 +340,8 @@ scene.close()
 
 # %% [markdown]
 # ## Summary
+#
+# *About 1 min; about 31 min in all.*
 # - Motor babbling (Sec. III-A): 4 joints, uniform and independent, in the paper's ranges.
 # - pybullet renders the view with a fixed light and gives the exact body mask: the arm is a fixed function of $\mathbf m$.
 # - Your `composite` pastes the arm over a background; your `area_downsample` and `ground_truth_mask` make the 60×80

@@ -19,7 +19,7 @@
 # 4. train the network with **your** loss, watch the predicted errors change, and read the pretrained model's
 #    loss curves.
 #
-# **Estimated time:** 30 minutes (the training run in section 4 takes about four minutes on a 2-core laptop).
+# **Time:** about 38 minutes for a first reading, timed section by section ([how](../docs/teaching.md#how-the-lessons-were-timed)): 2 coding exercises, 5 Think! questions.
 #
 # **Prerequisites.** Lesson 1 (Eq. 1: the body is the predictable part) and lesson 2 (the images $\mathbf s$, in
 # [0, 1], and the motor states $\mathbf m$). PyTorch tensors and `.abs()`, `.mean()`, autograd.
@@ -29,6 +29,8 @@
 
 # %% [markdown]
 # ## 0. Setup
+#
+# *About 1 min; about 2 of 38 min by the end of this section.*
 
 # %%
 # %matplotlib inline
@@ -52,6 +54,8 @@ lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figure
 
 # %% [markdown]
 # ## 1. The architecture (Sec. II-B, Fig. 2)
+#
+# *About 4 min; about 6 of 38 min by the end of this section.*
 #
 # The motor state (4 joint angles, each scaled to [-1, 1]) goes through two fully connected layers (FC, 4 → 192 →
 # 576), is reshaped (R) into a tiny 3-channel image of 12 × 16, and then feeds **two branches with separate
@@ -84,6 +88,8 @@ print(f"trainable parameters: {count_parameters(net0):,}")
 
 # %% [markdown]
 # ## 2. The two losses (Sec. II-B, Eqs. 2-4)
+#
+# *About 8 min; about 15 of 38 min by the end of this section.*
 #
 # For a batch of $N$ images with $N_s = 3 \cdot 60 \cdot 80$ components each (R, G and B of each pixel):
 #
@@ -158,6 +164,8 @@ print(f"untrained network: L_rec {l_rec:.3f}, L_err {l_err:.3f} (mean absolute e
 # %% [markdown]
 # ## 3. The schedules (Sec. II-B)
 #
+# *About 10 min; about 25 of 38 min by the end of this section.*
+#
 # The paper minimises $L$ with Adam for 50,000 iterations of 100 images, the learning rate falling **linearly** from
 # $10^{-3}$ to $10^{-5}$, and α rising **linearly** from 0 to 1 over the first 25,000 iterations, then staying at 1.
 # The kit counts iterations from 0: the LR is `lr_start` at `it = 0` and `lr_end` at the last iteration,
@@ -223,6 +231,8 @@ fig = figures.schedules_figure(
 
 # %% [markdown]
 # ## 4. Train it yourself, with your loss (Sec. II-B)
+#
+# *About 9 min; about 33 of 38 min by the end of this section.*
 #
 # `training.train(data, folder, cfg, loss_fn=paper_losses)` runs the kit's training loop (Adam, the LR and α
 # schedules you wrote, batches drawn with replacement) with **your** `paper_losses` in place of the kit's. The run
@@ -300,6 +310,8 @@ fig = figures.legible(
 # %% [markdown]
 # ## 5. The pretrained model (what lessons 4-6 use)
 #
+# *About 3 min; about 37 of 38 min by the end of this section.*
+#
 # `data/pretrained/` holds a model the kit trained with the paper's network and losses (target not detached),
 # Adam, the LR falling linearly from 2e-3 to 1e-5 over 20,000 iterations of 32 images (640 k images, an eighth of
 # the paper's 5 M) and α rising over the first 10,000. On the 2000 test samples it reaches 83.2 % mask match (the
@@ -322,6 +334,8 @@ fig = figures.losses_figure(pre_history, title="the pretrained model: 20,000 ite
 
 # %% [markdown]
 # ## Summary
+#
+# *About 2 min; about 38 min in all.*
 # - The network (Fig. 2): 4 → 192 → 576 → 3 × 12 × 16, then two branches of upsample + 3 × 3 convolution (× 3) and
 #   3 × 3 convolutions (× 3): 162,918 parameters at 60 × 80 with 32 filters; SELU everywhere, a ReLU at each output.
 # - Eqs. 2-4: $L = L_{rec} + \alpha L_{err}$, both mean absolute errors; the target $\lvert \hat s - s\rvert$ is not

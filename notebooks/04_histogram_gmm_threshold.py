@@ -19,7 +19,7 @@
 #    paper's 0.056 and why that matters little;
 # 4. turn T into masks (Fig. 4), and say what $\hat e$ estimates compared with lesson 1's conditional variance.
 #
-# **Estimated time:** 25 minutes.
+# **Time:** about 32 minutes for a first reading, timed section by section ([how](../docs/teaching.md#how-the-lessons-were-timed)): 2 coding exercises, 4 Think! questions.
 #
 # **Prerequisites.** Lesson 1 (Eq. 1 and its kNN estimate) and lesson 3 (the network, its L1 losses, the predicted
 # error $\hat{\mathbf e}$). The Gaussian density; `sklearn.mixture.GaussianMixture` is introduced here.
@@ -29,6 +29,8 @@
 
 # %% [markdown]
 # ## 0. Setup
+#
+# *About 1 min; about 2 of 32 min by the end of this section.*
 
 # %%
 # %matplotlib inline
@@ -46,6 +48,8 @@ lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figure
 
 # %% [markdown]
 # ## 1. The predicted errors (Sec. IV, Fig. 5)
+#
+# *About 2 min; about 4 of 32 min by the end of this section.*
 #
 # The paper takes 100 random motor states of the **training** set, predicts $\hat{\mathbf e}$ for each, and looks at
 # every component: 100 × 60 × 80 × 3 = 1.44 M values. No ground truth is involved: only motor states the robot has
@@ -72,6 +76,8 @@ fig.tight_layout()
 
 # %% [markdown]
 # ## 2. Where two weighted Gaussians cross (Sec. IV; docs/threshold.md)
+#
+# *About 5 min; about 9 of 32 min by the end of this section.*
 #
 # A mixture has weights $w_1 + w_2 = 1$, means $m_1 < m_2$ and standard deviations $s_1, s_2$. The posteriors
 # $P(1 \mid x)$ and $P(2 \mid x)$ share the denominator (the mixture's density), so they are equal exactly where
@@ -121,6 +127,8 @@ print(f"T = {t_example:.4f}: between the means 0.03 and 0.20, and much nearer th
 
 # %% [markdown]
 # ## 3. The paper's threshold: a 2-component GMM (Sec. IV)
+#
+# *About 7 min; about 16 of 32 min by the end of this section.*
 #
 # `GaussianMixture(n_components=2, n_init=5, random_state=0)` fits the mixture by expectation-maximisation (5
 # restarts, seeded). It wants one value per row, `errors.reshape(-1, 1)`; afterwards `gmm.weights_` is (2,),
@@ -174,6 +182,8 @@ fig = figures.legends_below(figures.histogram_figure(errors, choice.fit))
 
 # %% [markdown]
 # ## 4. Is the low mode a body? And why 0.091, not 0.056? (Sec. III-B, IV)
+#
+# *About 8 min; about 24 of 32 min by the end of this section.*
 #
 # A GMM always returns two components, even when the errors have one lump. The kit checks, still without ground
 # truth (`threshold.check_body_mode`), that the low component
@@ -252,6 +262,8 @@ print(
 
 # %% [markdown]
 # ## 5. Masks (the paper's Fig. 4)
+#
+# *About 1 min; about 25 of 32 min by the end of this section.*
 # A component (pixel *and* channel) is body where $\hat e \le T$: R, G and B are decided separately
 # (`masks.body_mask`). Eight random training samples, with your T:
 
@@ -267,6 +279,8 @@ fig = figures.legible(figures.results_figure(train_ds.images[idx8], s_hat, e_hat
 
 # %% [markdown]
 # ## 6. Back to lesson 1: what $\hat e$ estimates (Sec. II-A, Eq. 1; Sec. II-B, Eqs. 2-3)
+#
+# *About 5 min; about 30 of 32 min by the end of this section.*
 #
 # Eq. 1 speaks of the conditional **variance**. The network does not estimate a variance: its losses are L1, and an
 # L1 fit lands on a median (minimising $E\lvert c - X\rvert$ over $c$ gives the median of $X$). With the target
@@ -302,12 +316,15 @@ for name, v in (("kNN mean |s - median|", knn_dev), ("network's e_hat", e6)):
 # of dimensionality).
 #
 # > **Think! 4.4** Picture a background pixel that shows the same white wall in 70 % of all images. Where would its
-# > components land on the scatter plot, what would Eq. 1's variance say about it, and what would the mask do there?
+# > components land on the figure's right-hand scatter plot (ê against the kNN estimate, one dot a component), what
+# > would Eq. 1's variance say about it, and what would the mask do there?
 # >
 # > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-44).
 
 # %% [markdown]
 # ## Summary
+#
+# *About 2 min; about 32 min in all.*
 # - The paper thresholds the network's **own predicted error**, with no ground truth: all $\hat e$ of 100 training
 #   motor states, a 2-component GMM, and T where the weighted densities (so the posteriors) are equal, the root of a
 #   quadratic that lies between the means.

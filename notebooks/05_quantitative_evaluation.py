@@ -22,13 +22,15 @@
 # 3. read the per-sample distribution instead of a mean ± std alone;
 # 4. draw the paper's Fig. 6 and say where the masks fail (the arm's edge, the hand, small or absent arms) and why.
 #
-# **Estimated time:** about 20 minutes (2 coding exercises, 3 Think! questions).
+# **Time:** about 32 minutes for a first reading, timed section by section ([how](../docs/teaching.md#how-the-lessons-were-timed)): 2 coding exercises, 4 Think! questions.
 #
 # **Prerequisites.** Lesson 3 (the network predicts an image ŝ and its own error ê from the motor state m) and
 # lesson 4 (the threshold T: a component is body where ê ≤ T). NumPy boolean arrays and broadcasting.
 
 # %% [markdown]
 # ## 0. Setup
+#
+# *About 1 min; about 2 of 32 min by the end of this section.*
 # The data sets and the model, as in the other lessons: the setup cell prints which ones it found.
 
 # %%
@@ -46,6 +48,8 @@ net, T, source = lessons.lesson_model(train_ds)
 
 # %% [markdown]
 # ## 1. Two measures, component by component (Sec. IV, Eqs. 5-6)
+#
+# *About 13 min; about 15 of 32 min by the end of this section.*
 #
 # The network gives, for a motor state, a predicted image ŝ and a predicted error ê, both $h \times w \times 3$.
 # Its body mask $\hat{\mathcal B}$ holds the **components** (one R, G or B value of one pixel) with ê ≤ T: the
@@ -140,6 +144,8 @@ checks.appearance_match(appearance_match)
 
 # %% [markdown]
 # ## 2. Scoring the pretrained network on the test set (Sec. IV)
+#
+# *About 3 min; about 17 of 32 min by the end of this section.*
 # The threshold T came from training motor states only (lesson 4); the measures come from test samples the network
 # never saw. First with your two functions: predict, threshold, compare with the ground truth.
 
@@ -175,6 +181,8 @@ display(Markdown(report.results_table(scores.summary())))
 
 # %% [markdown]
 # ## 3. What mean ± std hides
+#
+# *About 4 min; about 22 of 32 min by the end of this section.*
 # The paper reports 88.8 ± 13.3 %. A mean ± std suggests a bell around the mean. Look at the samples one by one:
 
 # %%
@@ -207,6 +215,8 @@ fig = figures.arm_size_figure(analysis.mask_match_by_arm_size(scores))
 
 # %% [markdown]
 # ## 4. The paper's Fig. 6
+#
+# *About 1 min; about 22 of 32 min by the end of this section.*
 # Six random test samples with the arm in view. Rows: the true mask, the predicted mask, their agreement (white: both,
 # red: extra, blue: missed), the true arm and the predicted arm inside the intersection, and their difference × 5.
 
@@ -226,6 +236,8 @@ fig = figures.legible(fig)
 
 # %% [markdown]
 # ## 5. Where the masks fail (Sec. IV)
+#
+# *About 4 min; about 27 of 32 min by the end of this section.*
 # The paper: "most errors happen at the edge of the arm". Where are the wrong components over the whole test set: on
 # the arm's edge (within 1 pixel of the true outline), missed inside the body, or extra out in the world? And which
 # pixels are wrong most often?
@@ -263,6 +275,8 @@ fig = figures.agreement_figure(scores.true_mask[worst], scores.pred_mask[worst],
 
 # %% [markdown]
 # ## 6. The network beside the data's ceiling
+#
+# *About 4 min; about 31 of 32 min by the end of this section.*
 # How good could any network be on these data? Revisit postures in the simulator: render each once, composite it
 # with 64 backgrounds, and take each component's median and its mean absolute deviation e* over them. Under the L1
 # loss the median is the best possible ŝ and e* the best possible ê (lesson 1's Eq. 1, without neighbours). The mask
@@ -302,6 +316,8 @@ display(Markdown(fid["table"]))
 
 # %% [markdown]
 # ## Summary
+#
+# *About 1 min; about 32 min in all.*
 # - Mask match (Eq. 5) is an IoU over components, R, G and B separately; appearance match (Eq. 6) is 1 − mean |ŝ − s|
 #   inside the intersection of the two masks. Empty union or intersection: 1.
 # - Your functions and the kit's `evaluation.score_model` give the same score for every test sample;

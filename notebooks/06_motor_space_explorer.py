@@ -21,13 +21,15 @@
 # 4. score a sweep against the **true** render of the simulator, posture by posture, and find where the body image
 #    is worst.
 #
-# **Estimated time:** 15-20 minutes (2 coding exercises, 3 Think! questions).
+# **Time:** about 21 minutes for a first reading, timed section by section ([how](../docs/teaching.md#how-the-lessons-were-timed)): 2 coding exercises, 3 Think! questions.
 #
 # **Prerequisites.** Lesson 2 (how a 240x320 render becomes a 60x80 sample and its ground-truth mask), lesson 4 (T)
 # and lesson 5 (mask match).
 
 # %% [markdown]
 # ## 0. Setup
+#
+# *About 1 min; about 2 of 21 min by the end of this section.*
 # The model and its T, and the simulated scene (Pepper before the green wall, Sec. III-A) to render true images.
 
 # %%
@@ -49,6 +51,8 @@ N_STEPS = 5 if lessons.is_fast() else 15  # postures per joint when scoring agai
 
 # %% [markdown]
 # ## 1. The explorer (Sec. IV: "a (deterministic) conditional generative model")
+#
+# *About 4 min; about 6 of 21 min by the end of this section.*
 # Give the network any posture m and it answers with an image ŝ and an error ê, hence a mask ê ≤ T. Move the sliders
 # (radians, each joint within its babbling range). Panels: ŝ, ê, the mask and the masked prediction; the last slider
 # moves T itself.
@@ -90,6 +94,8 @@ except ValueError as err:
 
 # %% [markdown]
 # ## 2. The paper's Fig. 7
+#
+# *About 5 min; about 11 of 21 min by the end of this section.*
 # From the reference posture $[0, 0, 0, 0]$ (normalised), each joint in turn crossed from −1 to 1, the others held;
 # two rows a joint: ŝ and the masked ŝ.
 
@@ -128,6 +134,8 @@ checks.sweep_postures(sweep_postures)
 
 # %% [markdown]
 # ## 3. A sweep against the truth
+#
+# *About 10 min; about 20 of 21 min by the end of this section.*
 # The simulator knows the true image of every posture (Sec. III-A). For one posture of your sweep, by hand: render it
 # (240x320 and the body's segmentation), make the 60x80 ground truth as the data set does (lesson 2: a pixel is body
 # when at least half of it is covered), predict, and score with Eq. 5.
@@ -210,6 +218,8 @@ print(f"true body {r['true_fraction'][k]:.1%} of the image, predicted {r['pred_f
 
 # %% [markdown]
 # ## Summary
+#
+# *About 1 min; about 21 min in all.*
 # - The network is a deterministic conditional generative model: any posture in range gives an image, an error and
 #   a mask (Sec. IV, Fig. 7); the explorer refuses postures outside the babbling ranges, naming joint and range.
 # - A sweep holds all joints but one; `sweep_postures` crosses that one over its whole range.

@@ -26,13 +26,15 @@
 #    leaves no body mode;
 # 6. say the limit of reading Eq. 1 backwards: anything the motor state predicts becomes body.
 #
-# **Estimated time:** about 26 minutes (2 coding exercises, 4 Think! questions).
+# **Time:** about 33 minutes for a first reading, timed section by section ([how](../docs/teaching.md#how-the-lessons-were-timed)): 2 coding exercises, 4 Think! questions.
 #
 # **Prerequisites.** Lessons 1 (Eq. 1), 4 (the threshold T) and 5 (mask match). The scenarios are described in
 # `docs/scenarios.md`.
 
 # %% [markdown]
 # ## 0. Setup
+#
+# *About 2 min; about 3 of 33 min by the end of this section.*
 # Models shipped with the kit, each trained by the kit on its own scenario (`data/pretrained/scenarios/`),
 # and test samples of each scenario (seed 1, a seed their training never saw), made once and reused. The tool
 # and the distractor models are loaded now; the lighting model in section 4, after you have predicted what it
@@ -53,6 +55,8 @@ dis_net, dis_T, dis_ds = lessons.scenario_lesson("distractor")
 # %% [markdown]
 # ## 1. Think first
 #
+# *About 2 min; about 6 of 33 min by the end of this section.*
+#
 # > **Think! 7.1.** Write down, before you look further, what you expect the method to call body in each scene,
 # > and why, using only Eq. 1 ("a sensory component belongs to the body if its conditional variance given the
 # > motor state is small"):
@@ -64,6 +68,8 @@ dis_net, dis_T, dis_ds = lessons.scenario_lesson("distractor")
 
 # %% [markdown]
 # ## 2. The held tool
+#
+# *About 12 min; about 17 of 33 min by the end of this section.*
 #
 # The stick is placed every posture by the hand's forward kinematics: where it is in the image is a function of
 # the motor state m, exactly like the arm. Its pixels are *not* body in the ground truth (that is the robot's
@@ -98,7 +104,8 @@ import numpy as np
 
 def object_share(pred_mask, object_coverage):
     """pred_mask (N, h, w, 3) bool, object_coverage (N, h, w) float in [0, 1] -> float: the share of
-    the object's components (pixels at least half covered, x 3 channels) that pred_mask calls body."""
+    the object's components (pixels at least half covered, x 3 channels) that pred_mask calls body,
+    counted over all N samples together (one division, not a mean of per-sample shares)."""
     obj = np.broadcast_to((object_coverage >= 0.5)[..., None], pred_mask.shape)
     return float((obj & pred_mask).sum() / obj.sum())
 
@@ -207,6 +214,8 @@ plt.show()
 # %% [markdown]
 # ## 3. The distractor
 #
+# *About 8 min; about 25 of 33 min by the end of this section.*
+#
 # A ball and a box float 0.35-0.6 m in front of the camera at poses drawn independently of m. Their colours are
 # fixed; where they are is not predictable from the motor state.
 
@@ -273,6 +282,8 @@ plt.show()
 
 # %% [markdown]
 # ## 4. A changing light
+#
+# *About 6 min; about 31 of 33 min by the end of this section.*
 #
 # Under the `lighting` scenario the light's direction, colour and coefficients are drawn per sample: the arm's
 # own pixels now vary with something m does not predict. Here is one posture under six lights (the mask is the
@@ -382,6 +393,8 @@ plt.show()
 # %% [markdown]
 # ## 5. Reading Eq. 1 backwards
 #
+# *About 1 min; about 32 of 33 min by the end of this section.*
+#
 # Eq. 1 says: a body component has a small conditional variance given the motor state. The method reads it
 # backwards: a component with a small (predicted) variance is body. The tool shows where that reading stops
 # being a definition of "my body": **anything the motor state predicts becomes body**, a held stick included
@@ -390,6 +403,8 @@ plt.show()
 # *sensorimotor* body: what moves with my commands.
 #
 # ## Summary
+#
+# *About 1 min; about 33 min in all.*
 # - A tool fixed in the hand is as predictable from m as the hand itself, and the network takes it into the
 #   body mask as it learns to draw it: small, thin parts come last, so the share grows with training (from a
 #   sixth to nearly three quarters over the shipped stages) while the arm's mask match stays where it was.

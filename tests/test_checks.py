@@ -137,6 +137,28 @@ def _touching_eight(arm_coverage, object_coverage):
     return ((object_coverage > 0) & grown).any((1, 2))
 
 
+def _touching_stack(arm_coverage, object_coverage):
+    from scipy import ndimage
+
+    return ((object_coverage > 0) & ndimage.binary_dilation(arm_coverage > 0)).any((1, 2))  # a 3-D cross
+
+
+def _touching_rolled(arm_coverage, object_coverage):
+    m = arm_coverage > 0
+    grown = m | np.roll(m, 1, 1) | np.roll(m, -1, 1) | np.roll(m, 1, 2) | np.roll(m, -1, 2)
+    return ((object_coverage > 0) & grown).any((1, 2))
+
+
+def _share_per_sample(pred_mask, object_coverage):
+    obj = np.broadcast_to((object_coverage >= 0.5)[..., None], pred_mask.shape)
+    return float(np.mean([(o & p).sum() / o.sum() for o, p in zip(obj, pred_mask) if o.sum()]))
+
+
+def _gmm_variances_as_stds(errors):
+    w, m, s = _fit(errors)
+    return equal_posterior_threshold(w, m, s**2)
+
+
 def _knn_mask(train_motor, train_images, query_motor, k, ranges, threshold, scale=255.0, ddof=1, norm=True):
     lo, hi = np.asarray(ranges, float).T if norm else (-1.0, 1.0)
     dist = np.linalg.norm(
@@ -293,8 +315,10 @@ WRONG = [
     ),
     ("equal_posterior_threshold", lambda w, m, s: float(np.sort(_roots(w, m, s))[0]), "other root"),
     ("equal_posterior_threshold", lambda w, m, s: float(_roots(w, m, [1.0, 1.0])[0]), "stds matter"),
+    ("equal_posterior_threshold", lambda w, m, s: float(np.max(_roots(w, m, s))), "other root"),
     ("gmm_threshold", lambda e: float(np.mean(_fit(e)[1])), "not the midpoint"),
     ("gmm_threshold", _fit_without_reshape, "reshape(-1, 1)"),
+    ("gmm_threshold", _gmm_variances_as_stds, "square root"),
     ("mask_match", lambda p, t: mask_match(p.any(axis=-1)[..., None], t), "three channels as one"),
     ("mask_match", lambda p, t: np.where(_iou(p, t[..., None])[1] > 0, mask_match(p, t), np.nan), "not NaN"),
     (
@@ -321,6 +345,9 @@ WRONG = [
         "at least half",
     ),
     ("touching_samples", _touching_eight, "4-neighbours"),
+    ("touching_samples", _touching_stack, "within each image"),
+    ("touching_samples", _touching_rolled, "wraps around"),
+    ("object_share", _share_per_sample, "pool the components"),
     ("touching_samples", lambda a, o: ((o > 0) & (a > 0)).any((1, 2)), "grow the arm"),
     ("knn_body_mask", lambda m, i, q, k, r, t: _knn_mask(m, i, q, k, r, t, scale=1.0), "divide by 255"),
     ("knn_body_mask", lambda m, i, q, k, r, t: _knn_mask(m, i, q, k, r, t, ddof=0), "ddof=1"),

@@ -127,7 +127,8 @@ def alpha_schedule(it, iterations, fraction):
 ''',
     "7.1": '''def object_share(pred_mask, object_coverage):
     """pred_mask (N, h, w, 3) bool, object_coverage (N, h, w) float in [0, 1] -> float: the share of
-    the object's components (pixels at least half covered, x 3 channels) that pred_mask calls body."""
+    the object's components (pixels at least half covered, x 3 channels) that pred_mask calls body,
+    counted over all N samples together (one division, not a mean of per-sample shares)."""
     raise NotImplementedError
 ''',
     "7.2": '''def touching_samples(arm_coverage, object_coverage):

@@ -65,6 +65,11 @@ def equal_posterior_threshold(student) -> None:
             ([0.7, 0.3], [0.2, 0.03], [0.06, 0.01]),
         ),
         (
+            # the larger root is then outside the means: "take the larger root" is caught here
+            "weights (0.5, 0.5), means (0, 1), stds (0.5, 0.1): the narrow component has the higher mean",
+            ([0.5, 0.5], [0.0, 1.0], [0.5, 0.1]),
+        ),
+        (
             "a random pair: weights ({:.4g}, {:.4g}), means ({:.4g}, {:.4g}), stds ({:.4g}, {:.4g})".format(
                 *np.concatenate(rand)
             ),
@@ -124,8 +129,9 @@ def equal_posterior_threshold(student) -> None:
 
 
 @functools.lru_cache(maxsize=1)
-def _gmm_cases() -> list[tuple[str, np.ndarray, float, float]]:
-    """(description, errors, reference T, midpoint of the fitted means) for the 4.2 check, computed once."""
+def _gmm_cases() -> list[tuple[str, np.ndarray, float, float, float | None]]:
+    """(description, errors, reference T, midpoint of the fitted means, T with the variances taken
+    for standard deviations) for the 4.2 check, computed once."""
     rng = np.random.default_rng(42)
     specs = [
         (
@@ -152,7 +158,8 @@ def _gmm_cases() -> list[tuple[str, np.ndarray, float, float]]:
         gmm = GaussianMixture(n_components=2, n_init=5, random_state=0).fit(e.reshape(-1, 1))
         means = gmm.means_.ravel()
         t = _scan_crossing(gmm.weights_, means, np.sqrt(gmm.covariances_.ravel()))
-        out.append((case, e, t, float(means.mean())))
+        t_var = _scan_crossing(gmm.weights_, means, gmm.covariances_.ravel())
+        out.append((case, e, t, float(means.mean()), t_var))
     return out
 
 
@@ -164,7 +171,7 @@ def gmm_threshold(student) -> None:
     """
     ex = _Exercise("4.2")
     shape_hint = "GaussianMixture wants one value per row: fit it on errors.reshape(-1, 1)."
-    for case, errors, expected, midpoint in _gmm_cases():
+    for case, errors, expected, midpoint, t_var in _gmm_cases():
         got = ex.call(
             student,
             (errors,),
@@ -172,8 +179,16 @@ def gmm_threshold(student) -> None:
             error_hints=[("2D array", shape_hint), ("dim", shape_hint), ("n_samples", shape_hint)],
         )
         mistakes = [
-            (midpoint, "T is where the two weighted densities are equal, not the midpoint of the means.")
+            (midpoint, "T is where the two weighted densities are equal, not the midpoint of the means."),
         ]
+        if t_var is not None:
+            mistakes.append(
+                (
+                    t_var,
+                    "covariances_ holds variances (one number a component here): the standard deviation "
+                    "is their square root.",
+                )
+            )
         ex.compare(got, expected, case, "T", mistakes=mistakes, rtol=0.0, atol=2e-3)
     _correct(
         f"gmm_threshold finds the paper's threshold (T = {_gmm_cases()[0][2]:.4g} on the first test errors)."
