@@ -174,6 +174,8 @@ def _cmd_ablate(args) -> None:
         args.n_train,
         args.n_val,
         only=args.only,
+        threads=args.threads,
+        device=args.device,
     )
     print((Path(args.out) / "ablation.md").read_text())
     print(f"wrote {Path(args.out) / 'ablation.md'} ({len(results['rows'])} variants x {args.seeds} seed(s))")
@@ -193,6 +195,13 @@ def _sweep_arguments(p) -> None:
     p.add_argument(
         "--workers", type=int, default=None, help="runs at a time, one thread each (default: the cores)"
     )
+    p.add_argument("--threads", type=int, default=1, help="CPU threads a run (a Ray task asks for as many)")
+    p.add_argument(
+        "--device",
+        default=None,
+        choices=["auto", "cpu", "cuda"],
+        help="every run's (cuda: a Ray task asks for a GPU)",
+    )
 
 
 def _cmd_babbling(args) -> None:
@@ -208,6 +217,8 @@ def _cmd_babbling(args) -> None:
         seeds=args.seeds,
         engine=args.engine,
         address=args.address,
+        threads=args.threads,
+        device=args.device,
     )
     print((Path(args.out) / "babbling.md").read_text())
     print(f"wrote {Path(args.out) / 'babbling.md'} and {Path(args.out) / 'sample_efficiency.png'}")
@@ -228,6 +239,8 @@ def _cmd_time_to_quality(args) -> None:
         engine=args.engine,
         address=args.address,
         workers=args.workers,
+        threads=args.threads,
+        device=args.device,
     )
     print(f"wrote {Path(args.out) / 'time_to_quality.json'} and {Path(args.out) / 'time_to_quality.png'}")
 

@@ -60,7 +60,9 @@ def _data(data_dir: Path, options: dict, n_train: int, n_val: int) -> tuple[Data
     )
 
 
-def ablation_sweep(out, iterations: int, seeds: int, data_dir, n_train: int, n_val: int, only=None):
+def ablation_sweep(
+    out, iterations: int, seeds: int, data_dir, n_train: int, n_val: int, only=None, device: str | None = None
+):
     """The ablation's runs: every variant (or those in ``only``) x training seeds 0 .. seeds-1,
     each in ``OUT/<variant>/seed<s>``."""
     names = [v.name for v in VARIANTS]
@@ -76,6 +78,8 @@ def ablation_sweep(out, iterations: int, seeds: int, data_dir, n_train: int, n_v
             continue
         train, val = _data(data_dir, v.data, n_train, n_val)
         settings = {"profile": "quick", "iterations": iterations, "checkpoint_every": 500, **v.train}
+        if device:
+            settings["device"] = device
         for seed in range(seeds):
             folder = out / v.name.replace(" ", "_").replace(",", "") / f"seed{seed}"
             specs.append(RunSpec(v.name, seed, str(folder), train, val, settings))
@@ -94,15 +98,20 @@ def run_ablation(
     n_val: int = 2000,
     only=None,
     progress: bool = True,
+    threads: int = 1,
+    device: str | None = None,
 ) -> dict:
     """Train and score every variant with ``seeds`` seeds (a sweep on ``engine``); write and return
     the table's data: ``{"iterations", "seeds", "rows": {variant: {"what", "runs", ...summaries}}}``.
 
     ``iterations``: the training budget per run (batch 32, the quick profile's LR peak and
-    schedule shapes). ``engine``, ``address``, ``workers``: as :func:`experiments.sweep.run_sweep`.
+    schedule shapes). ``engine``, ``address``, ``workers``, ``threads``: as
+    :func:`experiments.sweep.run_sweep`; ``device``: every run's (``cuda``: a Ray task asks for a GPU).
     """
-    specs = ablation_sweep(out, iterations, seeds, data_dir, n_train, n_val, only)
-    runs = run_sweep(specs, engine=engine, workers=workers, address=address, progress=progress)
+    specs = ablation_sweep(out, iterations, seeds, data_dir, n_train, n_val, only, device)
+    runs = run_sweep(
+        specs, engine=engine, workers=workers, address=address, progress=progress, threads=threads
+    )
     what = {v.name: v.what for v in VARIANTS}
     rows: dict = {}
     for spec, r in zip(specs, runs):

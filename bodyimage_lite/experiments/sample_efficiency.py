@@ -82,7 +82,9 @@ def knn_scores_truth_t(train_ds, test_ds, k: int = 10, n_fit: int = 300, seed: i
     return {"threshold": best, "mask_match": summarise(mask_match(var_test <= best, test_ds.body_mask()))}
 
 
-def babbling_sweep(out, sizes, dims, iterations: int, seeds: int, n_test: int, data_dir) -> list[RunSpec]:
+def babbling_sweep(
+    out, sizes, dims, iterations: int, seeds: int, n_test: int, data_dir, device: str | None = None
+) -> list[RunSpec]:
     """The experiment's network runs: (dimension, samples) x training seeds, each in
     ``OUT/<d>d_n<n>/seed<s>``, trained on the first n samples of the largest training set."""
     specs = []
@@ -98,6 +100,8 @@ def babbling_sweep(out, sizes, dims, iterations: int, seeds: int, n_test: int, d
             for split, n, seed in (("train", sizes[-1], TRAIN_SEED), ("test", n_test, TEST_SEED))
         )
         settings = {"profile": "quick", "iterations": iterations, "checkpoint_every": 500}
+        if device:
+            settings["device"] = device
         for n in sizes:
             for seed in range(seeds):
                 folder = Path(out).resolve() / f"{d}d_n{n}" / f"seed{seed}"
@@ -135,6 +139,8 @@ def run_sample_efficiency(
     seeds: int = 1,
     engine: str = "local",
     address=None,
+    threads: int = 1,
+    device: str | None = None,
 ) -> dict:
     """Train and score one network per (dimension, number of samples, seed), and the kNN estimate
     beside it. The networks are one sweep (``experiments.sweep``; ``engine``, ``address``,
@@ -158,8 +164,10 @@ def run_sample_efficiency(
             "out",
         )
     results["seeds"] = seeds
-    specs = babbling_sweep(out, sizes, dims, iterations, seeds, n_test, data_dir)
-    runs = run_sweep(specs, engine=engine, workers=workers, address=address, progress=progress)
+    specs = babbling_sweep(out, sizes, dims, iterations, seeds, n_test, data_dir, device)
+    runs = run_sweep(
+        specs, engine=engine, workers=workers, address=address, progress=progress, threads=threads
+    )
     by_row: dict = {}
     for spec, r in zip(specs, runs):
         by_row.setdefault(spec.name, (spec, []))[1].append(r)

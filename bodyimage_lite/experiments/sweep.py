@@ -10,7 +10,7 @@ lock is taken over, ``runs.run_lock``), and nothing is half-written (``runs.atom
 Engines (:func:`run_sweep`):
 
 - ``local``: a pool of processes on this machine, one run per core by default, each with
-  ``threads`` torch threads (1: on 2 cores, two one-thread runs beat one two-thread run);
+  ``threads`` torch threads (1 by default: a run's second thread adds less than a second run does);
 - ``ray``: each run a Ray task asking for ``threads`` CPUs (and a GPU when the run's device is
   ``cuda``), on a cluster named by ``address`` (``auto``, or ``HOST:PORT``) or on a Ray instance
   started for the sweep. On several machines the run folders and data must be on a shared path.
@@ -336,7 +336,9 @@ def _ray_init(address, workers: int):
 
 
 def _run_ray(todo, address, workers: int, threads: int, progress: _Progress) -> dict:
-    ray, started = _ray_init(address, workers)
+    ray, started = _ray_init(
+        address, workers * threads
+    )  # a Ray instance of our own: CPUs for all runs at once
     results = {}
     try:
         task = ray.remote(_guarded)
@@ -367,7 +369,7 @@ def run_sweep(
     """Run every spec not yet done; return the results in the specs' order (see the module docstring).
 
     ``workers``: runs at a time (local engine; the CPUs of a Ray instance started for the sweep);
-    default: this machine's cores. ``address``: an existing Ray cluster (``auto``, ``HOST:PORT``).
+    default: this machine's cores over ``threads``, the torch threads (and CPUs a Ray task asks for) a run. ``address``: an existing Ray cluster (``auto``, ``HOST:PORT``).
     The data sets are made first, each once, so that parallel runs do not make the same file twice.
     """
     if engine not in ENGINES:
@@ -378,7 +380,9 @@ def run_sweep(
     folders = [s.folder for s in specs]
     if len(set(folders)) != len(folders):
         raise SettingError("two runs of the sweep share a folder: give each variant and seed its own", "out")
-    workers = int(workers or os.cpu_count() or 1)
+    if int(threads) < 1:
+        raise SettingError(f"threads must be at least 1; got {threads}", "threads")
+    workers = int(workers or max(1, (os.cpu_count() or 1) // int(threads)))
     results = {s.folder: read_json(Path(s.folder) / RESULT) for s in specs}
     todo = [s for s in specs if results[s.folder] is None]
     for data in {d.path: d for s in todo for d in (s.train, s.score_on)}.values():

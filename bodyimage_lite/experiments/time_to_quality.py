@@ -51,6 +51,8 @@ def run_time_to_quality(
     engine: str = "local",
     address=None,
     workers=None,
+    threads: int = 1,
+    device: str | None = None,
 ) -> dict:
     """Train every schedule for ``images`` images, scoring ``points`` times; write and return the curves.
 
@@ -73,10 +75,13 @@ def run_time_to_quality(
         iterations = images // batch
         # checkpoints only at the stops (train writes one whenever it stops)
         settings = {"profile": "quick", **s.train, "iterations": iterations, "checkpoint_every": 10**9}
+        if device:
+            settings["device"] = device
         stops = tuple(round(iterations * (i + 1) / points) for i in range(points))
         specs.append(RunSpec(s.name, 0, str((out / s.key).resolve()), train, val, settings, stops=stops))
     for spec, r in zip(
-        specs, run_sweep(specs, engine=engine, workers=workers, address=address, progress=progress)
+        specs,
+        run_sweep(specs, engine=engine, workers=workers, address=address, progress=progress, threads=threads),
     ):
         if "curve" in r:
             results["curves"][spec.name] = {**r["curve"], "done": True}
