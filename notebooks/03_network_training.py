@@ -206,7 +206,7 @@ for it in (0, 12_500, 25_000, 49_999):
 # | profile | iterations × batch | images | LR peak | 2-core Xeon with AMX-BF16 | 2-core EPYC, AVX2 only |
 # |---|---|---|---|---|---|
 # | `paper` | 50,000 × 100 | 5 M | 1e-3 | about 3.5 h (398 images/s) | about 21 h (66 images/s) |
-# | `quick` (`make reproduce`) | 11,000 × 32 | 352 k | 2e-3 | 16.8 min measured; 82.4 % mask match | about 1.5-2 h (projected: docs/speed.md) |
+# | `quick` (`make reproduce`) | 11,000 × 32 | 352 k | 2e-3 | 16.8 min measured; 82.4 % mask match | 94 min of training measured (81.5 % mask match; docs/speed.md) |
 # | the pretrained model | 20,000 × 32 | 640 k | 2e-3 | 63 min measured on one thread; 83.2 % mask match | about 2.4 h (74.5 images/s) |
 # | `lesson` (section 4), 30 × 40 images, 16 filters | 3,500 × 32 | 112 k | 2e-3 | not measured | 3.8 min measured |
 #
