@@ -144,9 +144,9 @@ def test_a_full_server_says_so_and_serves_again_when_a_page_closes(browser):
         B.wait_for_app(first, timeout=120)
         reply = second.goto(f"http://127.0.0.1:{port}/", timeout=120_000)
         text = second.inner_text("body")
-        screenshots(second, "explorer_full")
+        second.screenshot(path=str(OUT / "explorer_full.png"))
         assert reply.status == 503 and "The explorer is full: 1 page is open" in text, text[:500]
-        assert "Close an explorer tab" in text and "reload this page" in text and "Traceback" not in text
+        assert "Close an explorer tab" in text and "then reload this page" in text and "Traceback" not in text
         assert len(B.kernels(server)) == 1
         first.close(run_before_unload=True)
         deadline = time.monotonic() + 3 * IDLE_TIMEOUT

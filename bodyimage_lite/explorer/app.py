@@ -45,20 +45,19 @@ MAX_PAGES = int(os.environ.get("BODYIMAGE_MAX_PAGES", "30"))
 
 
 def full_message(max_pages: int) -> str:
-    """What a student sees when every one of the server's ``max_pages`` pages is taken."""
+    """What a student sees when every one of the server's ``max_pages`` pages is taken (Voila's error
+    page shows it as its heading, after the status code)."""
     minutes = max(1, round(KERNEL_IDLE_TIMEOUT / 60))
     return (
         f"The explorer is full: {max_pages} {'page is' if max_pages == 1 else 'pages are'} open on this "
-        "server, as many as it serves at once. "
-        f"Close an explorer tab you no longer use, or wait: a tab that is closed frees its place at once, "
-        f"one whose connection is lost after about {minutes} min. Then reload this page. "
-        '(Teacher: the server\'s --max-pages sets the limit; see docs/teaching.md, "A shared server".)'
+        "server, as many as it serves at once. Close an explorer tab you no longer use, or wait (a closed "
+        f"tab frees its place at once, a lost connection after about {minutes} min), then reload this page."
     )
 
 
 def limited_kernel_manager(max_pages: int):
-    """Jupyter's kernel manager, refusing a kernel beyond ``max_pages`` with an HTTP 503 whose
-    message (:func:`full_message`) Voila shows as the page."""
+    """Jupyter's kernel manager, refusing a kernel beyond ``max_pages`` with an HTTP 503 whose reason
+    (:func:`full_message`) Voila's error page shows (its template shows the status line, no more)."""
     # lazy: only the Voila server needs Jupyter's server classes, not the package or the lessons
     from jupyter_server.services.kernels.kernelmanager import AsyncMappingKernelManager
     from tornado.web import HTTPError
@@ -66,8 +65,13 @@ def limited_kernel_manager(max_pages: int):
     class LimitedKernelManager(AsyncMappingKernelManager):
         async def start_kernel(self, *args, **kwargs):
             if kwargs.get("kernel_id") is None and len(self.list_kernel_ids()) >= max_pages:
-                self.log.warning("explorer full: %d kernels running, a page was refused", max_pages)
-                raise HTTPError(503, full_message(max_pages), reason="The explorer is full")
+                # for the teacher, in the server's log; the student's page shows the reason
+                self.log.warning(
+                    "explorer full: %d kernels running, a page was refused (--max-pages sets the limit; "
+                    "docs/teaching.md, 'A shared server for the explorer')",
+                    max_pages,
+                )
+                raise HTTPError(503, reason=full_message(max_pages))
             return await super().start_kernel(*args, **kwargs)
 
     return LimitedKernelManager
