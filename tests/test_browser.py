@@ -152,7 +152,11 @@ def test_a_full_server_says_so_and_serves_again_when_a_page_closes(browser):
         deadline = time.monotonic() + 3 * IDLE_TIMEOUT
         while B.kernels(server) and time.monotonic() < deadline:
             time.sleep(0.5)
-        second.goto(f"http://127.0.0.1:{port}/", timeout=120_000)
+        # the kernel's process ends a moment before its manager lets go of it: reload, as a student would
+        for _ in range(20):
+            if second.goto(f"http://127.0.0.1:{port}/", timeout=120_000).status != 503:
+                break
+            time.sleep(1)
         B.wait_for_app(second, timeout=120)
         second.close()
 
