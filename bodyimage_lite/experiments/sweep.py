@@ -347,7 +347,9 @@ def _run_ray(todo, address, workers: int, threads: int, progress: _Progress) -> 
             gpus = 1 if spec.settings.get("device") == "cuda" else 0
             refs[task.options(num_cpus=threads, num_gpus=gpus, max_retries=0).remote(spec, threads)] = spec
         pending = list(refs)
-        progress.running(len(pending))
+        # the tasks waiting for a CPU are not running: at most the cluster's CPUs over a run's threads
+        slots = max(1, int(ray.cluster_resources().get("CPU", workers * threads) // threads))
+        progress.running(min(slots, len(pending)))
         while pending:
             ready, pending = ray.wait(pending, num_returns=1)
             spec = refs[ready[0]]
@@ -356,7 +358,7 @@ def _run_ray(todo, address, workers: int, threads: int, progress: _Progress) -> 
             except Exception as e:  # the worker process died (killed, out of memory): no result
                 r = {"name": spec.name, "seed": spec.seed, "error": f"Ray task failed: {e}", "log": ""}
             results[spec.folder] = r
-            progress.finished(spec, r, len(pending))
+            progress.finished(spec, r, min(slots, len(pending)))
     finally:
         if started:
             ray.shutdown()
