@@ -153,6 +153,10 @@ def _summaries(runs: list[dict], asked: int) -> dict:
     }
 
 
+def _images(n: int) -> str:
+    return f"{n // 1000} k images" if n >= 10_000 else f"{n:,} images"
+
+
 def ablation_table(results: dict) -> str:
     """The markdown table of :func:`run_ablation`'s results, threshold rows from the default runs.
 
@@ -161,7 +165,7 @@ def ablation_table(results: dict) -> str:
     """
     rows, seeds = results["rows"], results["seeds"]
     lines = [
-        f"Each run: {results['iterations']} iterations of 32 ({results['iterations'] * 32 // 1000} k images), "
+        f"Each run: {results['iterations']} iterations of 32 ({_images(results['iterations'] * 32)}), "
         f"the quick profile's LR peak and schedule shapes; {seeds} training seed(s) a variant; scored on "
         f"a validation set ({results['n_val']} samples, seed {VALIDATION_SEED}) made like its training set. "
         "Each cell: mean over seeds ± their standard deviation (n seeds).",
