@@ -167,15 +167,11 @@ def _cmd_ablate(args) -> None:
         args.out,
         args.iterations,
         args.seeds,
-        args.engine,
-        args.address,
-        args.workers,
-        args.data_dir,
-        args.n_train,
-        args.n_val,
+        data_dir=args.data_dir,
+        n_train=args.n_train,
+        n_val=args.n_val,
         only=args.only,
-        threads=args.threads,
-        device=args.device,
+        **_sweep_kwargs(args),
     )
     print((Path(args.out) / "ablation.md").read_text())
     print(f"wrote {Path(args.out) / 'ablation.md'} ({len(results['rows'])} variants x {args.seeds} seed(s))")
@@ -204,6 +200,11 @@ def _sweep_arguments(p) -> None:
     )
 
 
+def _sweep_kwargs(args) -> dict:
+    """The engine flags of :func:`_sweep_arguments` as the experiments' keyword arguments."""
+    return {k: getattr(args, k) for k in ("engine", "address", "workers", "threads", "device")}
+
+
 def _cmd_babbling(args) -> None:
     run_sample_efficiency(
         args.out,
@@ -213,12 +214,8 @@ def _cmd_babbling(args) -> None:
         args.k,
         args.n_test,
         args.data_dir,
-        args.workers,
         seeds=args.seeds,
-        engine=args.engine,
-        address=args.address,
-        threads=args.threads,
-        device=args.device,
+        **_sweep_kwargs(args),
     )
     print((Path(args.out) / "babbling.md").read_text())
     print(f"wrote {Path(args.out) / 'babbling.md'} and {Path(args.out) / 'sample_efficiency.png'}")
@@ -229,19 +226,7 @@ def _cmd_time_to_quality(args) -> None:
         print(f"{args.val} is missing: generating the validation set (500 samples, seed {VALIDATION_SEED})")
     ensure_dataset(args.val, 500, VALIDATION_SEED, workers=args.workers)
     only = [s for s in SCHEDULES if s.key in args.only] if args.only else SCHEDULES
-    run_time_to_quality(
-        args.data,
-        args.val,
-        args.out,
-        args.images,
-        args.points,
-        only,
-        engine=args.engine,
-        address=args.address,
-        workers=args.workers,
-        threads=args.threads,
-        device=args.device,
-    )
+    run_time_to_quality(args.data, args.val, args.out, args.images, args.points, only, **_sweep_kwargs(args))
     print(f"wrote {Path(args.out) / 'time_to_quality.json'} and {Path(args.out) / 'time_to_quality.png'}")
 
 
