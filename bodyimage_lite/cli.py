@@ -16,7 +16,14 @@ from pathlib import Path
 import numpy as np
 
 from bodyimage_lite.backgrounds import SOURCES, background_samples
-from bodyimage_lite.config import PROFILES, VALIDATION_SEED, SettingError, TrainConfig, profile
+from bodyimage_lite.config import (
+    PROFILES,
+    VALIDATION_SEED,
+    SettingError,
+    ThresholdConfig,
+    TrainConfig,
+    profile,
+)
 from bodyimage_lite.dataset import (
     PIPELINES,
     DatasetError,
@@ -54,7 +61,8 @@ def _cmd_gmm_components(args) -> None:
     _, errors = predict(model, threshold_states(load_dataset(args.data).motor))
     print(
         f"GMMs on the predicted errors of 100 training motor states ({errors.size:,} values, a "
-        f"{min(errors.size, 200_000):,}-value subset; 5 starts, seed 0); T stays the 2-component rule's:"
+        f"{min(errors.size, ThresholdConfig().max_values):,}-value subset; 5 starts, seed 0); T stays the "
+        "2-component rule's:"
     )
     for f in component_fits(errors, args.k):
         cross = "none" if f["lowest_crossing"] is None else f"{f['lowest_crossing']:.3f}"

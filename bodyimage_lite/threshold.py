@@ -169,6 +169,21 @@ class ThresholdChoice:
         return record
 
 
+def _subsample(e: np.ndarray, cfg: ThresholdConfig) -> np.ndarray:
+    """At most ``cfg.max_values`` of the flat errors ``e``, a seeded draw (the GMMs' input)."""
+    if e.size > cfg.max_values:
+        e = np.random.default_rng(cfg.seed).choice(e, cfg.max_values, replace=False)
+    return e
+
+
+def _mixture(x: np.ndarray, k: int, cfg: ThresholdConfig):
+    """A ``k``-component GMM on the values ``x`` (``cfg.n_init`` starts, ``cfg.seed``): (weights, means,
+    stds) by increasing mean, and the fitted GaussianMixture."""
+    gmm = GaussianMixture(n_components=k, n_init=cfg.n_init, random_state=cfg.seed).fit(x.reshape(-1, 1))
+    order = np.argsort(gmm.means_.ravel())
+    return gmm.weights_[order], gmm.means_.ravel()[order], np.sqrt(gmm.covariances_.ravel()[order]), gmm
+
+
 def fit_gmm(errors, method: str = "gmm", cfg: ThresholdConfig = ThresholdConfig()) -> GMMFit:
     """Fit a 2-component GMM to predicted errors (any shape, >= 0) in the raw or log domain."""
     if method not in FITTED:
@@ -176,13 +191,9 @@ def fit_gmm(errors, method: str = "gmm", cfg: ThresholdConfig = ThresholdConfig(
     e = np.asarray(errors, np.float64).ravel()
     if e.size < 10 or not np.isfinite(e).all():
         raise ValueError("fitting a threshold needs at least 10 finite predicted error values")
-    if e.size > cfg.max_values:
-        e = np.random.default_rng(cfg.seed).choice(e, cfg.max_values, replace=False)
+    e = _subsample(e, cfg)
     x = np.log(np.maximum(e, 0) + cfg.log_eps) if method == "gmm-log" else e
-    gmm = GaussianMixture(n_components=2, n_init=cfg.n_init, random_state=cfg.seed).fit(x.reshape(-1, 1))
-    order = np.argsort(gmm.means_.ravel())
-    means, weights = gmm.means_.ravel()[order], gmm.weights_[order]
-    stds = np.sqrt(gmm.covariances_.ravel()[order])
+    weights, means, stds, _ = _mixture(x, 2, cfg)
     fit = GMMFit(method, weights, means, stds, None, False, "", cfg.log_eps)
     fit.body_mode_ok, fit.diagnosis = check_body_mode(weights, means, stds, fit.from_domain)
     t = gmm_crossing(weights, means, stds)
@@ -203,16 +214,10 @@ def component_fits(errors, ks=(2, 3, 4), cfg: ThresholdConfig = ThresholdConfig(
     "stds" (lists, by increasing mean), "bic", "lowest_crossing": where the two lowest components'
     weighted densities are equal (:func:`gmm_crossing`), or None}. Not a threshold rule: T stays
     :func:`fit_threshold`'s."""
-    e = np.asarray(errors, np.float64).ravel()
-    if e.size > cfg.max_values:
-        e = np.random.default_rng(cfg.seed).choice(e, cfg.max_values, replace=False)
-    x = e.reshape(-1, 1)
+    x = _subsample(np.asarray(errors, np.float64).ravel(), cfg)
     out = []
     for k in ks:
-        gmm = GaussianMixture(n_components=int(k), n_init=cfg.n_init, random_state=cfg.seed).fit(x)
-        order = np.argsort(gmm.means_.ravel())
-        means, weights = gmm.means_.ravel()[order], gmm.weights_[order]
-        stds = np.sqrt(gmm.covariances_.ravel()[order])
+        weights, means, stds, gmm = _mixture(x, int(k), cfg)
         crossing = gmm_crossing(weights[:2], means[:2], stds[:2]) if k >= 2 else None
         out.append(
             {
@@ -220,7 +225,7 @@ def component_fits(errors, ks=(2, 3, 4), cfg: ThresholdConfig = ThresholdConfig(
                 "means": means.tolist(),
                 "weights": weights.tolist(),
                 "stds": stds.tolist(),
-                "bic": float(gmm.bic(x)),
+                "bic": float(gmm.bic(x.reshape(-1, 1))),
                 "lowest_crossing": crossing,
             }
         )
