@@ -374,7 +374,7 @@ class MotorExplorer:
                     # (almost) empty frames on their own, least arm first: a few pixels decide their score
                     empty = order[~in_view][np.argsort(share[order[~in_view]], kind="stable")]
                     order = order[in_view]
-                spec = (motors, values, order, share is not None, empty, share)
+                spec = (motors, values, order, empty, share)
             self._scores = spec if spec is not None else False
         return self._scores[:2] if self._scores else None
 
@@ -382,7 +382,7 @@ class MotorExplorer:
     def worst_pool(self) -> tuple[int, bool] | None:
         """(how many test samples "worst" ranks, whether only those with the arm covering at least
         :data:`MIN_ARM_SHARE` of the image), or None without test scores."""
-        return (len(self._scores[2]), self._scores[3]) if self.test_scores is not None else None
+        return (len(self._scores[2]), self._scores[4] is not None) if self.test_scores is not None else None
 
     def worst_test(self, rank: int = 0) -> tuple[int, np.ndarray, float]:
         """The test posture of the ``rank``-th lowest mask match (0: the worst): (index, motor
@@ -417,7 +417,7 @@ class MotorExplorer:
     def empty_frames(self) -> int:
         """How many test samples show the arm over less than :data:`MIN_ARM_SHARE` of the image
         (0 without test scores, or without the arm's share of each image)."""
-        return len(self._scores[4]) if self.test_scores is not None else 0
+        return len(self._scores[3]) if self.test_scores is not None else 0
 
     def go_to_empty(self, rank: int | None = None) -> tuple[int, float, float]:
         """Jump to a test posture whose frame is (almost) empty of arm, the emptiest first (``rank``,
@@ -428,7 +428,7 @@ class MotorExplorer:
                 f"no test sample shows the arm over less than {100 * MIN_ARM_SHARE:.0f} % of the image "
                 "(or the test scores hold no arm shares)"
             )
-        motors, values, _, _, empty, share = self._scores
+        motors, values, _, empty, share = self._scores
         self._empty_rank = self._empty_rank + 1 if rank is None else int(rank)
         i = int(empty[self._empty_rank % len(empty)])
         self.set_motor(motors[i])
