@@ -223,6 +223,7 @@ def _cmd_babbling(args) -> None:
         args.n_test,
         args.data_dir,
         seeds=args.seeds,
+        size=args.size,
         **_sweep_kwargs(args),
     )
     print((Path(args.out) / "babbling.md").read_text())
@@ -455,6 +456,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--data-dir", default="data/babbling", help="where its data sets go (default data/babbling)"
     )
     p.add_argument("--seeds", type=int, default=1, help="training seeds a row (default 1)")
+    p.add_argument(
+        "--size",
+        default="60x80",
+        help="image size HxW of its data sets (default the paper's 60x80; 30x40 trains about 3.4x faster)",
+    )
     _sweep_arguments(p)
     p.set_defaults(func=_cmd_babbling)
 

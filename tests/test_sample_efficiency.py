@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from bodyimage_lite.config import SettingError
+from bodyimage_lite.dataset import load_dataset
 from bodyimage_lite.experiments import sample_efficiency
 from bodyimage_lite.runs import write_json
 from bodyimage_lite.variance import knn_conditional_variance
@@ -43,6 +44,19 @@ def test_sample_efficiency_writes_table_and_plot_and_continues(tmp_path):
     assert (tmp_path / "b" / "4d_n12" / "seed0" / "model.pt").stat().st_mtime_ns == stamp
     with pytest.raises(SettingError, match="another output folder"):
         sample_efficiency.run_sample_efficiency(workers=1, progress=False, **{**kw, "iterations": 11})
+
+
+def test_a_smaller_image_size_reaches_data_runs_and_table_and_is_kept(tmp_path):
+    kw = dict(out=tmp_path / "b", sizes=(12,), dims=(4,), iterations=5, n_test=10, data_dir=tmp_path / "d")
+    results = sample_efficiency.run_sample_efficiency(workers=1, progress=False, size="30x40", **kw)
+    assert results["size"] == "30x40"
+    assert load_dataset(tmp_path / "d" / "paper_train_n12_30x40.npz").images.shape[1:] == (30, 40, 3)
+    config = (tmp_path / "b" / "4d_n12" / "seed0" / "config.json").read_text()
+    assert '"height": 30' in config and '"width": 40' in config
+    assert "images of 30x40" in (tmp_path / "b" / "babbling.md").read_text()
+    # a folder of 30x40 runs is not mixed with runs of the paper's size
+    with pytest.raises(SettingError, match="30x40 images, not 5, 10 and 60x80"):
+        sample_efficiency.run_sample_efficiency(workers=1, progress=False, **kw)
 
 
 def test_knn_at_other_postures_matches_the_samples_own_neighbourhoods(small_dataset):

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from bodyimage_lite.config import TEST_SEED, TRAIN_SEED, SettingError, ThresholdConfig
+from bodyimage_lite.dataset import parse_size
 from bodyimage_lite.experiments.sweep import DataSpec, RunSpec, run_sweep, seed_cell, seed_summary
 from bodyimage_lite.figures import sample_efficiency_figure, save_figure
 from bodyimage_lite.metrics import mask_match, summarise
@@ -33,6 +34,7 @@ SCENARIO_OF_DIMENSION = {4: "paper", 6: "head"}
 SIZES = (1000, 2000, 4000, 8000, 16000)
 ESTIMATES = ("network", "knn", "knn_truth_t")  # the network; kNN with the paper's rule; kNN, T from truth
 SHIPPED = PRETRAINED / "babbling" / "babbling.json"
+DEFAULT_SIZE = "60x80"  # the paper's images; a smaller size trains about 3.4x faster (docs/experiments.md)
 
 
 def _knn_variance_at(train_ds, k: int, motor) -> np.ndarray:
@@ -83,19 +85,29 @@ def knn_scores_truth_t(train_ds, test_ds, k: int = 10, n_fit: int = 300, seed: i
 
 
 def babbling_sweep(
-    out, sizes, dims, iterations: int, seeds: int, n_test: int, data_dir, device: str | None = None
+    out,
+    sizes,
+    dims,
+    iterations: int,
+    seeds: int,
+    n_test: int,
+    data_dir,
+    device: str | None = None,
+    size: str = DEFAULT_SIZE,
 ) -> list[RunSpec]:
     """The experiment's network runs: (dimension, samples) x training seeds, each in
-    ``OUT/<d>d_n<n>/seed<s>``, trained on the first n samples of the largest training set."""
+    ``OUT/<d>d_n<n>/seed<s>``, trained on the first n samples of the largest training set.
+    ``size``: the images' "HxW" (the data sets' names carry it unless it is the default 60x80)."""
     specs = []
+    tag = "" if size == DEFAULT_SIZE else f"_{size}"
     for d in dims:
         scenario = SCENARIO_OF_DIMENSION[d]
         train, test = (
             DataSpec(
-                str(Path(data_dir).resolve() / f"{scenario}_{split}_n{n}.npz"),
+                str(Path(data_dir).resolve() / f"{scenario}_{split}_n{n}{tag}.npz"),
                 n,
                 seed,
-                {"scenario": scenario},
+                {"scenario": scenario, "size": size},
             )
             for split, n, seed in (("train", sizes[-1], TRAIN_SEED), ("test", n_test, TEST_SEED))
         )
@@ -141,13 +153,15 @@ def run_sample_efficiency(
     address=None,
     threads: int = 1,
     device: str | None = None,
+    size: str = DEFAULT_SIZE,
 ) -> dict:
     """Train and score one network per (dimension, number of samples, seed), and the kNN estimate
     beside it. The networks are one sweep (``experiments.sweep``; ``engine``, ``address``,
     ``workers`` as there); this measures, it chooses nothing, so the runs are scored on the test set.
 
     ``iterations``: optimiser steps per run (batch 32, the quick profile's LR peak and schedule
-    shapes), the same for every n. Writes and returns the results (see the module docstring).
+    shapes), the same for every n. ``size``: the images' "HxW" (default the paper's 60x80; the
+    network adapts to it). Writes and returns the results (see the module docstring).
     """
     sizes = sorted(int(n) for n in sizes)
     if not sizes or sizes[0] < k:
@@ -156,15 +170,17 @@ def run_sample_efficiency(
     if unknown:
         raise SettingError(f"dims must be among {sorted(SCENARIO_OF_DIMENSION)}; got {unknown}", "dims")
     out = Path(out)
-    results = read_json(out / "babbling.json") or {"iterations": iterations, "k": k, "rows": {}}
-    if results["iterations"] != iterations or results["k"] != k:
+    size = "x".join(map(str, parse_size(size)))
+    results = read_json(out / "babbling.json") or {"iterations": iterations, "k": k, "size": size, "rows": {}}
+    held = (results["iterations"], results["k"], results.get("size", DEFAULT_SIZE))
+    if held != (iterations, k, size):
         raise SettingError(
-            f"{out} holds runs of {results['iterations']} iterations and k = {results['k']}; "
-            "use another output folder",
+            f"{out} holds runs of {held[0]} iterations, k = {held[1]} and {held[2]} images, not "
+            f"{iterations}, {k} and {size}; use another output folder",
             "out",
         )
     results["seeds"] = seeds
-    specs = babbling_sweep(out, sizes, dims, iterations, seeds, n_test, data_dir, device)
+    specs = babbling_sweep(out, sizes, dims, iterations, seeds, n_test, data_dir, device, size)
     runs = run_sweep(
         specs, engine=engine, workers=workers, address=address, progress=progress, threads=threads
     )
@@ -247,7 +263,8 @@ def babbling_table(results: dict) -> str:
         return f"{100 * r['mask_match']['mean']:.1f} ± {100 * r['mask_match']['std']:.1f} %{t}"
 
     lines = [
-        f"Each network: {results['iterations']} iterations of 32 on the first n samples (seed 0); kNN: "
+        f"Each network: {results['iterations']} iterations of 32 on the first n samples (seed 0), "
+        f"images of {results.get('size', DEFAULT_SIZE)}; kNN: "
         f"k = {results['k']}; test sets of seed 1. Mask match, kit protocol"
         + (
             f"; networks: mean ± spread over {results['seeds']} training seeds (n)."
