@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from bodyimage_lite.checks import reset_hints
 from bodyimage_lite.dataset import generate_dataset, load_dataset
 
 
@@ -32,3 +33,9 @@ def scene():
 @pytest.fixture
 def rng():
     return np.random.default_rng(0)
+
+
+@pytest.fixture(autouse=True)
+def _first_hints():
+    """Each test sees the checks' first hints: what a hint showed before is per session."""
+    reset_hints()

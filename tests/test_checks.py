@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -252,116 +254,536 @@ def _fit_without_reshape(errors):
     return 0.0
 
 
+def _sorted_distances(m, s, k):
+    dist = np.linalg.norm(m[:, None] - m[None], axis=-1)
+    return s[np.sort(dist, axis=1)[:, :k]].var(axis=1, ddof=1)
+
+
+def _ground_truth_via_images(m, f):
+    return area_downsample(m, f) >= 0.5  # 2.2's block mean, written for (H, W, C), on an (H, W) mask
+
+
+def _gt_rows_cols(m, f):
+    h, w = m.shape
+    return m.reshape(h // f, w // f, f, f).mean(axis=(2, 3)) >= 0.5
+
+
+def _threshold_unnormalised(weights, means, stds):
+    """The crossing without the 1/std in front of each Gaussian."""
+    (w1, w2), (m1, m2), (s1, s2) = weights, means, stds
+    a = 1 / (2 * s2**2) - 1 / (2 * s1**2)
+    b = m1 / s1**2 - m2 / s2**2
+    c = m2**2 / (2 * s2**2) - m1**2 / (2 * s1**2) + math.log(w1 / w2)
+    r = np.array([-c / b]) if abs(a) < 1e-12 else np.roots([a, b, c]).real
+    return float(r[(r >= min(means)) & (r <= max(means))][0])
+
+
+def _mask_match_no_colour_axis(p, t):
+    inter, union = (p & t).sum(axis=(1, 2, 3)), (p | t).sum(axis=(1, 2, 3))
+    return np.where(union > 0, inter / np.maximum(union, 1), 1.0)
+
+
+def _mask_match_integer(p, t):
+    inter, union = _iou(p, t[..., None])
+    return np.where(union > 0, inter // np.maximum(union, 1), 1)
+
+
+def _appearance_one_number(sh, c, p, t):
+    inter = p & t[..., None]
+    return 1 - np.abs(sh - c)[inter].mean()
+
+
+def _sweep_transposed(base, joint, n_steps):
+    return sweep_postures(base, joint, n_steps).T
+
+
+def _sweep_wrong_column(base, joint, n_steps):
+    out = np.tile(base, (n_steps, 1))
+    out[:, (joint + 1) % 4] = np.linspace(*ARM.joint_ranges[joint], n_steps)
+    return out
+
+
+def _knn_mask_data_range(m, i, q, k, r, t):
+    return _knn_mask(m, i, q, k, list(zip(m.min(0), m.max(0))), t)
+
+
+def _reach_last_crossing(n, m, t):
+    m0 = np.nan_to_num(np.asarray(m, float), nan=0.0)
+    starts = np.flatnonzero((m0[1:] >= t) & (m0[:-1] < t))
+    if len(starts) <= 1:
+        return _reach(n, m, t)
+    j = starts[-1]
+    return _reach(n[j:], m[j:], t)
+
+
+def _reach_index_minus_one(n, m, t):
+    """Interpolates from the point before the first one reached, even when that is the first point."""
+    m0 = np.nan_to_num(np.asarray(m, float), nan=0.0)
+    hit = np.flatnonzero(m0 >= t)
+    if not len(hit):
+        return None
+    i = int(hit[0])
+    x = np.log2(np.asarray(n, float))
+    f = (t - m0[i - 1]) / (m0[i] - m0[i - 1]) if m0[i] != m0[i - 1] else 0.0
+    return float(2 ** (x[i - 1] + f * (x[i] - x[i - 1])))
+
+
+# Each typical mistake: (check, wrong function, a piece of the first hint it must get, the mistake in
+# the teacher's words). docs/teaching.md's tables of mistakes are made from this list by
+# `python tools/guide_hints.py` (and a test below keeps them equal): what the guide says a check
+# answers is what the check answers.
 WRONG = [
-    ("knn_variance", lambda m, s, k: s[_neighbours(m, k)].var(axis=1), "ddof=1"),
+    (
+        "knn_variance",
+        lambda m, s, k: s[_neighbours(m, k)].var(axis=1),
+        "ddof=1",
+        "`ddof=0`, the population variance",
+    ),
     (
         "knn_variance",
         lambda m, s, k: s[_neighbours(m, k, skip_self=True)].var(axis=1, ddof=1),
         "counts itself",
+        "leaving the sample itself out of its k neighbours (`[:, 1:k+1]`)",
     ),
     (
         "knn_variance",
         lambda m, s, k: np.tile(s.var(axis=0, ddof=1), (len(s), 1)),
         "variance over all samples",
+        "the variance over all samples (`sensors.var(0)`) instead of over each sample's neighbours",
     ),
-    ("knn_variance", lambda m, s, k: s[_neighbours(m, k)].var(axis=2, ddof=1), "over the k neighbours"),
-    ("body_from_variance", lambda v, t: v.mean(axis=0) < t, "use <="),
-    ("body_from_variance", lambda v, t: v <= t, "average the variance over the samples"),
-    ("body_from_variance", lambda v, t: v.mean(axis=0) > t, "reversed"),
-    ("samples_needed", lambda n, dr, d: n * d / dr, "not a product"),
-    ("samples_needed", lambda n, dr, d: n ** (dr / d), "upside down"),
-    # rounded up: the two values are printed with enough digits to differ (not "715,542, got 715,542")
-    ("samples_needed", lambda n, dr, d: math.ceil(n ** (d / dr)), "should be 715,541.8, got 715,542."),
-    ("composite", lambda r, m, b: np.where(m[..., None], b, r), "inverted"),
-    ("composite", lambda r, m, b: r * m[..., None] + b * (1.0 - m[..., None]), "uint8"),
-    ("composite", _one_channel, "only some colour channels"),
-    ("composite", lambda r, m, b: np.where(m, r, b), "mask[..., None]"),
-    ("area_downsample", lambda im, f: im[::f, ::f], "nearest neighbour"),
+    (
+        "knn_variance",
+        lambda m, s, k: s[_neighbours(m, k)].var(axis=2, ddof=1),
+        "over the k neighbours",
+        "the variance over the wrong axis of `sensors[neighbours]`, (N, k, S)",
+    ),
+    (
+        "knn_variance",
+        _sorted_distances,
+        "their indices",
+        "`np.sort` of the distances instead of `np.argsort`",
+    ),
+    ("body_from_variance", lambda v, t: v.mean(axis=0) < t, "use <=", "`<` instead of `<=`"),
+    ("body_from_variance", lambda v, t: v.mean(axis=0) > t, "reversed", "the comparison reversed"),
+    (
+        "body_from_variance",
+        lambda v, t: v <= t,
+        "average the variance over the samples",
+        "thresholding each sample, without averaging",
+    ),
+    (
+        "body_from_variance",
+        lambda v, t: (v <= t).all(axis=0),
+        "average the variance over the samples",
+        "thresholding each sample first, then `.all(0)` or `.any(0)`",
+    ),
+    (
+        "body_from_variance",
+        lambda v, t: v.mean(axis=1) <= t,
+        "not axis 1",
+        "averaging over axis 1 (the components) instead of axis 0 (the samples)",
+    ),
+    ("samples_needed", lambda n, dr, d: n * d / dr, "not a product", "a product, `n_ref * d / d_ref`"),
+    ("samples_needed", lambda n, dr, d: n ** (dr / d), "upside down", "the exponent upside down"),
+    (
+        "samples_needed",
+        lambda n, dr, d: n**d / dr,
+        "mind the brackets",
+        "missing brackets, `n_ref ** d / d_ref`",
+    ),
+    (
+        "samples_needed",
+        lambda n, dr, d: math.ceil(n ** (d / dr)),
+        "should be 715,541.8, got 715,542.",
+        "rounding up (no hint: the message prints both numbers with enough digits to differ)",
+    ),
+    (
+        "composite",
+        lambda r, m, b: np.where(m, r, b),
+        "no colour axis",
+        "the (H, W) mask used without a colour axis",
+    ),
+    ("composite", lambda r, m, b: np.where(m[..., None], b, r), "inverted", "the mask inverted"),
+    (
+        "composite",
+        lambda r, m, b: r * m[..., None],
+        "the background must fill",
+        "`render * mask[..., None]`, black where the background should be",
+    ),
+    (
+        "composite",
+        lambda r, m, b: r * m[..., None] + b * (1.0 - m[..., None]),
+        "uint8",
+        "a float blend, `render * m + background * (1 - m)`: right values, wrong dtype",
+    ),
+    ("composite", _one_channel, "only some colour channels", "the mask applied to one channel only"),
+    (
+        "area_downsample",
+        lambda im, f: im[::f, ::f],
+        "nearest neighbour",
+        "`image[::f, ::f]`, one pixel a block",
+    ),
     (
         "area_downsample",
         lambda im, f: im.reshape(im.shape[0] // f, im.shape[1] // f, f, f, -1).mean(axis=(2, 3)),
         "mix rows and columns",
+        "a reshape that mixes rows and columns, `reshape(H // f, W // f, f, f, C)`",
     ),
-    ("area_downsample", lambda im, f: area_downsample(im, f).astype(im.dtype), "do not cast"),
-    ("ground_truth_mask", lambda m, f: _coverage(m, f) > 0.5, ">= 0.5"),
-    ("ground_truth_mask", lambda m, f: _coverage(m, f) > 0, "not any() or all()"),
-    ("ground_truth_mask", lambda m, f: _coverage(m, f) == 1, "not any() or all()"),
-    ("ground_truth_mask", _coverage, "bool"),
+    (
+        "area_downsample",
+        lambda im, f: area_downsample(im, f).astype(im.dtype),
+        "do not cast",
+        "casting to uint8",
+    ),
+    (
+        "area_downsample",
+        lambda im, f: np.floor(area_downsample(im, f)),
+        "do not round it",
+        "rounding the means down",
+    ),
+    (
+        "area_downsample",
+        lambda im, f: area_downsample(im, f)[..., 0],
+        "keep the colour axis",
+        "dropping the colour axis",
+    ),
+    ("ground_truth_mask", lambda m, f: _coverage(m, f) > 0.5, ">= 0.5", "`> 0.5`"),
+    ("ground_truth_mask", lambda m, f: _coverage(m, f) > 0, "not any or all", "`any()` of the block"),
+    ("ground_truth_mask", lambda m, f: _coverage(m, f) == 1, "not any or all", "`all()` of the block"),
+    ("ground_truth_mask", _coverage, "bool", "returning the coverage instead of the mask"),
+    ("ground_truth_mask", _gt_rows_cols, "mix rows and columns", "the reshape mistakes of 2.2"),
+    (
+        "ground_truth_mask",
+        _ground_truth_via_images,
+        "no colour axis",
+        "reusing a 2.2 written for (H, W, C) images on the (H, W) mask",
+    ),
     (
         "paper_losses",
         lambda sh, eh, s: (((sh - s) ** 2).mean(), (eh - (sh - s) ** 2).abs().mean()),
         "not squared",
+        "squared errors, `(s_hat - s) ** 2`",
     ),
-    ("paper_losses", lambda sh, eh, s: ((sh - s).abs().mean(), (eh - s).abs().mean()), "not with s"),
+    (
+        "paper_losses",
+        lambda sh, eh, s: ((sh - s).abs().mean(), (eh - s).abs().mean()),
+        "not with s",
+        "L_err against `s`",
+    ),
+    (
+        "paper_losses",
+        lambda sh, eh, s: ((sh - s).abs().mean(), (eh - (sh - s)).abs().mean()),
+        "not s_hat - s",
+        "L_err against the signed error `s_hat - s`",
+    ),
     (
         "paper_losses",
         lambda sh, eh, s: ((sh - s).abs().mean(), (eh - (sh - s).abs().detach()).abs().mean()),
         "not detached",
+        "`.detach()` on L_err's target",
     ),
-    ("paper_losses", lambda sh, eh, s: ((sh - s).abs().sum(), (eh - (sh - s).abs()).abs().sum()), ".mean()"),
-    ("paper_losses", lambda sh, eh, s: ((sh - s).abs().mean().item(), 0.0), "carries no gradient"),
-    ("schedules", (lambda it, n, a, b: a + (b - a) * it / n, alpha_schedule), "iterations - 1"),
-    ("schedules", (lr_schedule, lambda it, n, f: it / (f * n)), "cap it"),
+    (
+        "paper_losses",
+        lambda sh, eh, s: ((sh - s).abs().sum(), (eh - (sh - s).abs()).abs().sum()),
+        "do not sum them",
+        "`.sum()` instead of `.mean()`",
+    ),
+    (
+        "paper_losses",
+        lambda sh, eh, s: ((sh - s).abs().mean().item(), 0.0),
+        "carries no gradient",
+        "a number from `.item()` or numpy",
+    ),
+    (
+        "paper_losses",
+        lambda sh, eh, s: (sh - s).abs().mean() + (eh - (sh - s).abs()).abs().mean(),
+        "return the pair",
+        "one number, `l_rec + l_err`, instead of the pair",
+    ),
+    (
+        "schedules",
+        (lambda it, n, a, b: a + (b - a) * it / n, alpha_schedule),
+        "iterations - 1",
+        "the LR ramp divided by `iterations`",
+    ),
+    (
+        "schedules",
+        (lambda it, n, a, b: b + (a - b) * it / (n - 1), alpha_schedule),
+        "not the other way",
+        "the LR ramp reversed",
+    ),
+    ("schedules", (lr_schedule, lambda it, n, f: it / (f * n)), "stay at 1", "α not capped at 1"),
     (
         "schedules",
         (lr_schedule, lambda it, n, f: min(1.0, it / (f * (n - 1)))),
         "not fraction * (iterations - 1)",
+        "α's ramp divided by `fraction * (iterations - 1)`",
     ),
-    ("equal_posterior_threshold", lambda w, m, s: float(np.mean(m)), "weights matter"),
+    (
+        "schedules",
+        (lr_schedule, lambda it, n, f: min(1.0, it * f / n)),
+        "the ramp's length",
+        "α's ramp written `it * fraction / iterations`",
+    ),
+    (
+        "equal_posterior_threshold",
+        lambda w, m, s: float(np.mean(m)),
+        "weights matter",
+        "the midpoint of the means (right only for equal weights and stds)",
+    ),
     (
         "equal_posterior_threshold",
         lambda w, m, s: equal_posterior_threshold([0.5, 0.5], m, s),
         "weights matter",
+        "dropping the weights",
     ),
-    ("equal_posterior_threshold", lambda w, m, s: float(np.sort(_roots(w, m, s))[0]), "other root"),
-    ("equal_posterior_threshold", lambda w, m, s: float(_roots(w, m, [1.0, 1.0])[0]), "stds matter"),
-    ("equal_posterior_threshold", lambda w, m, s: float(np.max(_roots(w, m, s))), "other root"),
-    ("gmm_threshold", lambda e: float(np.mean(_fit(e)[1])), "not the midpoint"),
-    ("gmm_threshold", _fit_without_reshape, "reshape(-1, 1)"),
-    ("gmm_threshold", _gmm_variances_as_stds, "square root"),
-    ("mask_match", lambda p, t: mask_match(p.any(axis=-1)[..., None], t), "three channels as one"),
-    ("mask_match", lambda p, t: np.where(_iou(p, t[..., None])[1] > 0, mask_match(p, t), np.nan), "not NaN"),
+    (
+        "equal_posterior_threshold",
+        _threshold_unnormalised,
+        "factor 1 / std",
+        "dropping the 1/σ in front of each Gaussian (`log(w1/w2)` instead of `log(w1 s2 / (w2 s1))`)",
+    ),
+    (
+        "equal_posterior_threshold",
+        lambda w, m, s: float(_roots(w, m, [1.0, 1.0])[0]),
+        "stds matter",
+        "dropping the stds altogether",
+    ),
+    (
+        "equal_posterior_threshold",
+        lambda w, m, s: float(np.sort(_roots(w, m, s))[0]),
+        "other root",
+        "the smaller root, or assuming the components come sorted (the check passes the high one first)",
+    ),
+    (
+        "equal_posterior_threshold",
+        lambda w, m, s: float(np.max(_roots(w, m, s))),
+        "other root",
+        "always the larger root (wrong when the narrow component has the higher mean)",
+    ),
+    (
+        "gmm_threshold",
+        _fit_without_reshape,
+        "one sample per row",
+        "fitting on `errors` as it is, or on `errors.ravel()`",
+    ),
+    ("gmm_threshold", _gmm_variances_as_stds, "square root", "`covariances_` (variances) passed as stds"),
+    (
+        "gmm_threshold",
+        lambda e: float(np.mean(_fit(e)[1])),
+        "not the midpoint",
+        "the midpoint of the two means",
+    ),
+    (
+        "mask_match",
+        lambda p, t: mask_match(p.any(axis=-1)[..., None], t),
+        "three channels as one",
+        "the channels collapsed into one pixel mask, `.any(-1)`",
+    ),
+    (
+        "mask_match",
+        lambda p, t: mask_match(p.all(axis=-1)[..., None], t),
+        "three channels as one",
+        "the channels collapsed with `.all(-1)`",
+    ),
+    (
+        "mask_match",
+        lambda p, t: np.where(_iou(p, t[..., None])[1] > 0, mask_match(p, t), np.nan),
+        "not NaN",
+        "NaN (0 / 0) for an empty union",
+    ),
+    (
+        "mask_match",
+        lambda p, t: np.where(_iou(p, t[..., None])[1] > 0, mask_match(p, t), 0.0),
+        "IoU is 1 (nothing to get wrong), not 0",
+        "0 for an empty union",
+    ),
     (
         "mask_match",
         lambda p, t: np.full(len(p), mask_match(p.reshape(1, -1, 1, 3), t.reshape(1, -1, 1))[0]),
         "one IoU per sample",
+        "one IoU for the whole batch",
     ),
-    ("appearance_match", lambda sh, c, p, t: 1 - np.abs(sh - c).mean(axis=(1, 2, 3)), "intersection"),
-    ("appearance_match", lambda sh, c, p, t: appearance_match(sh, c, p, t, empty=0.0), "not 0"),
-    ("appearance_match", lambda sh, c, p, t: appearance_match((sh - c) ** 2, 0 * c, p, t), "not squared"),
-    ("sweep_postures", _sweep_others_zero, "base posture"),
-    ("sweep_postures", _sweep_arange, "linspace"),
-    ("sweep_postures", _sweep_full_range, "own range"),
-    ("worst_posture", lambda m, i: (int(np.argmax(i)), m[int(np.argmax(i))]), "argmin"),
-    ("worst_posture", lambda m, i: int(np.argmin(i)), "pair (index, motor row)"),
+    (
+        "mask_match",
+        lambda p, t: float(mask_match(p.reshape(1, -1, 1, 3), t.reshape(1, -1, 1))[0]),
+        "one IoU per sample, shape (N,)",
+        "a scalar instead of shape (N,)",
+    ),
+    (
+        "mask_match",
+        _mask_match_no_colour_axis,
+        "no colour axis",
+        "`pred_mask & true_mask` without a colour axis",
+    ),
+    ("mask_match", _mask_match_integer, "floats", "integer division of the counts"),
+    (
+        "appearance_match",
+        lambda sh, c, p, t: 1 - np.abs(sh - c).mean(axis=(1, 2, 3)),
+        "intersection",
+        "averaging over every component",
+    ),
+    (
+        "appearance_match",
+        lambda sh, c, p, t: appearance_match(sh, c, p, np.ones_like(t)),
+        "intersection",
+        "averaging over the predicted mask only",
+    ),
+    (
+        "appearance_match",
+        lambda sh, c, p, t: appearance_match(sh, c, np.ones_like(p), t),
+        "intersection",
+        "averaging over the true mask only",
+    ),
+    (
+        "appearance_match",
+        lambda sh, c, p, t: appearance_match((sh - c) ** 2, 0 * c, p, t),
+        "not squared",
+        "squared instead of absolute differences",
+    ),
+    (
+        "appearance_match",
+        lambda sh, c, p, t: appearance_match(sh, c, p, t, empty=np.nan),
+        "not NaN",
+        "NaN for an empty intersection",
+    ),
+    (
+        "appearance_match",
+        lambda sh, c, p, t: appearance_match(sh, c, p, t, empty=0.0),
+        "not 0",
+        "0 for an empty intersection",
+    ),
+    (
+        "appearance_match",
+        _appearance_one_number,
+        "one value per sample",
+        "`1 - abs(s_hat - clean)[inter].mean()`: one number for the whole batch",
+    ),
+    ("sweep_postures", _sweep_others_zero, "base posture", "zeros for the other joints"),
+    ("sweep_postures", _sweep_arange, "both ends", "`np.arange`: the upper end is missing"),
+    ("sweep_postures", _sweep_full_range, "own range", "[−1, 1] for every joint instead of its own range"),
+    ("sweep_postures", _sweep_wrong_column, "you swept column", "the wrong column"),
+    ("sweep_postures", _sweep_transposed, "one posture per row", "the result transposed, (4, n_steps)"),
+    (
+        "worst_posture",
+        lambda m, i: (int(np.argmax(i)), m[int(np.argmax(i))]),
+        "lowest IoU",
+        "`argmax`, the best posture",
+    ),
+    ("worst_posture", lambda m, i: int(np.argmin(i)), "pair (index, motor row)", "only the index"),
+    (
+        "worst_posture",
+        lambda m, i: (int(np.argmin(i)), m),
+        "only the worst posture's row",
+        "the whole `motors` array with the index",
+    ),
     (
         "object_share",
         lambda p, c: float(((c >= 0.5) & p.any(-1)).sum() / (c >= 0.5).sum()),
         "separate components",
+        "counting pixels instead of R, G, B components",
     ),
     (
         "object_share",
         lambda p, c: float(((c > 0)[..., None] & p).sum() / (3 * (c > 0).sum())),
         "at least half",
+        "any coverage instead of at least half",
     ),
-    ("touching_samples", _touching_eight, "4-neighbours"),
-    ("touching_samples", _touching_stack, "within each image"),
-    ("touching_samples", _touching_rolled, "wraps around"),
-    ("object_share", _share_per_sample, "pool the components"),
-    ("touching_samples", lambda a, o: ((o > 0) & (a > 0)).any((1, 2)), "grow the arm"),
-    ("knn_body_mask", lambda m, i, q, k, r, t: _knn_mask(m, i, q, k, r, t, scale=1.0), "divide by 255"),
-    ("knn_body_mask", lambda m, i, q, k, r, t: _knn_mask(m, i, q, k, r, t, ddof=0), "ddof=1"),
-    ("knn_body_mask", lambda m, i, q, k, r, t: _knn_mask(m, i, q, k, r, t, norm=False), "by its range"),
-    ("knn_body_mask", lambda m, i, q, k, r, t: ~_knn_mask(m, i, q, k, r, t), "reversed"),
-    ("knn_body_mask", lambda m, i, q, k, r, t: _knn_mask(m, i, q, k, r, t).all(-1), "keep the last axis"),
-    ("samples_to_reach", lambda n, m, t: _reach(n, m, t, log=False), "log2 scale"),
-    ("samples_to_reach", lambda n, m, t: _reach(n, m, t, nan_as_zero=False), "counts as a mask match of 0"),
+    (
+        "object_share",
+        lambda p, c: float(((c >= 0.5)[..., None] & p).sum() / p.sum()),
+        "object's components, not the mask's",
+        "dividing by the mask's size",
+    ),
+    ("object_share", _share_per_sample, "pool the components", "a mean of per-sample shares"),
+    ("touching_samples", _touching_eight, "4-neighbours", "an 8-neighbour (3x3) structure"),
+    (
+        "touching_samples",
+        lambda a, o: ((o > 0) & (a > 0)).any((1, 2)),
+        "grow the arm",
+        "overlap only, without growing the arm",
+    ),
+    (
+        "touching_samples",
+        _touching_stack,
+        "within each image",
+        "`ndimage.binary_dilation` of the (N, h, w) stack with scipy's default structure",
+    ),
+    ("touching_samples", _touching_rolled, "wraps around", "`np.roll`, which wraps around the edges"),
+    (
+        "knn_body_mask",
+        lambda m, i, q, k, r, t: _knn_mask(m, i, q, k, r, t, scale=1.0),
+        "divide by 255",
+        "the images left in 0-255",
+    ),
+    ("knn_body_mask", lambda m, i, q, k, r, t: _knn_mask(m, i, q, k, r, t, ddof=0), "ddof=1", "`ddof=0`"),
+    (
+        "knn_body_mask",
+        lambda m, i, q, k, r, t: _knn_mask(m, i, q, k, r, t, norm=False),
+        "by its range",
+        "distances in radians",
+    ),
+    ("knn_body_mask", _knn_mask_data_range, "by its range", "joints normalised by the data's min and max"),
+    (
+        "knn_body_mask",
+        lambda m, i, q, k, r, t: ~_knn_mask(m, i, q, k, r, t),
+        "reversed",
+        "the comparison reversed",
+    ),
+    (
+        "knn_body_mask",
+        lambda m, i, q, k, r, t: _knn_mask(m, i, q, k, r, t).all(-1),
+        "keep the last axis",
+        "the colour axis dropped (`.all(-1)`)",
+    ),
+    (
+        "samples_to_reach",
+        lambda n, m, t: _reach(n, m, t, log=False),
+        "log2 scale",
+        "interpolating linearly in n",
+    ),
     (
         "samples_to_reach",
         lambda n, m, t: float(n[np.argmax(np.nan_to_num(m) >= t)]) if np.nanmax(m) >= t else None,
         "interpolate between",
+        "no interpolation: the first n at or above the target",
     ),
-    ("samples_to_reach", lambda n, m, t: _reach(n, m, t) or float("nan"), "return None"),
+    (
+        "samples_to_reach",
+        lambda n, m, t: _reach(n, m, t, nan_as_zero=False),
+        "counts as a mask match of 0",
+        "NaN (no body mode) left in",
+    ),
+    (
+        "samples_to_reach",
+        lambda n, m, t: _reach(np.asarray(n)[~np.isnan(m)], np.asarray(m)[~np.isnan(m)], t),
+        "counts as a mask match of 0",
+        "the runs with no body mode dropped, as if they were not made",
+    ),
+    (
+        "samples_to_reach",
+        lambda n, m, t: _reach(n, m, t) or 0.0,
+        "return None",
+        "0 instead of None when the curve never gets there",
+    ),
+    (
+        "samples_to_reach",
+        _reach_last_crossing,
+        "FIRST point",
+        "the last crossing of a curve that is not monotone",
+    ),
+    (
+        "samples_to_reach",
+        lambda n, m, t: _reach(n, m, t) or float("nan"),
+        "return None",
+        "NaN instead of None when the curve never gets there",
+    ),
+    (
+        "samples_to_reach",
+        _reach_index_minus_one,
+        "return n[0]",
+        "an index -1 when the first point already reaches the target",
+    ),
 ]
 
 
@@ -373,9 +795,9 @@ def test_a_right_answer_passes(name, capsys):
 
 
 @pytest.mark.parametrize(
-    ("name", "wrong", "hint"), WRONG, ids=[f"{n}-{i}" for i, (n, _, _) in enumerate(WRONG)]
+    ("name", "wrong", "hint", "mistake"), WRONG, ids=[f"{n}-{i}" for i, (n, *_) in enumerate(WRONG)]
 )
-def test_a_typical_mistake_gets_its_hint(name, wrong, hint):
+def test_a_typical_mistake_gets_its_hint(name, wrong, hint, mistake):
     with pytest.raises(ExerciseFailed) as info:
         run(name, wrong)
     message = info.value.message
@@ -384,8 +806,75 @@ def test_a_typical_mistake_gets_its_hint(name, wrong, hint):
     assert "\n" not in message and "Traceback" not in message
 
 
+def test_the_same_mistake_again_gets_a_closer_hint():
+    checks.reset_hints()
+    wrong = lambda r, m, b: np.where(m, r, b)  # noqa: E731 (the missing colour axis)
+    first = pytest.raises(ExerciseFailed, run, "composite", wrong).value.message
+    second = pytest.raises(ExerciseFailed, run, "composite", wrong).value.message
+    assert "no colour axis" in first and "Closer" not in first
+    assert second.startswith(first) and "Closer: give the mask a last axis of length 1" in second
+    # another exercise's first mistake still gets its first hint alone; reset_hints starts again
+    assert "Closer" not in pytest.raises(ExerciseFailed, run, "sweep_postures", _sweep_arange).value.message
+    checks.reset_hints()
+    assert pytest.raises(ExerciseFailed, run, "composite", wrong).value.message == first
+
+
+def test_no_first_hint_hands_over_code():
+    """A first hint names the idea and where to look; code (indexing, a numpy call) waits for the closer."""
+    for name, wrong, _, _ in WRONG:
+        checks.reset_hints()
+        with pytest.raises(ExerciseFailed) as info:
+            run(name, wrong)
+        hint = info.value.message.partition(" Hint: ")[2]
+        for code in ("[..., None]", "np.linspace", "np.argmin", "reshape(", "nan_to_num", "min(1", "2 ** ("):
+            assert code not in hint, (name, hint)
+
+
+GUIDE = Path(__file__).resolve().parents[1] / "docs" / "teaching.md"
+_BLOCK = re.compile(r"<!-- mistakes (\d\.\d) -->\n(.*?)<!-- /mistakes -->", re.S)
+
+
+def _message(name, fn) -> str:
+    try:
+        run(name, fn)
+    except ExerciseFailed as e:
+        return e.message
+    raise AssertionError(f"{name}: a mistake passed its check")
+
+
+def guide_tables() -> dict[str, str]:
+    """Each exercise's table for docs/teaching.md: every mistake of WRONG, what its check says the
+    first time (the hint, or the failure itself where there is none) and what a second try adds."""
+    rows: dict[str, list[str]] = {}
+    for name, wrong, _, mistake in WRONG:
+        checks.reset_hints()
+        first, again = _message(name, wrong), _message(name, wrong)
+        said = first.partition(" Hint: ")[2] or first.partition("): ")[2]
+        closer = again.partition(" Closer: ")[2] or "-"
+        cells = (c.replace("|", "\\|") for c in (mistake, said, closer))
+        rows.setdefault(NUMBER[name], []).append("| {} | {} | {} |".format(*cells))
+    checks.reset_hints()
+    head = "| the mistake | what the check says | on the same mistake again, it adds |\n|---|---|---|\n"
+    return {number: head + "\n".join(r) + "\n" for number, r in rows.items()}
+
+
+def guide_with_tables(text: str) -> str:
+    """``text`` (the guide) with every mistakes block replaced by :func:`guide_tables`'s."""
+    tables = guide_tables()
+    return _BLOCK.sub(lambda m: f"<!-- mistakes {m[1]} -->\n{tables[m[1]]}<!-- /mistakes -->", text)
+
+
+def test_the_guide_lists_every_tested_mistake_and_what_the_check_says():
+    """The teacher's guide's tables are the checks' own answers: run `python tools/guide_hints.py`."""
+    text = GUIDE.read_text(encoding="utf-8")
+    assert sorted(_BLOCK.findall(text)) == sorted((n, t) for n, t in guide_tables().items()), (
+        "docs/teaching.md's tables of mistakes differ from the checks': run `python tools/guide_hints.py`"
+    )
+    assert {n for n, _ in _BLOCK.findall(text)} == set(checks.EXERCISES)
+
+
 def test_every_check_has_two_mistakes():
-    counts = {name: sum(n == name for n, _, _ in WRONG) for name in RIGHT}
+    counts = {name: sum(n == name for n, _, _, _ in WRONG) for name in RIGHT}
     assert min(counts.values()) >= 2, counts
 
 

@@ -23,6 +23,9 @@ Conventions
   (<function>)" and says in one or two sentences which input failed, what was expected and what
   came back (for arrays: the first differing index and both values, 4 significant digits); when
   the answer matches a typical mistake, a hint names it. IPython shows the message alone.
+- A hint names the idea and where to look (the equation, the axis, the case), never the code. When
+  the student makes the same mistake on the same exercise again, a :class:`Hint` adds its "Closer:"
+  part, which names the piece to change (:func:`reset_hints` forgets what was shown).
 - A function that still raises NotImplementedError is "not done yet"; any other exception is
   reported in one line (its type and the first line of its message), never as a traceback.
 - The student's function gets copies of the inputs: changing them in place does no harm.
@@ -34,7 +37,7 @@ explains), one module a lesson (:mod:`.lesson01` ... :mod:`.lesson08`).
 """
 
 from bodyimage_lite.checks.exercises import EXERCISES, SIGNATURES
-from bodyimage_lite.checks.feedback import ExerciseFailed
+from bodyimage_lite.checks.feedback import ExerciseFailed, Hint, reset_hints
 from bodyimage_lite.checks.lesson01 import body_from_variance, knn_variance, samples_needed
 from bodyimage_lite.checks.lesson02 import area_downsample, composite, ground_truth_mask
 from bodyimage_lite.checks.lesson03 import paper_losses, schedules
@@ -48,6 +51,7 @@ __all__ = [
     "EXERCISES",
     "SIGNATURES",
     "ExerciseFailed",
+    "Hint",
     "appearance_match",
     "area_downsample",
     "body_from_variance",
@@ -60,6 +64,7 @@ __all__ = [
     "mask_match",
     "object_share",
     "paper_losses",
+    "reset_hints",
     "samples_needed",
     "samples_to_reach",
     "schedules",

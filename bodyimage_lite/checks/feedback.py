@@ -4,6 +4,7 @@ copies, comparing with a tolerance, and the message with its hint."""
 from __future__ import annotations
 
 import copy
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -78,8 +79,36 @@ def _one_line(err: Exception) -> str:
     return f"{type(err).__name__}: {text}".rstrip(".: ") if text else type(err).__name__
 
 
-def _hint(hint: str | None) -> str:
-    return f" Hint: {hint}" if hint else ""
+@dataclass(frozen=True)
+class Hint:
+    """A hint in two steps. ``idea``: the concept and where to look (the equation, the axis, the
+    case), never the code; shown the first time. ``closer``: added when the student makes the same
+    mistake on the same exercise again in this session: it names the piece to change."""
+
+    idea: str
+    closer: str
+
+
+_SEEN: dict[tuple[str, str], int] = {}  # (exercise, hint's idea) -> times shown in this session
+
+
+def reset_hints() -> None:
+    """Forget which hints were shown: the next mistake of each kind gets its first hint again."""
+    _SEEN.clear()
+
+
+def _hint(hint: str | Hint | None, number: str = "") -> str:
+    """The hint's text for a failure message: a plain string as it is; a :class:`Hint`'s idea the
+    first time, its idea and its closer from the second time on (for the same exercise)."""
+    if not hint:
+        return ""
+    if isinstance(hint, str):
+        return f" Hint: {hint}"
+    key = (number, hint.idea)
+    _SEEN[key] = _SEEN.get(key, 0) + 1
+    if _SEEN[key] == 1:
+        return f" Hint: {hint.idea}"
+    return f" Hint: {hint.idea} Closer: {hint.closer}"
 
 
 def _same(got: np.ndarray, expected: np.ndarray, rtol: float, atol: float) -> bool:
@@ -119,7 +148,7 @@ class _Exercise:
         except Exception as err:  # any error of the student's code is reported in one line
             hint = next((h for key, h in error_hints if key in str(err)), None)
             raise ExerciseFailed(
-                f"Exercise {self.number} ({self.name}): on {case} it raised {_one_line(err)}.{_hint(hint)}"
+                f"Exercise {self.number} ({self.name}): on {case} it raised {_one_line(err)}.{_hint(hint, self.number)}"
             ) from None
 
     def as_array(
@@ -143,7 +172,7 @@ class _Exercise:
         if dtype is not None and not _DTYPES[dtype][1](arr.dtype):
             self.fail(
                 f"on {case}, {what} should be {_DTYPES[dtype][0]}, but it has dtype {arr.dtype}."
-                + _hint(dtype_hint)
+                + _hint(dtype_hint, self.number)
             )
         return arr
 
@@ -173,7 +202,7 @@ class _Exercise:
             hint = (shape_hints or {}).get(arr.shape)
             self.fail(
                 f"on {case}, {what} should have shape {expected.shape}, but it has shape {arr.shape}."
-                + _hint(hint)
+                + _hint(hint, self.number)
             )
         if _same(arr, expected, rtol, atol):
             return
@@ -184,12 +213,14 @@ class _Exercise:
             hint = diagnose(arr)
         if expected.ndim == 0:
             want, have = _fmt_pair(expected[()], arr[()])
-            self.fail(f"on {case}, {what} should be {want}, got {have}.{_hint(hint)}")
+            self.fail(f"on {case}, {what} should be {want}, got {have}.{_hint(hint, self.number)}")
         bad = ~np.isclose(arr.astype(np.float64), expected.astype(np.float64), rtol, atol, equal_nan=True)
         index = tuple(int(i) for i in np.argwhere(bad)[0])
         where = str(index[0]) if len(index) == 1 else str(index)
         want, have = _fmt_pair(expected[index], arr[index])
-        self.fail(f"on {case}, {what} at index {where} should be {want}, got {have}.{_hint(hint)}")
+        self.fail(
+            f"on {case}, {what} at index {where} should be {want}, got {have}.{_hint(hint, self.number)}"
+        )
 
 
 def _correct(text: str) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from bodyimage_lite.checks.feedback import (
+    Hint,
     _correct,
     _Exercise,
 )
@@ -48,9 +49,17 @@ def knn_variance(student) -> None:
             5,
         ),
     ]
-    axis_hint = "take the variance over the k neighbours: axis 1 of sensors[neighbours], shape (N, k, S)."
+    axis_hint = Hint(
+        "take the variance over the k neighbours of each sample, not over its sensor components.",
+        "index the sensors with the neighbours' indices, shape (N, k, S), and reduce the neighbours' axis, 1.",
+    )
+    sorted_hint = Hint(
+        "the neighbours must be which samples are nearest, their indices: sorting the distances "
+        "themselves loses which samples they belong to.",
+        "take the indices that would sort each row of distances (numpy's argsort).",
+    )
     for case, m, s, k in cases:
-        got = ex.call(student, (m, s, k), case)
+        got = ex.call(student, (m, s, k), case, error_hints=[("integer", sorted_hint)])
         expected = knn_conditional_variance(m, s, k=k, ranges=[(-1.0, 1.0)] * m.shape[1])
         (n, c), all_var = s.shape, s.var(axis=0, ddof=1)
         mistakes = [
@@ -117,7 +126,10 @@ def body_from_variance(student) -> None:
         reversed_hint = (
             "the comparison is reversed: the body is where the variance is LOW, mean <= threshold."
         )
-        average_hint = "average the variance over the samples first (variance.mean(axis=0)), then compare."
+        average_hint = Hint(
+            "average the variance over the samples first, then compare the averages with the threshold.",
+            "the samples are axis 0 of variance (N, S): one mean per component.",
+        )
         mistakes = [
             (mean < t, "use <=: a component whose mean variance equals the threshold is body."),
             (mean >= t, reversed_hint),

@@ -6,6 +6,7 @@ import numpy as np
 
 from bodyimage_lite import dataset
 from bodyimage_lite.checks.feedback import (
+    Hint,
     _correct,
     _Exercise,
 )
@@ -46,8 +47,11 @@ def composite(student) -> None:
             error_hints=[
                 (
                     "broadcast",
-                    "give the (H, W) mask a colour axis, mask[..., None], so that it "
-                    "broadcasts against the (H, W, 3) images.",
+                    Hint(
+                        "the (H, W) mask has no colour axis, so it cannot broadcast against the (H, W, 3) "
+                        "images.",
+                        "give the mask a last axis of length 1 (index it with None there).",
+                    ),
                 )
             ],
         )
@@ -56,7 +60,11 @@ def composite(student) -> None:
         def channels(arr, expected=expected):
             ok = [np.array_equal(arr[..., c], expected[..., c]) for c in range(3)]
             return (
-                "only some colour channels are right: apply the mask to all three (mask[..., None])."
+                Hint(
+                    "only some colour channels are right: the mask must choose all three channels of a "
+                    "pixel alike.",
+                    "give the mask a last axis of length 1, so that it broadcasts over R, G and B.",
+                )
                 if (any(ok) and not all(ok))
                 else None
             )
@@ -96,9 +104,10 @@ def _block_mean(x: np.ndarray, f: int, layout: str = "right") -> np.ndarray:
     return x.reshape(h, f, w, f, *rest).mean(axis=(1, 3))
 
 
-_RESHAPE_HINT = (
-    "your blocks mix rows and columns: reshape(H // f, f, W // f, f, C) keeps each f x f block together, "
-    "then average axes 1 and 3."
+_RESHAPE_HINT = Hint(
+    "your blocks mix rows and columns: each block must hold f neighbouring rows and f neighbouring columns.",
+    "reshape to (H // f, f, W // f, f, C), so that a block's rows and its columns get axes of their own, "
+    "then average those two axes.",
 )
 
 
@@ -169,10 +178,14 @@ def ground_truth_mask(student) -> None:
         ("the 2 x 10 mask with factor 2 (blocks covered 4, 2, 1, 3 and 0 of 4)", hand, 2),
         ("a random 12 x 16 mask with factor 4", rand, 4),
     ]
+    no_colour = Hint(
+        "the mask is (H, W), with no colour axis: a block mean written for (H, W, C) images does not fit it.",
+        "reshape the mask to (H // f, f, W // f, f), without the colour axis, or give it one of length 1.",
+    )
     for case, mask, f in cases:
-        got = ex.call(student, (mask, f), case)
+        got = ex.call(student, (mask, f), case, error_hints=[("reshape", no_colour), ("unpack", no_colour)])
         coverage = _block_mean(mask, f)
-        rule = "the rule is coverage >= 0.5 (at least half of the block), not any() or all() of it."
+        rule = "the rule is a coverage of at least half of the block, not any or all of its pixels."
         mistakes = [
             (coverage > 0.5, "use >= 0.5: a block exactly half covered counts as body."),
             (coverage > 0, rule),

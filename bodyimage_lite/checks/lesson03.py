@@ -6,6 +6,7 @@ import numpy as np
 import torch
 
 from bodyimage_lite.checks.feedback import (
+    Hint,
     _correct,
     _Exercise,
     _fmt,
@@ -13,6 +14,11 @@ from bodyimage_lite.checks.feedback import (
 )
 from bodyimage_lite.config import TrainConfig
 from bodyimage_lite.schedules import alpha_at, lr_at
+
+_SUM_HINT = Hint(
+    "average the errors over all elements, do not sum them (Eq. 2 and 3 are means).",
+    "reduce with the tensor's mean, not its sum.",
+)
 
 
 def _reference_losses(s_hat, e_hat, s, detach: bool = False):
@@ -38,7 +44,7 @@ def _check_losses(ex: _Exercise, student, case: str, s_hat, e_hat, s) -> None:
         if t.numel() != 1:
             ex.fail(
                 f"on {case}, {name} should be one number, but it has shape {tuple(t.shape)}. "
-                "Hint: average over all elements with .mean()."
+                "Hint: average over all elements (Eq. 2 and 3 are means over every pixel component)."
             )
         if not t.requires_grad:
             ex.fail(
@@ -52,7 +58,7 @@ def _check_losses(ex: _Exercise, student, case: str, s_hat, e_hat, s) -> None:
     tol = {"rtol": 1e-5, "atol": 1e-7}
     rec_mistakes = [
         (float((diff**2).mean()), squared),
-        (float(err.sum()), "average the errors (.mean()), do not sum them."),
+        (float(err.sum()), _SUM_HINT),
     ]
     ex.compare(out[0].detach().item(), l_rec, case, "L_rec", mistakes=rec_mistakes, **tol)
     ex.compare(
@@ -72,7 +78,7 @@ def _check_losses(ex: _Exercise, student, case: str, s_hat, e_hat, s) -> None:
                 float((e_hat - diff).abs().mean()),
                 "the target of e_hat is the absolute error |s_hat - s|, not s_hat - s.",
             ),
-            (float((e_hat - err).abs().sum()), "average the errors (.mean()), do not sum them."),
+            (float((e_hat - err).abs().sum()), _SUM_HINT),
         ],
     )
     grads = torch.autograd.grad((out[0] + out[1]).sum(), (sh, eh), allow_unused=True)
@@ -168,7 +174,13 @@ def schedules(lr_schedule, alpha_schedule) -> None:
 
     def alpha_mistakes(it, n, f):
         return [
-            (it / (f * n), "alpha must stay at 1 once it gets there: cap it with min(1, ...)."),
+            (
+                it / (f * n),
+                Hint(
+                    "alpha must stay at 1 once the ramp gets there.",
+                    "return the smaller of 1 and the ramp's value.",
+                ),
+            ),
             (
                 min(1.0, it / (f * (n - 1))),
                 "alpha reaches 1 at it = fraction * iterations, not fraction * (iterations - 1).",

@@ -9,6 +9,7 @@ import numpy as np
 from sklearn.mixture import GaussianMixture
 
 from bodyimage_lite.checks.feedback import (
+    Hint,
     _correct,
     _Exercise,
 )
@@ -170,7 +171,10 @@ def gmm_threshold(student) -> None:
     errors.reshape(-1, 1), then the equal-posterior point; compared with the same fit and a scan, within 2e-3.
     """
     ex = _Exercise("4.2")
-    shape_hint = "GaussianMixture wants one value per row: fit it on errors.reshape(-1, 1)."
+    shape_hint = Hint(
+        "GaussianMixture wants a 2-D array: one sample per row, one feature per column.",
+        "make the flat errors one column, N rows of 1 value, before you fit.",
+    )
     for case, errors, expected, midpoint, t_var in _gmm_cases():
         got = ex.call(
             student,

@@ -6,6 +6,7 @@ import numpy as np
 
 from bodyimage_lite import metrics
 from bodyimage_lite.checks.feedback import (
+    Hint,
     _correct,
     _Exercise,
 )
@@ -45,12 +46,21 @@ def mask_match(student) -> None:
     1.0 where the union is empty. Reference: ``metrics.mask_match``.
     """
     ex = _Exercise("5.1")
+    no_colour = Hint(
+        "the true mask (N, h, w) has no colour axis, so it cannot broadcast against the prediction's "
+        "(N, h, w, 3).",
+        "give the true mask a last axis of length 1.",
+    )
     for case, pred, true in _mask_cases(51):
-        got = ex.call(student, (pred, true), case)
+        got = ex.call(student, (pred, true), case, error_hints=[("broadcast", no_colour)])
         expected = metrics.mask_match(pred, true)
         empty = _per_sample(pred | true[..., None]) == 0
         full = np.broadcast_to(true[..., None], pred.shape)
-        one = "your IoU treats the three channels as one: repeat the true mask over them, true[..., None]."
+        one = Hint(
+            "your IoU treats the three channels as one: R, G and B are components of their own, and "
+            "the true mask holds for all three.",
+            "give the true mask a last axis of length 1, so that it broadcasts over the prediction's channels.",
+        )
         batch = np.full(len(pred), (pred & full).sum() / max((pred | full).sum(), 1))
         mistakes = [
             (metrics.mask_match(pred.any(axis=-1), true), one),
@@ -100,7 +110,10 @@ def appearance_match(student) -> None:
         inter, diff = pred & full, np.abs(s_hat - clean)
         empty = _per_sample(inter) == 0
         everywhere = np.ones(pred.shape, bool)
-        not_inter = "average over the intersection of the two masks (pred_mask & true_mask[..., None]) only."
+        not_inter = Hint(
+            "average only over the components in both masks, their intersection (Eq. 6).",
+            "combine the predicted mask and the true mask (with a colour axis) with a logical and.",
+        )
         mistakes = [
             (metrics.appearance_match(s_hat, clean, everywhere, everywhere[..., 0]), not_inter),
             (metrics.appearance_match(s_hat, clean, pred, everywhere[..., 0]), not_inter),

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from bodyimage_lite.checks.feedback import (
+    Hint,
     _correct,
     _Exercise,
     _fmt,
@@ -41,7 +42,10 @@ def sweep_postures(student) -> None:
             cols = [j for j in range(4) if j != joint and np.allclose(arr[:, j], sweep)]
             return f"you swept column {cols[0]}; the joint to sweep is column {joint}." if cols else None
 
-        ends = "the sweep includes both ends of the range: np.linspace(lo, hi, n_steps), not np.arange."
+        ends = Hint(
+            "the sweep includes both ends of the joint's range, in n_steps evenly spaced values.",
+            "numpy's evenly spaced values with both ends included come from linspace, not arange.",
+        )
         mistakes = [
             (posture(sweep, held=np.zeros(4)), "the other joints must keep the base posture's angles."),
             (
@@ -92,7 +96,10 @@ def worst_posture(student) -> None:
             mistakes=[
                 (
                     int(np.argmax(ious)),
-                    "that is the best posture: the worst one has the lowest IoU (np.argmin).",
+                    Hint(
+                        "that is the best posture: the worst one has the lowest IoU.",
+                        "take the index of the smallest IoU, not of the largest.",
+                    ),
                 )
             ],
         )

@@ -6,6 +6,7 @@ import numpy as np
 from scipy import ndimage
 
 from bodyimage_lite.checks.feedback import (
+    Hint,
     _correct,
     _Exercise,
 )
@@ -94,8 +95,11 @@ def touching_samples(student) -> None:
             (overlap, "an object beside the arm touches it too: grow the arm by one pixel first."),
             (
                 stack,
-                "grow the arm within each image only: on an (N, h, w) stack scipy's default structure also "
-                "grows it into the samples before and after; give it a 2-D cross of shape (1, 3, 3).",
+                Hint(
+                    "grow the arm within each image only: on an (N, h, w) stack scipy's default structure "
+                    "also grows it into the samples before and after.",
+                    "give the dilation a cross one sample deep, of shape (1, 3, 3).",
+                ),
             ),
             (
                 wrapped,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from bodyimage_lite.checks.feedback import (
+    Hint,
     _correct,
     _Exercise,
     _fmt,
@@ -13,6 +14,10 @@ from bodyimage_lite.checks.feedback import (
 from bodyimage_lite.config import ARM
 from bodyimage_lite.experiments import sample_efficiency
 from bodyimage_lite.variance import knn_conditional_variance
+
+_LOG_STEP = (
+    "with f the fraction of the way from m0 to the target, n = 2 ** (log2 n0 + f (log2 n1 - log2 n0))."
+)
 
 
 def _knn_var_at(train_motor, images, query, k, ranges, scale=1 / 255, ddof=1, axis=1):
@@ -91,9 +96,14 @@ def knn_body_mask(student) -> None:
     Reference: ``variance.knn_conditional_variance(..., at=query_motor, ranges=ranges) <= threshold``.
     """
     ex = _Exercise("8.1")
-    ranges_hint = (
-        "map each joint to [-1, 1] by its range first, 2 * (m - lo) / (hi - lo) - 1, the training and "
-        "the query postures alike; then take the k nearest."
+    axis_hint = Hint(
+        "take the variance over the k neighbours of each query, not over the queries.",
+        "reduce axis 1 of the (Q, k, h, w, 3) neighbour images.",
+    )
+    ranges_hint = Hint(
+        "map each joint to [-1, 1] by its range first, the training and the query postures alike; then "
+        "take the k nearest.",
+        "a joint of range (lo, hi) maps to 2 * (m - lo) / (hi - lo) - 1.",
     )
     for case, motor, imgs, query, k, ranges, t in _knn_mask_cases():
         got = ex.call(student, (motor, imgs, query, k, ranges, t), case)
@@ -118,15 +128,14 @@ def knn_body_mask(student) -> None:
             (var64 > t, "the comparison is reversed: the body is where the variance is LOW, <= threshold."),
             (
                 _knn_var_at(motor, imgs, query, k, ranges, axis=0) <= t if len(query) == k else None,
-                "take the variance over the k neighbours: axis 1 of the (Q, k, h, w, 3) neighbour images.",
+                axis_hint,
             ),
         ]
         q, h, w, c = expected.shape
         shape_hints = {
             (q, h, w): "keep the last axis: R, G and B are separate components, (Q, h, w, 3).",
             imgs.shape: "one mask per query posture, from its k nearest training postures: (Q, h, w, 3).",
-            (k, h, w, c): "take the variance over the k neighbours: axis 1 of the (Q, k, h, w, 3) neighbour "
-            "images.",
+            (k, h, w, c): axis_hint,
         }
         ex.compare(
             got,
@@ -186,9 +195,10 @@ def samples_to_reach(student) -> None:
     Reference: ``experiments.sample_efficiency.samples_to_reach``.
     """
     ex = _Exercise("8.2")
-    interpolate = (
+    interpolate = Hint(
         "interpolate between the last point below the target and the first at or above it, linearly "
-        "in log2(n) (the plot's x axis): n = 2 ** (log2 n0 + f (log2 n1 - log2 n0))."
+        "in log2(n) (the plot's x axis).",
+        _LOG_STEP,
     )
     for case, n, match, target in _reach_cases():
         got = ex.call(student, (n, match, target), case)
@@ -209,9 +219,9 @@ def samples_to_reach(student) -> None:
         mistakes = []
         if np.isnan(match).any():
             kept = ~np.isnan(match)
-            nan_hint = (
-                "a run with no body mode (NaN) counts as a mask match of 0, as the plot draws it: "
-                "np.nan_to_num(match, nan=0.0)."
+            nan_hint = Hint(
+                "a run with no body mode (NaN) counts as a mask match of 0, as the plot draws it.",
+                "replace the NaNs by 0 before comparing with the target (numpy has a function for it).",
             )
             mistakes += [
                 (np.nan, nan_hint),
@@ -220,10 +230,7 @@ def samples_to_reach(student) -> None:
         mistakes += [(float(n[i]), interpolate), (float(n[i - 1]) if i else None, interpolate)]
         if i:
             f = (target - m0[i - 1]) / (m0[i] - m0[i - 1])
-            log_hint = (
-                "interpolate on a log2 scale (the plot's x axis), not in n: "
-                "n = 2 ** (log2 n0 + f (log2 n1 - log2 n0))."
-            )
+            log_hint = Hint("interpolate on a log2 scale (the plot's x axis), not in n.", _LOG_STEP)
             mistakes.append((n[i - 1] + f * (n[i] - n[i - 1]), log_hint))
         last = np.flatnonzero((m0[1:] >= target) & (m0[:-1] < target))
         if last.size > 1:
