@@ -101,7 +101,8 @@ print("1/12 =", round(variance.UNIFORM_VARIANCE, 3))
 # Write `knn_variance(motor, sensors, k)`: for every sample, find its k nearest samples in motor space (the sample
 # itself is one of them: its distance to itself is 0), and return the sample variance (`ddof=1`) of each sensor
 # component over those k samples. Shapes: motor (N, d), sensors (N, S) → (N, S).
-# Hint: `np.argsort` of a distance matrix, then fancy indexing `sensors[neighbours]` gives (N, k, S).
+# Hint: from the distances between all pairs of motor states, find *which* samples are nearest to each one
+# (their indices, not their distances); their sensor values make an (N, k, S) array.
 
 # %% tags=["solution"]
 # Exercise 1.1: the kNN conditional variance

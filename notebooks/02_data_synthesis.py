@@ -123,7 +123,7 @@ print("background:", background.shape, background.dtype)
 # ### Exercise 2.1: composite the arm over the background
 # Write `composite(render, mask, background)`: the render's pixel where the mask is True (the arm), the background's
 # pixel everywhere else. All (H, W, 3) uint8 images, the mask (H, W) bool; return uint8.
-# Hint: the mask needs a colour axis, `mask[..., None]`, to broadcast against (H, W, 3).
+# Hint: the mask is (H, W), the images (H, W, 3): for numpy to broadcast them, the mask needs a colour axis too.
 
 # %% tags=["solution"]
 # Exercise 2.1: composite the arm over the background
@@ -171,7 +171,8 @@ fig = figures.panels_figure(
 # ### Exercise 2.2: area downsampling
 # Write `area_downsample(image, factor)`: the mean of each factor × factor block, as floats.
 # Shapes: (H, W, C) with H and W multiples of factor → (H / factor, W / factor, C).
-# Hint: `reshape(H // f, f, W // f, f, C)` keeps each block together; then average axes 1 and 3.
+# Hint: a reshape can give a block's rows and a block's columns axes of their own, keeping each block together;
+# then average over those two axes.
 
 
 # %% tags=["solution"]
@@ -193,7 +194,7 @@ checks.area_downsample(area_downsample)
 # At 60×80 a pixel may be partly arm. The kit calls it body when at least half of its 4×4 block is body.
 # Write `ground_truth_mask(mask, factor)`: (H, W) bool → (H / factor, W / factor) bool.
 # Hint: the fraction of body in a block is the mean of the mask over it (True counts 1): the same block reshape as
-# in 2.2, without the colour axis (or reuse your 2.2 on `mask[..., None]`).
+# in 2.2, without the colour axis (or reuse your 2.2 on the mask given a colour axis of length 1).
 
 
 # %% tags=["solution"]
