@@ -38,6 +38,7 @@ RUN_CACHE = runs.REPO_ROOT / "runs" / "lesson_cache"
 # (n_train, n_test) of the generated lesson sets; seeds are the kit's: 0 for training, 1 for test.
 FAST_SIZES = (240, 120)
 SMALL_SIZES = (2000, 500)
+SIZED_SIZES = (4000, 2000)  # lesson 08's 30x40 sets: its own run and the experiment's test set (seed 1)
 # "A few minutes" on a 2-core CPU when no pretrained model is there and FAST is off.
 SMALL_PROFILE = dict(iterations=1200, batch_size=32, lr_start=2e-3, checkpoint_every=300)
 
@@ -70,10 +71,17 @@ def is_fast() -> bool:
 
 
 def _cached_set(
-    path: Path, n: int, seed: int, backgrounds: str, workers: int, progress: bool, scenario="paper"
+    path: Path,
+    n: int,
+    seed: int,
+    backgrounds: str,
+    workers: int,
+    progress: bool,
+    scenario="paper",
+    size: str | None = None,
 ):
     """Load ``path`` if it holds ``n`` samples of ``seed``; else (re)generate it. Returns (Dataset, made?)."""
-    opts = {"backgrounds": backgrounds, "scenario": scenario}
+    opts = {"backgrounds": backgrounds, "scenario": scenario, **({"size": size} if size else {})}
     if path.exists():
         with contextlib.suppress(DatasetError):  # a stale or broken cache file: made again below
             return ensure_dataset(path, n, seed, **opts), False
@@ -96,17 +104,31 @@ def scenario_lesson(name: str, fast: bool | None = None, cache_dir=None, progres
     return model, t, test
 
 
-def lesson_data(fast: bool | None = None, cache_dir=None, progress: bool = True, verbose: bool = True):
+def lesson_data(
+    fast: bool | None = None,
+    cache_dir=None,
+    progress: bool = True,
+    verbose: bool = True,
+    size: str | None = None,
+):
     """(train_ds, test_ds) for the lessons (the module docstring says which). ``fast`` defaults to
-    ``BODYIMAGE_FAST=1``; ``cache_dir`` to ``data/lesson_cache/`` (``train_n{n}_seed{seed}.npz``, ...)."""
+    ``BODYIMAGE_FAST=1``; ``cache_dir`` to ``data/lesson_cache/`` (``train_n{n}_seed{seed}.npz``, ...).
+
+    ``size``: images of another "HxW" than the paper's 60x80 (lesson 08's 30x40): always sets of
+    the lesson cache, :data:`SIZED_SIZES` samples (the fast sizes under FAST), named with the size.
+    """
     fast = is_fast() if fast is None else fast
     real = DATA_DIR / "pepper_train.npz", DATA_DIR / "pepper_test.npz"
     cache = Path(cache_dir) if cache_dir is not None else DATA_CACHE
-    n_train, n_test = FAST_SIZES if fast else SMALL_SIZES
-    small = cache / f"train_n{n_train}_seed{TRAIN_SEED}.npz", cache / f"test_n{n_test}_seed{TEST_SEED}.npz"
+    n_train, n_test = FAST_SIZES if fast else (SIZED_SIZES if size else SMALL_SIZES)
+    tag = f"_{size}" if size else ""
+    small = (
+        cache / f"train_n{n_train}_seed{TRAIN_SEED}{tag}.npz",
+        cache / f"test_n{n_test}_seed{TEST_SEED}{tag}.npz",
+    )
     # Without the simulator nothing can be made: the kit's data sets, copied from elsewhere, serve.
     no_simulator = simulator_missing() is not None and not all(p.exists() for p in small)
-    if (not fast or no_simulator) and all(p.exists() for p in real):
+    if (not fast or no_simulator) and not size and all(p.exists() for p in real):
         train, test = (load_dataset(p) for p in real)
         if verbose:
             a, b = real[0].name, real[1].name
@@ -115,15 +137,16 @@ def lesson_data(fast: bool | None = None, cache_dir=None, progress: bool = True,
     # One worker under FAST: no process pool inside a notebook kernel, and a few seconds anyway.
     workers = 1 if fast else min(2, os.cpu_count() or 1)
     sets = [
-        _cached_set(cache / f"{split}_n{n}_seed{seed}.npz", n, seed, "mixed", workers, progress)
-        for split, n, seed in (("train", n_train, TRAIN_SEED), ("test", n_test, TEST_SEED))
+        _cached_set(path, n, seed, "mixed", workers, progress, size=size)
+        for path, n, seed in zip(small, (n_train, n_test), (TRAIN_SEED, TEST_SEED), strict=True)
     ]
     (train, made_train), (test, made_test) = sets
     if verbose:
         how = "generated now" if (made_train or made_test) else "reused"
-        why = "BODYIMAGE_FAST=1" if fast else "data/pepper_*.npz not found"
+        why = "BODYIMAGE_FAST=1" if fast else (f"{size} images" if size else "data/pepper_*.npz not found")
         print(
             f"lesson data: small sets ({why}), {how} in {cache}: {len(train)} training, {len(test)} test samples"
+            + (f" of {size}" if size else "")
         )
     return train, test
 

@@ -27,6 +27,17 @@ def test_fast_data_are_generated_then_reused(tmp_path, tiny_sizes, capsys):
     assert np.array_equal(train2.images, train.images) and np.array_equal(test2.motor, test.motor)
 
 
+def test_sets_of_another_size_are_their_own(tmp_path, tiny_sizes, monkeypatch, capsys):
+    monkeypatch.setattr(lessons, "SIZED_SIZES", (10, 5))
+    train, test = lessons.lesson_data(fast=False, cache_dir=tmp_path, progress=False, size="30x40")
+    assert "of 30x40" in capsys.readouterr().out
+    assert train.images.shape == (10, 30, 40, 3) and len(test) == 5 and test.meta["seed"] == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "test_n5_seed1_30x40.npz",
+        "train_n10_seed0_30x40.npz",
+    ]
+
+
 def test_a_broken_cache_file_is_made_again(tmp_path, tiny_sizes, capsys):
     (tmp_path / "train_n12_seed0.npz").write_bytes(b"not a zip")
     train, _ = lessons.lesson_data(fast=True, cache_dir=tmp_path, progress=False)
