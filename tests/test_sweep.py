@@ -132,6 +132,41 @@ def test_a_killed_run_resumes_from_its_checkpoint(data, tmp_path, capsys):
     assert "which is gone; taking it over" in log and not (Path(spec.folder) / ".lock").exists()
 
 
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_a_worker_does_not_outlive_its_sweep(data, tmp_path):
+    """A sweep killed alone (SIGKILL, or a SIGTERM it does not catch) takes its workers with it."""
+    spec = specs(tmp_path, data, seeds=(0,), iterations=10**7, checkpoint_every=10**6)[0]
+    code = (
+        "from bodyimage_lite.experiments.sweep import RunSpec, DataSpec, run_sweep\n"
+        f"spec = {spec!r}\n"
+        "run_sweep([spec], workers=1, progress=False)\n"
+    )
+    sweep = subprocess.Popen([sys.executable, "-c", code], start_new_session=True)
+    log = Path(spec.folder) / "run.log"
+    for _ in range(240):  # the worker names its pid in the run's log once it starts
+        if log.exists() and "(pid " in log.read_text():
+            break
+        time.sleep(0.25)
+    worker = int(log.read_text().split("(pid ")[1].split(",")[0])
+    assert _alive(worker)
+    sweep.kill()
+    sweep.wait()
+    for _ in range(40):
+        if not _alive(worker):
+            break
+        time.sleep(0.25)
+    else:
+        os.kill(worker, signal.SIGKILL)
+        pytest.fail("the sweep's worker went on training after the sweep was killed")
+
+
 def test_a_failing_run_is_reported_and_the_others_go_on(data, tmp_path, capsys):
     good = specs(tmp_path, data, seeds=(0,))
     bad = [RunSpec("broken", 0, str(tmp_path / "broken"), *data, {**TINY, "init": "nonsense"})]

@@ -28,6 +28,7 @@ import contextlib
 import dataclasses
 import multiprocessing
 import os
+import threading
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -233,7 +234,13 @@ def _guarded(spec: RunSpec, threads: int) -> dict:
     log = folder / LOG
     # numpy's and sklearn's BLAS too (the GMM): the same threads on every engine, the same T to the bit
     limits = threadpool_limits(limits=threads)
-    with limits, open(log, "a") as f, contextlib.redirect_stdout(f), contextlib.redirect_stderr(f):
+    # line-buffered: `tail -f run.log` shows a run as it goes
+    with (
+        limits,
+        open(log, "a", buffering=1) as f,
+        contextlib.redirect_stdout(f),
+        contextlib.redirect_stderr(f),
+    ):
         print(
             f"--- {time.strftime('%Y-%m-%d %H:%M:%S')} {spec.label} (pid {os.getpid()}, {threads} thread(s))"
         )
@@ -284,11 +291,26 @@ class _Progress:
         self.bar.close()
 
 
+def _exit_with_parent(parent: int, every_s: float = 2.0) -> None:
+    """A worker's initializer: a thread that ends the worker when the sweep's process is gone (a
+    SIGTERM or SIGKILL to the sweep alone would otherwise leave its runs training as orphans). The
+    run resumes from its last checkpoint next time; checkpoints are written whole or not at all."""
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(every_s)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="exit-with-parent").start()
+
+
 def _run_local(todo, workers: int, threads: int, progress: _Progress) -> dict:
     results = {}
     # spawn: a fresh interpreter a worker (fork and torch's threads do not mix)
     ctx = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+    with concurrent.futures.ProcessPoolExecutor(
+        max_workers=workers, mp_context=ctx, initializer=_exit_with_parent, initargs=(os.getpid(),)
+    ) as pool:
         futures = {pool.submit(_guarded, spec, threads): spec for spec in todo}
         progress.running(min(workers, len(futures)))
         try:
