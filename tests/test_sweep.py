@@ -150,21 +150,26 @@ def test_a_worker_does_not_outlive_its_sweep(data, tmp_path):
     )
     sweep = subprocess.Popen([sys.executable, "-c", code], start_new_session=True)
     log = Path(spec.folder) / "run.log"
-    for _ in range(240):  # the worker names its pid in the run's log once it starts
-        if log.exists() and "(pid " in log.read_text():
-            break
-        time.sleep(0.25)
-    worker = int(log.read_text().split("(pid ")[1].split(",")[0])
-    assert _alive(worker)
-    sweep.kill()
-    sweep.wait()
-    for _ in range(40):
-        if not _alive(worker):
-            break
-        time.sleep(0.25)
-    else:
-        os.kill(worker, signal.SIGKILL)
-        pytest.fail("the sweep's worker went on training after the sweep was killed")
+    try:
+        for _ in range(240):  # the worker names its pid in the run's log once it starts
+            if log.exists() and "(pid " in log.read_text():
+                break
+            time.sleep(0.25)
+        else:
+            pytest.fail("the sweep's worker did not start within a minute")
+        worker = int(log.read_text().split("(pid ")[1].split(",")[0])
+        assert _alive(worker)
+        sweep.kill()  # the sweep alone, not its process group
+        sweep.wait()
+        for _ in range(40):
+            if not _alive(worker):
+                break
+            time.sleep(0.25)
+        else:
+            pytest.fail("the sweep's worker went on training after the sweep was killed")
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(sweep.pid, signal.SIGKILL)  # whatever is left of it, the worker included
 
 
 def test_a_failing_run_is_reported_and_the_others_go_on(data, tmp_path, capsys):
