@@ -73,3 +73,12 @@ def test_every_lesson_uses_the_projector_style_and_sets_no_smaller_sizes(lesson)
     for m in re.finditer(r"(?:fontsize=|\"font\.size\": |figure\.dpi\"\]? ?[=:] ?)(\d+(?:\.\d+)?)", text):
         floor = figures.PROJECTOR_DPI if "dpi" in m.group(0) else figures.PROJECTOR_MIN_FONT
         assert float(m.group(1)) >= floor, f"{lesson.name}: {m.group(0)}"
+
+
+def test_an_image_grid_row_in_a_colour_map_has_its_colour_bar():
+    images = np.random.default_rng(0).random((3, 6, 8))
+    fig = figures.image_grid([("grey", images), ("error", images)], vmax={"error": 0.5})
+    assert len(fig.axes) == 2 * 3 + 1  # six images, one colour bar: for the viridis row only
+    bar = fig.axes[-1]
+    assert bar.get_ylim() == pytest.approx((0, 0.5))
+    plt.close(fig)

@@ -28,8 +28,9 @@ def image_grid(rows: list[tuple[str, np.ndarray]], vmax: dict | None = None, cel
     """A figure of image rows: [(label, (n, h, w) or (n, h, w, 3) array), ...], one column a sample.
 
     uint8 arrays are shown as 0-255, floats as 0-1 unless ``vmax`` {label: value} says otherwise;
-    2-D images in grey, or in viridis for the labels in ``vmax``. ``cell``: inches per image
-    (width, height). Returns the matplotlib Figure.
+    2-D images in grey, or in viridis for the labels in ``vmax``, with a colour bar at the row's end
+    (a colour map says nothing without its scale). ``cell``: inches per image (width, height).
+    Returns the matplotlib Figure.
     """
     vmax = vmax or {}
     n = len(rows[0][1])
@@ -39,12 +40,14 @@ def image_grid(rows: list[tuple[str, np.ndarray]], vmax: dict | None = None, cel
             img, ax = np.asarray(imgs[c]), axes[r, c]
             top = vmax.get(label, 255 if img.dtype == np.uint8 else 1.0)
             if img.ndim == 2:
-                ax.imshow(img, cmap="viridis" if label in vmax else "gray", vmin=0, vmax=top)
+                shown = ax.imshow(img, cmap="viridis" if label in vmax else "gray", vmin=0, vmax=top)
             else:
-                ax.imshow(img if img.dtype == np.uint8 else np.clip(img / top, 0, 1))
+                shown = ax.imshow(img if img.dtype == np.uint8 else np.clip(img / top, 0, 1))
             ax.set_xticks([])
             ax.set_yticks([])
         axes[r, 0].set_ylabel(label, rotation=0, ha="right", va="center", fontsize=9)
+        if label in vmax and np.asarray(imgs[0]).ndim == 2:
+            fig.colorbar(shown, ax=list(axes[r]), fraction=0.02, pad=0.01)
     fig.subplots_adjust(wspace=0.05, hspace=0.05)
     return fig
 
