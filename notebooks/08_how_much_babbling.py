@@ -39,8 +39,11 @@
 # ## 0. Setup
 #
 # *About 1 min; about 3 of 52 min by the end of this section.*
-# The lesson's data sets (the arm's 4 joints), and the results of the sample-efficiency experiment shipped with
-# the kit (`data/pretrained/babbling/babbling.json`).
+# The results of the sample-efficiency experiment shipped with the kit (`data/pretrained/babbling/babbling.json`),
+# and the lesson's data sets (the arm's 4 joints) at the experiment's image size. The experiment works at
+# **30 × 40 images**, a quarter of the paper's pixels (like lesson 03's run): that trains about 3.4 times faster,
+# which pays for enough optimiser steps that the small sets are limited by their samples, not by the steps
+# (section 4). Its numbers are therefore not lesson 05's at 60 × 80: compare its curves with each other.
 
 # %%
 # %matplotlib inline
@@ -59,14 +62,16 @@ from bodyimage_lite.experiments import sample_efficiency
 from bodyimage_lite.threshold import ThresholdError
 
 lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
-train_ds, test_ds = lessons.lesson_data()
 results = sample_efficiency.load_results()
+size = results.get("size", "60x80")
+train_ds, test_ds = lessons.lesson_data(size=None if size == "60x80" else size)
 curves = sample_efficiency.curves(results)
 k = results["k"]
 sizes = sorted({row["n"] for row in results["rows"].values()})
 print(
     f"the shipped experiment: {len(results['rows'])} runs at {sorted(curves)} motor dimensions, "
-    f"{results['iterations']:,} iterations of 32 each, n = {', '.join(f'{n:,}' for n in sizes)}; kNN: k = {k}"
+    f"{results['iterations']:,} iterations of 32 each on {size} images, n = {', '.join(f'{n:,}' for n in sizes)}; "
+    f"kNN: k = {k}"
 )
 
 # %% [markdown]
@@ -203,10 +208,10 @@ plt.show()
 #
 # *About 11 min; about 25 of 52 min by the end of this section.*
 #
-# `bodyimage babbling` trained the paper's network (the quick profile: batches of 32, LR peak 2e-3) for **the
-# same number of optimiser steps** on the first n babbled samples of one data set, for each n, at 4 motor
-# dimensions (the paper's arm) and at 6 (the arm and the head: `HeadYaw` and `HeadPitch` are babbled too, and
-# the camera moves with the head; `docs/scenarios.md`, scenario `head`). Each network is scored on a test set
+# `bodyimage babbling` trained the paper's network (the quick profile: batches of 32, LR peak 2e-3, 32 filters;
+# 30 × 40 images) for **the same number of optimiser steps** on the first n babbled samples of one data set, for
+# each n, at 4 motor dimensions (the paper's arm) and at 6 (the arm and the head: `HeadYaw` and `HeadPitch` are
+# babbled too, and the camera moves with the head; `docs/scenarios.md`, scenario `head`). Each network is scored on a test set
 # of its own dimension (seed 1), with T from its own training states as always. Beside it, the kNN
 # estimate of section 2 on the same samples, twice: with T by the paper's rule (dashed), and with T chosen on
 # training samples' true masks (dotted, its best case). An x at 0 marks a run that found no body mode.
