@@ -58,7 +58,7 @@ explorer: $(STAMP)
 ablation: setup
 	$(BIN)/bodyimage ablate
 babbling: setup
-	$(BIN)/bodyimage babbling
+	$(BIN)/bodyimage babbling   # the shipped settings: 30x40, n = 250 ... 16000, 5000 steps a run
 time-to-quality: setup
 	$(BIN)/bodyimage time-to-quality
 

@@ -37,7 +37,13 @@ from bodyimage_lite.evaluation import evaluate
 from bodyimage_lite.experiments.ablation import run_ablation
 from bodyimage_lite.experiments.ceiling import run_ceiling
 from bodyimage_lite.experiments.decomposition import run_decomposition
-from bodyimage_lite.experiments.sample_efficiency import SCENARIO_OF_DIMENSION, run_sample_efficiency
+from bodyimage_lite.experiments.sample_efficiency import (
+    ITERATIONS,
+    SCENARIO_OF_DIMENSION,
+    SIZE,
+    SIZES,
+    run_sample_efficiency,
+)
 from bodyimage_lite.experiments.sweep import ENGINES
 from bodyimage_lite.experiments.time_to_quality import SCHEDULES, run_time_to_quality
 from bodyimage_lite.figures import background_stats_figure, dataset_figure, save_figure
@@ -437,7 +443,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--out", default="runs/babbling", help="where runs, table and plot go (default runs/babbling)"
     )
     p.add_argument(
-        "--sizes", type=int, nargs="+", default=[1000, 2000, 4000, 8000, 16000], help="numbers of samples"
+        "--sizes", type=int, nargs="+", default=list(SIZES), help=f"numbers of samples (default {SIZES})"
     )
     p.add_argument(
         "--dims",
@@ -448,7 +454,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="4: the arm; 6: arm and head",
     )
     p.add_argument(
-        "--iterations", type=int, default=2000, help="optimiser steps per run, the same for every size"
+        "--iterations",
+        type=int,
+        default=ITERATIONS,
+        help=f"optimiser steps per run, the same for every size (default {ITERATIONS})",
     )
     p.add_argument("--k", type=int, default=10, help="neighbours of lesson 01's kNN estimate (default 10)")
     p.add_argument("--n-test", type=int, default=2000)
@@ -458,8 +467,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=int, default=1, help="training seeds a row (default 1)")
     p.add_argument(
         "--size",
-        default="60x80",
-        help="image size HxW of its data sets (default the paper's 60x80; 30x40 trains about 3.4x faster)",
+        default=SIZE,
+        help=f"image size HxW of its data sets (default {SIZE}, about 3.4x faster to train than the paper's 60x80)",
     )
     _sweep_arguments(p)
     p.set_defaults(func=_cmd_babbling)

@@ -12,7 +12,13 @@ from bodyimage_lite.variance import knn_conditional_variance
 
 def test_sample_efficiency_writes_table_and_plot_and_continues(tmp_path):
     kw = dict(
-        out=tmp_path / "b", sizes=(12, 24), dims=(4, 6), iterations=10, n_test=10, data_dir=tmp_path / "d"
+        out=tmp_path / "b",
+        sizes=(12, 24),
+        dims=(4, 6),
+        iterations=10,
+        n_test=10,
+        data_dir=tmp_path / "d",
+        size="60x80",
     )
     results = sample_efficiency.run_sample_efficiency(workers=1, progress=False, **kw)
     assert sorted(results["rows"]) == ["4d_n12", "4d_n24", "6d_n12", "6d_n24"]
@@ -56,7 +62,7 @@ def test_a_smaller_image_size_reaches_data_runs_and_table_and_is_kept(tmp_path):
     assert "images of 30x40" in (tmp_path / "b" / "babbling.md").read_text()
     # a folder of 30x40 runs is not mixed with runs of the paper's size
     with pytest.raises(SettingError, match="30x40 images, not 5, 10 and 60x80"):
-        sample_efficiency.run_sample_efficiency(workers=1, progress=False, **kw)
+        sample_efficiency.run_sample_efficiency(workers=1, progress=False, size="60x80", **kw)
 
 
 def test_knn_at_other_postures_matches_the_samples_own_neighbourhoods(small_dataset):

@@ -31,10 +31,14 @@ from bodyimage_lite.threshold import ThresholdError, fit_threshold, threshold_st
 from bodyimage_lite.variance import knn_conditional_variance
 
 SCENARIO_OF_DIMENSION = {4: "paper", 6: "head"}
-SIZES = (1000, 2000, 4000, 8000, 16000)
+# The shipped experiment's settings (data/pretrained/babbling/): 30x40 images train about 3.4x faster
+# than the paper's 60x80, which pays for 5000 steps a run, enough that the small sets are sample-limited.
+SIZES = (250, 1000, 4000, 16000)
+ITERATIONS = 5000
+SIZE = "30x40"
 ESTIMATES = ("network", "knn", "knn_truth_t")  # the network; kNN with the paper's rule; kNN, T from truth
 SHIPPED = PRETRAINED / "babbling" / "babbling.json"
-DEFAULT_SIZE = "60x80"  # the paper's images; a smaller size trains about 3.4x faster (docs/experiments.md)
+PAPER_SIZE = "60x80"  # data sets of the paper's size keep their plain names; results without a size are of it
 
 
 def _knn_variance_at(train_ds, k: int, motor) -> np.ndarray:
@@ -93,13 +97,13 @@ def babbling_sweep(
     n_test: int,
     data_dir,
     device: str | None = None,
-    size: str = DEFAULT_SIZE,
+    size: str = SIZE,
 ) -> list[RunSpec]:
     """The experiment's network runs: (dimension, samples) x training seeds, each in
     ``OUT/<d>d_n<n>/seed<s>``, trained on the first n samples of the largest training set.
     ``size``: the images' "HxW" (the data sets' names carry it unless it is the default 60x80)."""
     specs = []
-    tag = "" if size == DEFAULT_SIZE else f"_{size}"
+    tag = "" if size == PAPER_SIZE else f"_{size}"
     for d in dims:
         scenario = SCENARIO_OF_DIMENSION[d]
         train, test = (
@@ -142,7 +146,7 @@ def run_sample_efficiency(
     out="runs/babbling",
     sizes=SIZES,
     dims=(4, 6),
-    iterations: int = 2000,
+    iterations: int = ITERATIONS,
     k: int = 10,
     n_test: int = 2000,
     data_dir="data/babbling",
@@ -153,15 +157,15 @@ def run_sample_efficiency(
     address=None,
     threads: int = 1,
     device: str | None = None,
-    size: str = DEFAULT_SIZE,
+    size: str = SIZE,
 ) -> dict:
     """Train and score one network per (dimension, number of samples, seed), and the kNN estimate
     beside it. The networks are one sweep (``experiments.sweep``; ``engine``, ``address``,
     ``workers`` as there); this measures, it chooses nothing, so the runs are scored on the test set.
 
     ``iterations``: optimiser steps per run (batch 32, the quick profile's LR peak and schedule
-    shapes), the same for every n. ``size``: the images' "HxW" (default the paper's 60x80; the
-    network adapts to it). Writes and returns the results (see the module docstring).
+    shapes), the same for every n. ``size``: the images' "HxW" (default 30x40; the paper's is
+    60x80; the network adapts to it). Writes and returns the results (see the module docstring).
     """
     sizes = sorted(int(n) for n in sizes)
     if not sizes or sizes[0] < k:
@@ -172,7 +176,7 @@ def run_sample_efficiency(
     out = Path(out)
     size = "x".join(map(str, parse_size(size)))
     results = read_json(out / "babbling.json") or {"iterations": iterations, "k": k, "size": size, "rows": {}}
-    held = (results["iterations"], results["k"], results.get("size", DEFAULT_SIZE))
+    held = (results["iterations"], results["k"], results.get("size", PAPER_SIZE))
     if held != (iterations, k, size):
         raise SettingError(
             f"{out} holds runs of {held[0]} iterations, k = {held[1]} and {held[2]} images, not "
@@ -264,7 +268,7 @@ def babbling_table(results: dict) -> str:
 
     lines = [
         f"Each network: {results['iterations']} iterations of 32 on the first n samples (seed 0), "
-        f"images of {results.get('size', DEFAULT_SIZE)}; kNN: "
+        f"images of {results.get('size', PAPER_SIZE)}; kNN: "
         f"k = {results['k']}; test sets of seed 1. Mask match, kit protocol"
         + (
             f"; networks: mean ± spread over {results['seeds']} training seeds (n)."
