@@ -809,14 +809,13 @@ def test_a_typical_mistake_gets_its_hint(name, wrong, hint, mistake):
 def test_the_same_mistake_again_gets_a_closer_hint():
     checks.reset_hints()
     wrong = lambda r, m, b: np.where(m, r, b)  # noqa: E731 (the missing colour axis)
-    first = pytest.raises(ExerciseFailed, run, "composite", wrong).value.message
-    second = pytest.raises(ExerciseFailed, run, "composite", wrong).value.message
+    first, second = _message("composite", wrong), _message("composite", wrong)
     assert "no colour axis" in first and "Closer" not in first
     assert second.startswith(first) and "Closer: give the mask a last axis of length 1" in second
     # another exercise's first mistake still gets its first hint alone; reset_hints starts again
-    assert "Closer" not in pytest.raises(ExerciseFailed, run, "sweep_postures", _sweep_arange).value.message
+    assert "Closer" not in _message("sweep_postures", _sweep_arange)
     checks.reset_hints()
-    assert pytest.raises(ExerciseFailed, run, "composite", wrong).value.message == first
+    assert _message("composite", wrong) == first
 
 
 def test_no_first_hint_hands_over_code():

@@ -3,7 +3,12 @@
 import numpy as np
 import pytest
 
+from bodyimage_lite.config import profile
+from bodyimage_lite.dataset import load_dataset
 from bodyimage_lite.experiments import decomposition
+from bodyimage_lite.runs import write_json
+from bodyimage_lite.threshold import ThresholdError
+from bodyimage_lite.training import train
 
 
 def _case():
@@ -45,3 +50,22 @@ def test_mask_match_by_arm_size():
     assert big["network"] == pytest.approx(3 / 15)  # 1 body pixel right of 5 predicted or true (x3)
     assert big["ceiling"] == pytest.approx(6 / 9)  # body 2 pixels right, pixel 5 extra
     assert all(r["n"] == 0 for r in rows if r is not big)
+
+
+def test_the_command_decomposes_a_trained_model(tmp_path, small_dataset_path):
+    """`bodyimage decompose` end to end: a real (tiny) run, its T, K backgrounds a posture."""
+    ds = load_dataset(small_dataset_path)
+    train(ds, tmp_path / "run", profile("ci"), progress=False)
+    with pytest.raises(FileNotFoundError, match="evaluate the run first"):
+        decomposition.run_decomposition(tmp_path / "run", tmp_path / "d", n_postures=3, k=4, progress=False)
+    write_json(tmp_path / "run" / "threshold.json", {"threshold": None, "error": "no body mode yet"})
+    with pytest.raises(ThresholdError, match=r"no body mode yet.*needs one"):
+        decomposition.run_decomposition(tmp_path / "run", tmp_path / "d", n_postures=3, k=4, progress=False)
+    write_json(
+        tmp_path / "run" / "threshold.json", {"threshold": 0.1, "method": "gmm"}
+    )  # a tiny run has none
+    r = decomposition.run_decomposition(tmp_path / "run", tmp_path / "d", n_postures=3, k=4, progress=False)
+    assert r["settings"] == {"postures": 3, "k": 4, "seed": 2, "backgrounds": "mixed"}
+    assert 0 <= r["classes"]["total_wrong"]["network"] <= 1
+    assert sum(row["n"] for row in r["arm_sizes"]) == 3
+    assert {p.name for p in (tmp_path / "d").iterdir()} >= {"decomposition.json", "decomposition.md"}

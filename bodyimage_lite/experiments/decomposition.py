@@ -28,6 +28,7 @@ from bodyimage_lite.inference import predict
 from bodyimage_lite.masks import body_mask, true_mask
 from bodyimage_lite.metrics import mask_match
 from bodyimage_lite.runs import load_model, load_threshold, model_path, write_json, write_text
+from bodyimage_lite.threshold import ThresholdError
 
 CLASSES = ("body interior", "body outline", "world outline", "world")
 # Arm sizes: the share of the image's pixels that are body in the ground truth.
@@ -129,9 +130,14 @@ def run_decomposition(
         raise FileNotFoundError(
             f"no threshold.json beside {path}: evaluate the run first (bodyimage evaluate)"
         )
+    if record.get("threshold") is None:
+        raise ThresholdError(
+            f"{path} has no threshold T ({record.get('error', 'no body mode')}); the decomposition "
+            "compares its mask e_hat <= T with the ceiling's, so it needs one: train it longer"
+        )
     t = float(record["threshold"])
     ds, _, e_star = ceiling_samples(
-        n_postures, k, seed=seed, arm=arm_for(model.config.joints), progress=progress
+        n_postures, seed=seed, arm=arm_for(model.config.joints), k=k, progress=progress
     )
     _, e_hat = predict(model, ds.motor)
     result = {
