@@ -101,7 +101,7 @@ def babbling_sweep(
 ) -> list[RunSpec]:
     """The experiment's network runs: (dimension, samples) x training seeds, each in
     ``OUT/<d>d_n<n>/seed<s>``, trained on the first n samples of the largest training set.
-    ``size``: the images' "HxW" (the data sets' names carry it unless it is the default 60x80)."""
+    ``size``: the images' "HxW" (the data sets' names carry it unless it is the paper's 60x80)."""
     specs = []
     tag = "" if size == PAPER_SIZE else f"_{size}"
     for d in dims:
