@@ -57,7 +57,7 @@ def sample_efficiency_figure(curves: dict, results: dict):
         xlabel="babbled samples (training set size)",
         ylabel="mask match (%)",
         ylim=(0, 100),
-        title=f"same {results['iterations']:,} optimiser steps for every size",
+        title=f"same {results['iterations']:,} optimiser steps for every size; {results.get('size', '60x80')} images",
     )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=9)
