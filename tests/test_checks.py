@@ -8,6 +8,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch.nn.functional as F
+from scipy import ndimage
+from scipy.optimize import brentq
+from scipy.stats import norm
+from skimage.measure import block_reduce
+from sklearn.mixture import GaussianMixture
+from sklearn.neighbors import NearestNeighbors
 
 from bodyimage_lite import checks
 from bodyimage_lite.checks import ExerciseFailed
@@ -82,8 +89,6 @@ def equal_posterior_threshold(weights, means, stds):
 
 
 def _fit(errors):
-    from sklearn.mixture import GaussianMixture
-
     gmm = GaussianMixture(n_components=2, n_init=5, random_state=0).fit(errors.reshape(-1, 1))
     return gmm.weights_, gmm.means_.ravel(), np.sqrt(gmm.covariances_.ravel())
 
@@ -126,22 +131,16 @@ def object_share(pred_mask, object_coverage):
 
 
 def touching_samples(arm_coverage, object_coverage):
-    from scipy import ndimage
-
     four = ndimage.generate_binary_structure(2, 1)[None]
     return ((object_coverage > 0) & ndimage.binary_dilation(arm_coverage > 0, four)).any((1, 2))
 
 
 def _touching_eight(arm_coverage, object_coverage):
-    from scipy import ndimage
-
     grown = ndimage.binary_dilation(arm_coverage > 0, np.ones((1, 3, 3), bool))
     return ((object_coverage > 0) & grown).any((1, 2))
 
 
 def _touching_stack(arm_coverage, object_coverage):
-    from scipy import ndimage
-
     return ((object_coverage > 0) & ndimage.binary_dilation(arm_coverage > 0)).any((1, 2))  # a 3-D cross
 
 
@@ -248,8 +247,6 @@ def _one_channel(render, mask, background):
 
 def _fit_without_reshape(errors):
     """Fits the mixture on the errors as they come: sklearn refuses 1-D and 4-D arrays."""
-    from sklearn.mixture import GaussianMixture
-
     GaussianMixture(n_components=2, n_init=5, random_state=0).fit(errors)
     return 0.0
 
@@ -966,3 +963,150 @@ def test_a_grid_search_is_right_but_imprecise_and_told_so(capsys):
     assert said.startswith("Correct:") and "precision of a grid search" in said and "closed form" in said
     with pytest.raises(ExerciseFailed, match="should be"):
         checks.equal_posterior_threshold(_grid_crossing(50))
+
+
+# --- correct variants: other right ways a student writes each function; each must pass -----------------
+
+
+def _knn_variance_sklearn(motor, sensors, k):
+    _, idx = NearestNeighbors(n_neighbors=k).fit(motor).kneighbors(motor)
+    return np.stack([sensors[i].var(axis=0, ddof=1) for i in idx])
+
+
+def _body_from_variance_loop(variance, threshold):
+    return np.array([sum(col) / len(col) <= threshold for col in variance.T])
+
+
+def _composite_assign(render, mask, background):
+    out = background.copy()
+    out[mask] = render[mask]
+    return out
+
+
+def _area_downsample_skimage(image, factor):
+    return block_reduce(image.astype(np.float64), (factor, factor, 1), np.mean)
+
+
+def _ground_truth_via_2_2(mask, factor):
+    return area_downsample(mask[..., None].astype(np.float32), factor)[..., 0] >= 0.5
+
+
+def _paper_losses_l1(s_hat, e_hat, s):
+    err = (s_hat - s).abs()
+    return F.l1_loss(s_hat, s), F.l1_loss(e_hat, err)
+
+
+def _lr_interp(it, iterations, lr_start, lr_end):
+    return float(np.interp(it, [0, iterations - 1], [lr_start, lr_end]))
+
+
+def _alpha_clip(it, iterations, fraction):
+    return float(np.clip(it / (fraction * iterations), 0.0, 1.0))
+
+
+def _threshold_brentq(weights, means, stds):
+    (w1, w2), (m1, m2), (s1, s2) = weights, means, stds
+
+    def gap(t):
+        return np.log(w1) + norm.logpdf(t, m1, s1) - np.log(w2) - norm.logpdf(t, m2, s2)
+
+    lo, hi = sorted((m1, m2))
+    return float(brentq(gap, lo, hi, xtol=1e-12))
+
+
+def _gmm_threshold_column(errors):
+    gmm = GaussianMixture(n_components=2, n_init=5, random_state=0).fit(np.ravel(errors)[:, None])
+    stds = np.sqrt(gmm.covariances_).ravel()
+    return _threshold_brentq(gmm.weights_, gmm.means_.ravel(), stds)
+
+
+def _mask_match_loop(pred_mask, true_mask):
+    out = []
+    for p, t in zip(pred_mask, true_mask):
+        t3 = np.repeat(t[..., None], 3, axis=-1)
+        union = np.logical_or(p, t3).sum()
+        out.append(np.logical_and(p, t3).sum() / union if union else 1.0)
+    return np.array(out, np.float32)
+
+
+def _appearance_loop(s_hat, clean, pred_mask, true_mask):
+    out = []
+    for sh, c, p, t in zip(s_hat, clean, pred_mask, true_mask):
+        inter = p & t[..., None]
+        out.append(1 - np.abs(sh - c)[inter].mean() if inter.any() else 1.0)
+    return np.array(out)
+
+
+def _sweep_repeat(base, joint, n_steps):
+    lo, hi = ARM.joint_ranges[joint]
+    out = np.repeat(np.asarray(base, float)[None], n_steps, axis=0)
+    out[:, joint] = [lo + (hi - lo) * i / (n_steps - 1) for i in range(n_steps)]
+    return out
+
+
+def _worst_list(motors, ious):
+    i = min(range(len(ious)), key=lambda j: ious[j])
+    return [i, motors[i]]
+
+
+def _object_share_count(pred_mask, object_coverage):
+    obj = object_coverage >= 0.5
+    return np.count_nonzero(pred_mask & obj[..., None]) / (3 * np.count_nonzero(obj))
+
+
+def _touching_padded(arm_coverage, object_coverage):
+    a = np.pad(arm_coverage > 0, ((0, 0), (1, 1), (1, 1)))
+    grown = a[:, 1:-1, 1:-1] | a[:, :-2, 1:-1] | a[:, 2:, 1:-1] | a[:, 1:-1, :-2] | a[:, 1:-1, 2:]
+    return np.any((object_coverage > 0) & grown, axis=(1, 2))
+
+
+def _knn_body_mask_sklearn(train_motor, train_images, query_motor, k, ranges, threshold):
+    lo, hi = np.asarray(ranges, float).T
+    unit = lambda m: 2 * (m - lo) / (hi - lo) - 1  # noqa: E731
+    _, idx = NearestNeighbors(n_neighbors=k).fit(unit(train_motor)).kneighbors(unit(query_motor))
+    return (train_images[idx].astype(np.float32) / 255).var(axis=1, ddof=1) <= threshold
+
+
+def _reach_loop(n, match, target):
+    m = [0.0 if math.isnan(v) else v for v in match]
+    for i, v in enumerate(m):
+        if v >= target:
+            if i == 0:
+                return float(n[0])
+            f = (target - m[i - 1]) / (v - m[i - 1])
+            return 2 ** (math.log2(n[i - 1]) + f * (math.log2(n[i]) - math.log2(n[i - 1])))
+    return None
+
+
+VARIANTS = [
+    ("knn_variance", _knn_variance_sklearn),
+    ("body_from_variance", _body_from_variance_loop),
+    ("samples_needed", lambda n, dr, d: math.exp(math.log(n) * d / dr)),
+    ("composite", _composite_assign),
+    ("area_downsample", _area_downsample_skimage),
+    ("ground_truth_mask", _ground_truth_via_2_2),
+    ("paper_losses", _paper_losses_l1),
+    ("schedules", (_lr_interp, _alpha_clip)),
+    ("equal_posterior_threshold", _threshold_brentq),
+    ("gmm_threshold", _gmm_threshold_column),
+    ("mask_match", _mask_match_loop),
+    ("appearance_match", _appearance_loop),
+    ("sweep_postures", _sweep_repeat),
+    ("worst_posture", _worst_list),
+    ("object_share", _object_share_count),
+    ("touching_samples", _touching_padded),
+    ("knn_body_mask", _knn_body_mask_sklearn),
+    ("samples_to_reach", _reach_loop),
+]
+
+
+@pytest.mark.parametrize(("name", "variant"), VARIANTS, ids=[n for n, _ in VARIANTS])
+def test_a_correct_variant_passes(name, variant, capsys):
+    """sklearn's neighbours, scipy's brentq, skimage's block_reduce, F.l1_loss, loops, lists, float32:
+    whatever is right passes."""
+    assert run(name, variant) is None
+    assert capsys.readouterr().out.startswith("Correct: ")
+
+
+def test_every_exercise_has_a_correct_variant():
+    assert {n for n, _ in VARIANTS} == set(RIGHT)
