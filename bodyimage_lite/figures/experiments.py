@@ -13,8 +13,9 @@ from bodyimage_lite.figures.common import (
 
 def sample_efficiency_figure(curves: dict, results: dict):
     """Mask match against the number of babbled samples (log scale), one colour per motor dimension:
-    the network (solid) beside lesson 01's kNN estimate with the paper's rule (dashed) and with T
-    chosen on training truth (dotted); x marks a run with no body mode; a thin line, the score of an
+    the network (solid; a run with no body mode is drawn at 0, an x, and the line goes there) beside
+    lesson 01's kNN estimate with the paper's rule (dashed) and with T chosen on training truth
+    (dotted); x marks a run with no body mode; a thin line, the score of an
     empty mask everywhere (the share of test images without the arm: IoU 1 each).
 
     ``curves``: :func:`bodyimage_lite.experiments.sample_efficiency.curves` of ``results``, the
@@ -32,10 +33,25 @@ def sample_efficiency_figure(curves: dict, results: dict):
             y = 100 * c[what]
             if np.isnan(y).all() and what == "knn_truth_t":
                 continue  # results made before that estimate existed
-            ax.plot(c["n"], y, style, color=colour, label=f"{d} motor dims: {label}")
             failed = np.isnan(y)
             any_failed |= bool(failed.any())
-            ax.plot(c["n"][failed], np.zeros(failed.sum()), "x", color=colour, ms=9, mew=2)
+            if (
+                what == "network"
+            ):  # a run with no body mode counts as 0 (lesson 08, Exercise 8.2): the line goes there
+                shown = [int(i) for i in np.flatnonzero(~failed)]
+                ax.plot(
+                    c["n"],
+                    np.nan_to_num(y),
+                    "-o",
+                    color=colour,
+                    lw=2,
+                    markevery=shown,
+                    label=f"{d} motor dims: {label}",
+                )
+                ax.plot(c["n"][failed], np.zeros(failed.sum()), "x", color=colour, ms=12, mew=3)
+                continue
+            ax.plot(c["n"], y, style, color=colour, label=f"{d} motor dims: {label}")
+            ax.plot(c["n"][failed], np.zeros(failed.sum()), "x", color=colour, ms=7, mew=1.5)
     if any_failed:  # the marks at 0 explained in the legend, not only in this docstring
         ax.plot([], [], "x", color="0.3", ms=9, mew=2, label="x at 0: that run found no body mode")
     empty = sorted(results.get("empty_mask", {}).items())
