@@ -27,10 +27,10 @@
 # 5. explain why the network can need fewer samples than the kNN estimate, and what a fixed number of
 #    optimiser steps means for a small data set.
 #
-# **Time:** about 52 minutes for a first reading, timed section by section ([how](../docs/teaching.md#how-the-lessons-were-timed)): 2 coding exercises, 4 Think! questions. Your training run in section 5
-# takes about 20 minutes on a 2-core laptop without AMX (docs/speed.md) and holds the notebook while it runs: read
-# sections 1-4 first, then start it and think about Think! 8.3-8.4 meanwhile (or set `MY_ITERATIONS = 500`: about
-# 5 minutes, a less telling point).
+# **Time:** about 42 minutes for a first reading, timed section by section ([how](../docs/teaching.md#how-the-lessons-were-timed)): 2 coding exercises, 4 Think! questions. Your training run in section 5
+# takes about 10 minutes on a 2-core laptop without AMX (30 × 40 images; docs/speed.md) and holds the notebook while
+# it runs: read sections 1-4 first, then start it and think about Think! 8.3-8.4 meanwhile (or set
+# `MY_ITERATIONS = 1000`: about 3 minutes, a less telling point).
 #
 # **Prerequisites.** Lessons 01 (Eq. 1, the kNN estimate, $n^{d/d_{ref}}$), 03 (training), 04 (the threshold
 # T) and 05 (mask match). The experiment is `bodyimage babbling` (`bodyimage_lite/experiments/sample_efficiency.py`).
@@ -38,7 +38,7 @@
 # %% [markdown]
 # ## 0. Setup
 #
-# *About 1 min; about 3 of 52 min by the end of this section.*
+# *About 1 min; about 3 of 42 min by the end of this section.*
 # The results of the sample-efficiency experiment shipped with the kit (`data/pretrained/babbling/babbling.json`),
 # and the lesson's data sets (the arm's 4 joints) at the experiment's image size. The experiment works at
 # **30 × 40 images**, a quarter of the paper's pixels (like lesson 03's run): that trains about 3.4 times faster,
@@ -77,7 +77,7 @@ print(
 # %% [markdown]
 # ## 1. Lesson 01 recalled: the neighbours drift apart
 #
-# *About 4 min; about 6 of 52 min by the end of this section.*
+# *About 4 min; about 6 of 42 min by the end of this section.*
 #
 # The kNN estimate of $\mathrm{Var}(s_i \mid \mathbf m)$ treats the k babbled postures nearest to $\mathbf m$ as
 # "the same $\mathbf m$". Pepper babbles uniformly, each joint over its range; mapped to [-1, 1] (as the
@@ -122,7 +122,7 @@ print(f"d = 6, n = {round(n_rule):7,d} (lesson 01's rule): {k}th-neighbour dista
 # %% [markdown]
 # ## 2. Lesson 01's estimate at postures never babbled
 #
-# *About 8 min; about 14 of 52 min by the end of this section.*
+# *About 8 min; about 14 of 42 min by the end of this section.*
 #
 # In lesson 01 each sample looked at its own neighbourhood. To compare the estimate with the network it must
 # work where the network works: at a test posture the robot has never babbled. For a new posture, take its k
@@ -206,7 +206,7 @@ plt.show()
 # %% [markdown]
 # ## 3. The experiment: the same network on more and more babbling
 #
-# *About 11 min; about 25 of 52 min by the end of this section.*
+# *About 11 min; about 25 of 42 min by the end of this section.*
 #
 # `bodyimage babbling` trained the paper's network (the quick profile: batches of 32, LR peak 2e-3, 32 filters;
 # 30 × 40 images) for **the same number of optimiser steps** on the first n babbled samples of one data set, for
@@ -302,7 +302,7 @@ display(Markdown("\n".join(lines)))
 # %% [markdown]
 # ## 4. The same steps for every n
 #
-# *About 3 min; about 28 of 52 min by the end of this section.*
+# *About 3 min; about 28 of 42 min by the end of this section.*
 #
 # Every run made the same number of optimiser steps, so the small sets are seen many more times over:
 
@@ -321,7 +321,7 @@ for n in sizes:
 # %% [markdown]
 # ## 5. Your own run
 #
-# *About 23 min; about 51 of 52 min by the end of this section.*
+# *About 13 min; about 41 of 42 min by the end of this section.*
 #
 # Train the network yourself on a few hundred samples (compare with the experiment's smallest set), with the
 # experiment's settings (the quick profile, the same number of steps), score it like the experiment does
@@ -391,7 +391,7 @@ if lessons.is_fast():
 # %% [markdown]
 # ## Summary
 #
-# *About 1 min; about 52 min in all.*
+# *About 1 min; about 42 min in all.*
 # - The kNN estimate needs neighbours that are close in every joint: their distance falls only like
 #   $n^{-1/d}$, and lesson 01's rule asks $n^{d/d_{ref}}$ samples to keep it when joints are added.
 # - At a posture never babbled, the kNN body mask (your `knn_body_mask`) is the variance over the k nearest
