@@ -35,9 +35,8 @@ def sample_efficiency_figure(curves: dict, results: dict):
                 continue  # results made before that estimate existed
             failed = np.isnan(y)
             any_failed |= bool(failed.any())
-            if (
-                what == "network"
-            ):  # a run with no body mode counts as 0 (lesson 08, Exercise 8.2): the line goes there
+            if what == "network":
+                # a run with no body mode counts as 0 (lesson 08, Exercise 8.2): the line goes there
                 shown = [int(i) for i in np.flatnonzero(~failed)]
                 ax.plot(
                     c["n"],
