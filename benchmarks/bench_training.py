@@ -11,6 +11,8 @@ out-of-place SELU, the whole batch at once. Against it, on the same batch of the
   fp32 the batch also goes through in chunks of at most 16 images): the step ``train`` runs;
 - ``kit + torch.compile``: the kit's step with the network compiled by inductor (tried, reported;
   the kit keeps it off unless it measures faster here). Its compile time is printed.
+- ``kit in fp32`` (only where the kit chose bf16): the kit's step as ``--precision fp32`` runs it
+  (micro-batches of at most 16), so the choice of bf16 is measured on each CPU, not assumed.
 
 Every variant runs ``--rounds`` times, interleaved (shared machines drift), and its median is
 reported, at batch 100 (the paper's) and at the quick profile's 32. Then the quick profile's
@@ -53,14 +55,21 @@ class Variant:
     """One way to run the training step, set up once and timed over several rounds."""
 
     def __init__(
-        self, name: str, batch: int, filters: int, kit: bool, micro_batch: int, compile_: bool = False
+        self,
+        name: str,
+        batch: int,
+        filters: int,
+        kit: bool,
+        micro_batch: int,
+        compile_: bool = False,
+        precision: str = "auto",
     ):
         self.name, self.batch = name, batch
         torch.manual_seed(0)
         net = BodyImageNet(ModelConfig(filters=filters))
         if kit:
             net = prepare_model(net, CPU)
-            self.precision = resolve_precision("auto", CPU)
+            self.precision = resolve_precision(precision, CPU)
         else:  # the plain reference: NCHW, fp32, out-of-place SELU
             for branch in (net.image_branch, net.error_branch):
                 branch.act = torch.nn.SELU()
@@ -137,6 +146,11 @@ def bench_batch(batch: int, filters: int, args, precision: str, peaks: dict, tar
         if not args.no_compile:
             variants.append(
                 Variant("kit + torch.compile", batch, filters, kit=True, micro_batch=micro, compile_=True)
+            )
+        if precision != "fp32":  # is bf16 the faster choice on this CPU? (AMX and AVX512_BF16 differ)
+            fp32_micro = resolve_micro_batch(0, batch, CPU, "fp32")
+            variants.append(
+                Variant("kit in fp32", batch, filters, kit=True, micro_batch=fp32_micro, precision="fp32")
             )
         for _ in range(args.rounds):
             for v in variants:
