@@ -79,12 +79,18 @@ def write_report(run: Path, metrics: dict, cfg: TrainConfig, seconds: float, pro
     """``report.md`` in the run folder: the training, the table beside the paper, the figures."""
     timing = (read_json(run / "config.json") or {}).get("timing", {})
     env = read_json(run / "environment.json") or {}
+    cpu = env.get("cpu") or {}
+    machine = (
+        f" ({cpu['model']}: {', '.join(cpu['features']) or 'no AVX2'})"
+        if cpu and env.get("device") == "cpu"
+        else ""
+    )
     lines = [
         f"# bodyimage_lite report: profile `{profile_name}`",
         "",
         f"Training: {cfg.iterations} iterations of batch {cfg.batch_size}, {cfg.filters} filters, LR "
         f"{cfg.lr_start:g} -> {cfg.lr_end:g}, alpha 0 -> 1 over the first {cfg.alpha_fraction:.0%}; "
-        f"{env.get('device', '?')}, {env.get('precision', '?')}, "
+        f"{env.get('device', '?')}{machine}, {env.get('precision', '?')}, "
         f"{timing.get('seconds_this_session', float('nan')) / 60:.1f} min "
         f"({timing.get('images_per_second', float('nan')):.0f} images/s). Whole job: {seconds / 60:.1f} min.",
         "",

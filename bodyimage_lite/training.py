@@ -201,6 +201,8 @@ def _environment(device, precision, micro_batch: int) -> dict:
         "threads": torch.get_num_threads(),
         "platform": platform.platform(),
         "processor": platform.processor() or platform.machine(),
+        # speed and bf16 rounding depend on it (docs/speed.md): the model name and the instruction sets
+        "cpu": dataclasses.asdict(hardware.cpu()),
     }
     if device.type == "cuda":
         env["gpu"] = torch.cuda.get_device_name(device)
@@ -337,6 +339,12 @@ def _train(
         gen.set_state(ck["generator"])
         torch.set_rng_state(ck["torch_rng"])
         start, history = ck["iteration"], ck["history"]
+        # a run continued on another machine says so: each sitting's machine, from the iteration it began at
+        env = read_json(out / "environment.json") or {}
+        env.setdefault("resumed", []).append(
+            {"at_iteration": start, **_environment(device, precision, micro_batch)}
+        )
+        write_json(out / "environment.json", env)
     else:
         if cfg.start_from:
             _load_start_weights(model, cfg.start_from)

@@ -86,6 +86,7 @@ def test_ci_profile_trains_and_writes_a_complete_run(small_dataset, tmp_path):
     env = json.loads((run / "environment.json").read_text())
     assert env["device"] == "cpu" and env["precision"] in ("bf16", "fp32")
     assert env["micro_batch"] == (cfg.batch_size if env["precision"] == "bf16" else 8)  # 8 images: one chunk
+    assert env["cpu"]["model"] and isinstance(env["cpu"]["features"], list)  # which CPU a speed came from
     rows = np.loadtxt(run / "losses.csv", delimiter=",", skiprows=1)
     assert rows[-1, 0] == cfg.iterations and np.isfinite(rows).all()
     with pytest.raises(ValueError, match="already holds a run"):
@@ -103,6 +104,9 @@ def test_resume_gives_the_weights_of_an_uninterrupted_run(small_dataset, tmp_pat
     b = torch.load(resumed.model_file, weights_only=True)["state_dict"]
     for k in a:
         assert torch.equal(a[k], b[k]), k
+    env = json.loads((tmp_path / "split" / "environment.json").read_text())
+    assert "resumed" not in json.loads((tmp_path / "whole" / "environment.json").read_text())
+    assert [r["at_iteration"] for r in env["resumed"]] == [13] and env["resumed"][0]["cpu"] == env["cpu"]
     with pytest.raises(ValueError, match="settings differ"):
         train(small_dataset, tmp_path / "split", profile("ci", batch_size=3), resume=True, progress=False)
 
