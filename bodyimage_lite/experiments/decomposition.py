@@ -108,7 +108,13 @@ def _table(result: dict) -> str:
         c = d[name]
         lines.append(f"| {name} | {c['share']:.2%} | {c['ceiling_right']:.2%} | {c['ceiling_wrong']:.2%} |")
     tw = d["total_wrong"]
-    lines += [f"| **all** | **{tw['network']:.2%}** | | ceiling's own: {tw['ceiling']:.2%} |", ""]
+    right, wrong = (sum(d[name][key] for name in CLASSES) for key in ("ceiling_right", "ceiling_wrong"))
+    lines += [
+        f"| **all** | **{tw['network']:.2%}** | **{right:.2%}** | {wrong:.2%} |",
+        "",
+        f"The ceiling's own wrong components, whatever the network does there: {tw['ceiling']:.2%}.",
+        "",
+    ]
     lines += ["| arm size | postures | network mask match | ceiling mask match |", "|---|---|---|---|"]
     for r in result["arm_sizes"]:
         net = "" if r["network"] is None else f"{r['network']:.1%}"
