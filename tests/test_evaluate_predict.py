@@ -37,6 +37,20 @@ def test_evaluate_writes_metrics_and_figures(small_dataset, tmp_path):
     assert "88.8" in table and "paper" in table
 
 
+def test_the_report_names_the_cpu_that_trained(small_dataset, tmp_path):
+    from bodyimage_lite.config import profile
+    from bodyimage_lite.report import write_report
+    from bodyimage_lite.training import train
+
+    cfg = profile("ci")
+    train(small_dataset, tmp_path / "run", cfg, progress=False)
+    # the tiny run has no body mode: the report's table comes from the shipped model's scores
+    metrics = evaluate("pretrained", small_dataset, small_dataset, figures=False, progress=False)
+    env = json.loads((tmp_path / "run" / "environment.json").read_text())
+    text = write_report(tmp_path / "run", metrics, cfg, 60.0, "ci").read_text()
+    assert f"cpu ({env['cpu']['model']}: " in text and env["precision"] in text
+
+
 def test_predict_cli_and_its_errors(tmp_path):
     angles = np.array([[0.0, -0.5, 0.5, 0.0], [1.0, -1.0, 1.0, -1.0]])
     np.save(tmp_path / "m.npy", angles)
