@@ -45,7 +45,9 @@ def test_the_report_names_the_cpu_that_trained(small_dataset, tmp_path):
     cfg = profile("ci")
     train(small_dataset, tmp_path / "run", cfg, progress=False)
     # the tiny run has no body mode: the report's table comes from the shipped model's scores
-    metrics = evaluate("pretrained", small_dataset, small_dataset, figures=False, progress=False)
+    metrics = evaluate(
+        "pretrained", small_dataset, small_dataset, out=tmp_path / "scores", figures=False, progress=False
+    )
     env = json.loads((tmp_path / "run" / "environment.json").read_text())
     text = write_report(tmp_path / "run", metrics, cfg, 60.0, "ci").read_text()
     assert f"cpu ({env['cpu']['model']}: " in text and env["precision"] in text
