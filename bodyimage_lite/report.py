@@ -81,7 +81,7 @@ def write_report(run: Path, metrics: dict, cfg: TrainConfig, seconds: float, pro
     env = read_json(run / "environment.json") or {}
     cpu = env.get("cpu") or {}
     machine = (
-        f" ({cpu['model']}: {', '.join(cpu['features']) or 'no AVX2'})"
+        f" ({cpu['model']}: {', '.join(cpu['features']) or 'none of AVX2, AVX-512, AMX'})"
         if cpu and env.get("device") == "cpu"
         else ""
     )

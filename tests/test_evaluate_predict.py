@@ -7,10 +7,12 @@ import sys
 import numpy as np
 import pytest
 
+from bodyimage_lite.config import profile
 from bodyimage_lite.dataset import load_dataset
 from bodyimage_lite.evaluation import evaluate
-from bodyimage_lite.report import results_table
+from bodyimage_lite.report import results_table, write_report
 from bodyimage_lite.runs import ModelFileError, load_threshold, model_path
+from bodyimage_lite.training import train
 
 CLI = [sys.executable, "-m", "bodyimage_lite.cli"]
 
@@ -38,10 +40,6 @@ def test_evaluate_writes_metrics_and_figures(small_dataset, tmp_path):
 
 
 def test_the_report_names_the_cpu_that_trained(small_dataset, tmp_path):
-    from bodyimage_lite.config import profile
-    from bodyimage_lite.report import write_report
-    from bodyimage_lite.training import train
-
     cfg = profile("ci")
     train(small_dataset, tmp_path / "run", cfg, progress=False)
     # the tiny run has no body mode: the report's table comes from the shipped model's scores
@@ -186,9 +184,6 @@ def test_library_errors_get_their_flag_on_the_command_line(small_dataset_path, t
 def test_a_run_still_training_is_evaluated_from_its_checkpoint(small_dataset, tmp_path):
     """Half-way through a run (checkpoint.pt, no model.pt) evaluate scores the checkpoint's weights,
     and says which iteration: at LR 0 from the pretrained weights, exactly the pretrained scores."""
-    from bodyimage_lite.config import profile
-    from bodyimage_lite.training import train
-
     still = profile("ci", filters=32, lr_start=0.0, lr_end=0.0, start_from="pretrained", iterations=20)
     result = train(small_dataset, tmp_path / "run", still, progress=False, until=5)
     assert not result.finished and not (tmp_path / "run" / "model.pt").exists()
