@@ -72,7 +72,9 @@ PRETRAINED_RUN := runs/pretrained
 pretrained: setup
 	@test -f data/pepper_train.npz || $(BIN)/bodyimage generate --n 8000 --seed 0 --out data/pepper_train.npz
 	@test -f data/pepper_test.npz || $(BIN)/bodyimage generate --n 2000 --seed 1 --out data/pepper_test.npz
-	$(BIN)/bodyimage train --data data/pepper_train.npz --out $(PRETRAINED_RUN) --profile paper \
+	@# trained once: a finished run (its model.pt) is kept, a stopped one continues
+	test -f $(PRETRAINED_RUN)/model.pt || $(BIN)/bodyimage train --data data/pepper_train.npz \
+	  --out $(PRETRAINED_RUN) --profile paper \
 	  --iterations 20000 --batch-size 32 --lr-start 2e-3 --checkpoint-every 1000 --figure-every 5000 \
 	  $(if $(wildcard $(PRETRAINED_RUN)/checkpoint.pt),--resume,)
 	mkdir -p data/pretrained

@@ -265,8 +265,23 @@ def _check_settings(cfg: TrainConfig, out: Path, resume: bool) -> None:
                 f"the settings differ from the run's config.json in {out}; resume with the same settings",
                 "resume",
             )
-    elif ckpt.exists() or (out / "model.pt").exists():
-        raise SettingError(f"{out} already holds a run; resume it, or choose another output folder", "resume")
+        if (out / "model.pt").exists():  # written only when a run ends; resuming would rewrite its records
+            raise SettingError(
+                f"{out} holds a finished run (its model.pt is there): there is nothing to resume. Evaluate "
+                "it, or train a longer run into another folder",
+                "resume",
+            )
+    elif (out / "model.pt").exists():
+        raise SettingError(
+            f"{out} already holds a run, finished (its model.pt is there); evaluate it, or choose another "
+            "output folder",
+            "resume",
+        )
+    elif ckpt.exists():
+        raise SettingError(
+            f"{out} already holds a run, stopped half-way; resume it, or choose another output folder",
+            "resume",
+        )
 
 
 def _load_start_weights(model: BodyImageNet, start_from) -> None:

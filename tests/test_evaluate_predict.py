@@ -101,7 +101,13 @@ def test_train_evaluate_cli_on_the_ci_profile(small_dataset_path, tmp_path):
         capture_output=True,
         text=True,
     )
-    assert r.returncode == 2 and "already holds a run" in r.stderr
+    assert r.returncode == 2 and "already holds a run, finished" in r.stderr
+    r = subprocess.run(
+        CLI + ["train", "--data", str(small_dataset_path), "--out", str(run), "--profile", "ci", "--resume"],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2 and "nothing to resume" in r.stderr and "Traceback" not in r.stderr
     r = subprocess.run(
         CLI
         + [

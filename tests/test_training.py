@@ -109,6 +109,13 @@ def test_resume_gives_the_weights_of_an_uninterrupted_run(small_dataset, tmp_pat
     assert [r["at_iteration"] for r in env["resumed"]] == [13] and env["resumed"][0]["cpu"] == env["cpu"]
     with pytest.raises(ValueError, match="settings differ"):
         train(small_dataset, tmp_path / "split", profile("ci", batch_size=3), resume=True, progress=False)
+    # resuming a finished run is refused and leaves its records as they were
+    before = {
+        f: (tmp_path / "split" / f).read_bytes() for f in ("config.json", "environment.json", "model.pt")
+    }
+    with pytest.raises(SettingError, match="finished run"):
+        train(small_dataset, tmp_path / "split", cfg, resume=True, progress=False)
+    assert before == {f: (tmp_path / "split" / f).read_bytes() for f in before}
 
 
 def test_bad_settings(small_dataset, tmp_path):
