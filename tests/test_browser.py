@@ -168,7 +168,10 @@ class TestVoilaApp:
             assert startup < STARTUP_LIMIT, f"the app took {startup:.1f} s to show (limit {STARTUP_LIMIT} s)"
             for joint in ("RShoulderPitch", "RShoulderRoll", "RElbowRoll", "RElbowYaw"):
                 assert page.locator(f".bi-joint-{joint} .bi-entry input").is_visible(), joint
-            assert _number(page.locator(".bi-threshold .widget-readout").inner_text()) == 0.091
+            shipped_t = runs.load_threshold(runs.model_path("pretrained"))[
+                "threshold"
+            ]  # the explorer's default
+            assert _number(page.locator(".bi-threshold .widget-readout").inner_text()) == round(shipped_t, 3)
             for sel in B.PANEL_SELECTORS:
                 img = page.locator(sel)
                 assert img.is_visible(), sel
