@@ -254,6 +254,7 @@ def _check_settings(cfg: TrainConfig, out: Path, resume: bool) -> None:
             f"filters must be a multiple of 4 (the branches use f, f/2, f/4); got {cfg.filters}", "filters"
         )
     ckpt = out / "checkpoint.pt"
+    finished = (out / "model.pt").exists()  # written only when a run ends
     if resume:
         if not ckpt.exists():
             raise SettingError(f"resuming needs {ckpt}, which does not exist; start the run afresh", "resume")
@@ -265,23 +266,15 @@ def _check_settings(cfg: TrainConfig, out: Path, resume: bool) -> None:
                 f"the settings differ from the run's config.json in {out}; resume with the same settings",
                 "resume",
             )
-        if (out / "model.pt").exists():  # written only when a run ends; resuming would rewrite its records
+        if finished:  # resuming would rewrite its records
             raise SettingError(
                 f"{out} holds a finished run (its model.pt is there): there is nothing to resume. Evaluate "
                 "it, or train a longer run into another folder",
                 "resume",
             )
-    elif (out / "model.pt").exists():
-        raise SettingError(
-            f"{out} already holds a run, finished (its model.pt is there); evaluate it, or choose another "
-            "output folder",
-            "resume",
-        )
-    elif ckpt.exists():
-        raise SettingError(
-            f"{out} already holds a run, stopped half-way; resume it, or choose another output folder",
-            "resume",
-        )
+    elif finished or ckpt.exists():
+        state = "finished (its model.pt is there); evaluate it" if finished else "stopped half-way; resume it"
+        raise SettingError(f"{out} already holds a run, {state}, or choose another output folder", "resume")
 
 
 def _load_start_weights(model: BodyImageNet, start_from) -> None:

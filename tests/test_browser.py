@@ -168,9 +168,8 @@ class TestVoilaApp:
             assert startup < STARTUP_LIMIT, f"the app took {startup:.1f} s to show (limit {STARTUP_LIMIT} s)"
             for joint in ("RShoulderPitch", "RShoulderRoll", "RElbowRoll", "RElbowYaw"):
                 assert page.locator(f".bi-joint-{joint} .bi-entry input").is_visible(), joint
-            shipped_t = runs.load_threshold(runs.model_path("pretrained"))[
-                "threshold"
-            ]  # the explorer's default
+            # the slider starts at the shipped model's T
+            shipped_t = runs.load_threshold(runs.model_path("pretrained"))["threshold"]
             assert _number(page.locator(".bi-threshold .widget-readout").inner_text()) == round(shipped_t, 3)
             for sel in B.PANEL_SELECTORS:
                 img = page.locator(sel)
