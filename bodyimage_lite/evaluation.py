@@ -24,7 +24,14 @@ from bodyimage_lite.figures import (
 from bodyimage_lite.inference import joint_sweeps, predict
 from bodyimage_lite.masks import body_mask, true_mask
 from bodyimage_lite.metrics import PROTOCOLS, Scores, score_predictions, summarise
-from bodyimage_lite.runs import load_checkpoint_model, load_model, model_path, save_npz, write_json
+from bodyimage_lite.runs import (
+    load_checkpoint_model,
+    load_model,
+    model_path,
+    recorded_path,
+    save_npz,
+    write_json,
+)
 from bodyimage_lite.threshold import threshold_for_model
 
 
@@ -104,7 +111,7 @@ def evaluate(
     if protocol == "authors":
         head = authors
     metrics = {
-        "model": str(mfile),
+        "model": recorded_path(mfile),
         "test_set": str(test_ds.path),
         "train_set": str(train_ds.path),
         **summaries[protocol],

@@ -145,7 +145,7 @@ def lesson_data(
         how = "generated now" if (made_train or made_test) else "reused"
         why = "BODYIMAGE_FAST=1" if fast else (f"{size} images" if size else "data/pepper_*.npz not found")
         print(
-            f"lesson data: small sets ({why}), {how} in {cache}: {len(train)} training, {len(test)} test samples"
+            f"lesson data: small sets ({why}), {how} in {_show(cache)}: {len(train)} training, {len(test)} test samples"
             + (f" of {size}" if size else "")
         )
     return train, test

@@ -204,6 +204,17 @@ def write_losses(run, history: list) -> Path:
 # --- finding and loading models -----------------------------------------------------------------
 
 
+def recorded_path(path) -> str:
+    """A path as a record (``metrics.json``, ``decomposition.json``) stores it.
+
+    Relative to the working directory when it lies inside it, so that a committed record names no
+    machine's folders and still opens from where it was made; otherwise absolute.
+    """
+    p = Path(path)
+    here = Path.cwd()
+    return str(p.relative_to(here)) if p.is_absolute() and p.is_relative_to(here) else str(p)
+
+
 def model_path(name) -> Path:
     """``"pretrained"`` | a run folder | a ``model.pt`` file -> the model file's path.
 

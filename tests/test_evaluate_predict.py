@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,7 +12,7 @@ from bodyimage_lite.config import profile
 from bodyimage_lite.dataset import load_dataset
 from bodyimage_lite.evaluation import evaluate
 from bodyimage_lite.report import results_table, write_report
-from bodyimage_lite.runs import ModelFileError, load_threshold, model_path
+from bodyimage_lite.runs import ModelFileError, load_threshold, model_path, recorded_path
 from bodyimage_lite.training import train
 
 CLI = [sys.executable, "-m", "bodyimage_lite.cli"]
@@ -23,6 +24,18 @@ def test_pretrained_model_is_shipped_with_its_threshold_and_metrics():
     assert record["threshold"] is not None and 0 < record["threshold"] < 0.3
     metrics = json.loads((path.parent / "metrics.json").read_text())
     assert metrics["n_test"] == 2000 and metrics["mask_match"]["mean"] > 0.5
+    # committed records name the model inside the repository, not the folder of the machine that made them
+    decomposition = json.loads((path.parent / "decomposition" / "decomposition.json").read_text())
+    for record in (metrics, decomposition):
+        assert record["model"] == "data/pretrained/model.pt"
+
+
+def test_records_store_paths_relative_to_where_they_were_made(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert recorded_path(tmp_path / "runs" / "a" / "model.pt") == str(Path("runs") / "a" / "model.pt")
+    assert recorded_path("runs/a/model.pt") == "runs/a/model.pt"  # already relative: as given
+    elsewhere = tmp_path.parent / "elsewhere" / "model.pt"
+    assert recorded_path(elsewhere) == str(elsewhere)  # outside the working directory: absolute
 
 
 def test_evaluate_writes_metrics_and_figures(small_dataset, tmp_path):

@@ -27,7 +27,7 @@ from bodyimage_lite.experiments.ceiling import ceiling_samples
 from bodyimage_lite.inference import predict
 from bodyimage_lite.masks import body_mask, true_mask
 from bodyimage_lite.metrics import mask_match
-from bodyimage_lite.runs import load_model, load_threshold, model_path, write_json, write_text
+from bodyimage_lite.runs import load_model, load_threshold, model_path, recorded_path, write_json, write_text
 from bodyimage_lite.threshold import ThresholdError
 
 CLASSES = ("body interior", "body outline", "world outline", "world")
@@ -147,7 +147,7 @@ def run_decomposition(
     )
     _, e_hat = predict(model, ds.motor)
     result = {
-        "model": str(path),
+        "model": recorded_path(path),
         "threshold": t,
         "settings": {"postures": n_postures, "k": k, "seed": seed, "backgrounds": "mixed"},
         "classes": decompose(ds.coverage, e_hat, e_star, t),
