@@ -36,6 +36,7 @@ from bodyimage_lite.dataset import (
 from bodyimage_lite.evaluation import evaluate
 from bodyimage_lite.experiments.ablation import run_ablation
 from bodyimage_lite.experiments.ceiling import run_ceiling
+from bodyimage_lite.experiments.comparison import comparison_table, run_comparison
 from bodyimage_lite.experiments.decomposition import run_decomposition
 from bodyimage_lite.experiments.sample_efficiency import (
     ITERATIONS,
@@ -98,6 +99,13 @@ def _cmd_decompose(args) -> None:
     run_decomposition(args.run, args.out, args.postures, args.k, args.seed)
     print((Path(args.out) / "decomposition.md").read_text())
     print(f"wrote {Path(args.out) / 'decomposition.json'}, decomposition.md, decomposition.png")
+
+
+def _cmd_compare(args) -> None:
+    result = run_comparison(args.evaluations[0], args.evaluations[1:], args.out)
+    print(comparison_table(result))
+    if args.out:
+        print(f"wrote {Path(args.out) / 'comparison.json'}, comparison.md, comparison.png")
 
 
 def _cmd_check_render(args) -> None:
@@ -316,6 +324,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=2, help="posture seed (default 2, the validation seed)")
     p.add_argument("--out", default="runs/decomposition", help="where decomposition.json/.md/.png go")
     p.set_defaults(func=_cmd_decompose)
+
+    p = sub.add_parser(
+        "compare", help="candidates against a baseline, sample by sample, on one evaluation set"
+    )
+    p.add_argument(
+        "evaluations",
+        nargs="+",
+        metavar="FOLDER",
+        help="evaluation folders (`bodyimage evaluate ... --out FOLDER`): the baseline first, then the candidates",
+    )
+    p.add_argument("--out", help="where comparison.json/.md/.png go (default: print only)")
+    p.set_defaults(func=_cmd_compare)
 
     p = sub.add_parser(
         "check-render", help="does this machine's pybullet draw the kit's reference pixels? (8 postures)"

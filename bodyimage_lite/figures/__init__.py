@@ -9,7 +9,7 @@ Each function takes arrays (or plain results), never a model, and returns a matp
 - :mod:`.errors`: Fig. 5, mask match against T, the data's ceiling, ê against e*, kNN dispersion;
 - :mod:`.scores`: Fig. 4, Fig. 6, the measures' pictures, where masks fail;
 - :mod:`.motor_space`: Fig. 7, the explorer's views, sweeps against the truth;
-- :mod:`.experiments`: sample efficiency, time to quality.
+- :mod:`.experiments`: sample efficiency, time to quality, candidates against a baseline.
 """
 
 from bodyimage_lite.figures.common import (
@@ -37,7 +37,11 @@ from bodyimage_lite.figures.errors import (
     histogram_figure,
     threshold_curve_figure,
 )
-from bodyimage_lite.figures.experiments import sample_efficiency_figure, time_to_quality_figure
+from bodyimage_lite.figures.experiments import (
+    comparison_figure,
+    sample_efficiency_figure,
+    time_to_quality_figure,
+)
 from bodyimage_lite.figures.motor_space import (
     explorer_figure,
     posture_truth_figure,
@@ -74,6 +78,7 @@ __all__ = [
     "arm_size_figure",
     "background_stats_figure",
     "ceiling_figure",
+    "comparison_figure",
     "components_figure",
     "dataset_figure",
     "dispersion_figure",

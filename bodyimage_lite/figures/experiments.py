@@ -1,4 +1,4 @@
-"""Figures of the experiments: sample efficiency and time to quality."""
+"""Figures of the experiments: sample efficiency, time to quality, candidates against a baseline."""
 
 from __future__ import annotations
 
@@ -104,5 +104,35 @@ def time_to_quality_figure(results: dict):
     )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=9, loc="lower right")
+    fig.tight_layout()
+    return legible(fig)
+
+
+def comparison_figure(result: dict):
+    """Each candidate minus the baseline, sample by sample: the mean difference in percentage points
+    with a bar of two standard errors each way, mask match on the left, appearance on the right; a
+    bar that crosses 0 is not a difference.
+
+    ``result``: :func:`bodyimage_lite.experiments.comparison.compare`'s record. Returns the Figure.
+    """
+    rows = result["candidates"]
+    labels = [r["label"] for r in rows]
+    y = np.arange(len(rows))[::-1]
+    fig, axes = plt.subplots(1, 2, figsize=(9.0, 1.6 + 0.45 * len(rows)), sharey=True)
+    for ax, (measure, title) in zip(
+        axes, (("mask_match", "mask match"), ("appearance_match", "appearance match")), strict=True
+    ):
+        mean = np.array([100 * r["paired"][measure]["mean"] for r in rows])
+        se = np.array([100 * r["paired"][measure]["se"] for r in rows])
+        ax.axvline(0, color="0.3", lw=1)
+        for m, s, row in zip(mean, se, y, strict=True):
+            # green or red: beyond two standard errors, a difference; grey: not one
+            colour = ("tab:green" if m > 0 else "tab:red") if abs(m) > 2 * s else "0.45"
+            ax.errorbar(m, row, xerr=2 * s, fmt="o", color=colour, elinewidth=2, capsize=4)
+        ax.set(title=f"{title}: candidate minus baseline", xlabel="points (± 2 standard errors)")
+        ax.grid(axis="x", alpha=0.3)
+    axes[0].set_yticks(y, labels)
+    base = result["baseline"]
+    fig.suptitle(f"against {base['label']}, {result['n']} samples of {result['test_set']}", fontsize=10)
     fig.tight_layout()
     return legible(fig)
