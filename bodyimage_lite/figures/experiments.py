@@ -129,10 +129,13 @@ def comparison_figure(result: dict):
             # green or red: beyond two standard errors, a difference; grey: not one
             colour = ("tab:green" if m > 0 else "tab:red") if abs(m) > 2 * s else "0.45"
             ax.errorbar(m, row, xerr=2 * s, fmt="o", color=colour, elinewidth=2, capsize=4)
-        ax.set(title=f"{title}: candidate minus baseline", xlabel="points (± 2 standard errors)")
+        ax.set(title=title, xlabel="points (± 2 standard errors)")
         ax.grid(axis="x", alpha=0.3)
     axes[0].set_yticks(y, labels)
     base = result["baseline"]
-    fig.suptitle(f"against {base['label']}, {result['n']} samples of {result['test_set']}", fontsize=10)
+    fig.suptitle(
+        f"candidate minus baseline, sample by sample: against {base['label']}, {result['n']} samples of {result['test_set']}",
+        fontsize=10,
+    )
     fig.tight_layout()
     return legible(fig)
