@@ -66,16 +66,17 @@ bench: setup
 	$(BIN)/python benchmarks/bench_synthesis.py
 	$(BIN)/python benchmarks/bench_training.py
 
-# How data/pretrained/ was made (about an hour on the 2-core CPU): the paper's network and losses,
-# 20,000 iterations of 32 with the LR falling linearly from 2e-3, then evaluated on the test set.
-PRETRAINED_RUN := runs/pretrained
+# How data/pretrained/ was made: the paper's network, losses and schedule (50,000 iterations of 100,
+# LR 1e-3 -> 1e-5; about 5.8 h on a 2-core Xeon with AMX-BF16, days on a CPU with AVX2 only, so it
+# checkpoints and continues with --resume), then evaluated on the test set.
+PRETRAINED_RUN := runs/paper5m
 pretrained: setup
 	@test -f data/pepper_train.npz || $(BIN)/bodyimage generate --n 8000 --seed 0 --out data/pepper_train.npz
 	@test -f data/pepper_test.npz || $(BIN)/bodyimage generate --n 2000 --seed 1 --out data/pepper_test.npz
 	@# trained once: a finished run (its model.pt) is kept, a stopped one continues
 	test -f $(PRETRAINED_RUN)/model.pt || $(BIN)/bodyimage train --data data/pepper_train.npz \
 	  --out $(PRETRAINED_RUN) --profile paper \
-	  --iterations 20000 --batch-size 32 --lr-start 2e-3 --checkpoint-every 1000 --figure-every 5000 \
+	  --checkpoint-every 500 --figure-every 10000 \
 	  $(if $(wildcard $(PRETRAINED_RUN)/checkpoint.pt),--resume,)
 	mkdir -p data/pretrained
 	cp $(PRETRAINED_RUN)/model.pt $(PRETRAINED_RUN)/threshold.json $(PRETRAINED_RUN)/config.json \

@@ -205,9 +205,8 @@ for it in (0, 12_500, 25_000, 49_999):
 #
 # | profile | iterations × batch | images | LR peak | 2-core Xeon with AMX-BF16 | 2-core EPYC, AVX2 only |
 # |---|---|---|---|---|---|
-# | `paper` | 50,000 × 100 | 5 M | 1e-3 | about 3.5 h (398 images/s) | about 21 h (66 images/s) |
+# | `paper`: the pretrained model | 50,000 × 100 | 5 M | 1e-3 | about 4.5-6 h at the 240-330 images/s it was trained at on 2 threads; 89.3 % mask match | about 21 h (66 images/s) |
 # | `quick` (`make reproduce`) | 11,000 × 32 | 352 k | 2e-3 | 16.8 min measured; 82.4 % mask match | 94 min of training measured (81.5 % mask match; docs/speed.md) |
-# | the pretrained model | 20,000 × 32 | 640 k | 2e-3 | 63 min measured on one thread; 83.2 % mask match | about 2.4 h (74.5 images/s) |
 # | `lesson` (section 4), 30 × 40 images, 16 filters | 3,500 × 32 | 112 k | 2e-3 | not measured | 3.8 min measured |
 #
 # (docs/speed.md has the commands: the images/s come from `benchmarks/bench_training.py`.)
@@ -267,15 +266,15 @@ fig = figures.losses_figure(
 
 # %% [markdown]
 # **The body mode appearing.** Below, the histogram of all $100 \times 30 \times 40 \times 3$ predicted errors at
-# each stop of your run, and, on the right, the pretrained model's ($100 \times 60 \times 80 \times 3$) after 20,000
-# iterations of the paper's size (its intermediate checkpoints are not shipped, so only its end point is shown). The
+# each stop of your run, and, on the right, the pretrained model's ($100 \times 60 \times 80 \times 3$) after the
+# paper's 50,000 iterations of 100 (its intermediate checkpoints are not shipped, so only its end point is shown). The
 # y axis is logarithmic so that a small mode shows. At the first stop the errors form one broad lump: the world's.
 # Then a low-error mode, the body, grows on the left of it: by the end of your run the kit's GMM test (lesson 4)
 # finds it, about a tenth of the components. Lesson 4 puts the threshold between the two modes.
 
 # %%
 _, pretrained_errors = inference.predict(net, states)
-fig = figures.error_histograms_figure({**errors_at, "pretrained, iteration 20,000": pretrained_errors})
+fig = figures.error_histograms_figure({**errors_at, "pretrained, iteration 50,000": pretrained_errors})
 
 # %% [markdown]
 # And what the two models predict for four training samples (the paper's Fig. 4 layout), each with its body mask
@@ -312,20 +311,20 @@ fig = figures.legible(
 #
 # *About 3 min; about 37 of 38 min by the end of this section.*
 #
-# `data/pretrained/` holds a model the kit trained with the paper's network and losses (target not detached),
-# Adam, the LR falling linearly from 2e-3 to 1e-5 over 20,000 iterations of 32 images (640 k images, an eighth of
-# the paper's 5 M) and α rising over the first 10,000. On the 2000 test samples it reaches 83.2 % mask match (the
-# paper: 88.8 %). Its loss curves, from `data/pretrained/losses.csv`:
+# `data/pretrained/` holds a model the kit trained with the paper's network, losses (target not detached) and
+# schedule: Adam, the LR falling linearly from 1e-3 to 1e-5 over 50,000 iterations of 100 images (the paper's 5 M)
+# and α rising over the first 25,000. On the 2000 test samples it reaches 89.3 % mask match (the paper: 88.8 %).
+# Its loss curves, from `data/pretrained/losses.csv`:
 
 # %%
 pre_history = np.loadtxt(runs.PRETRAINED / "losses.csv", delimiter=",", skiprows=1, ndmin=2)
-fig = figures.losses_figure(pre_history, title="the pretrained model: 20,000 iterations of 32", window=50)
+fig = figures.losses_figure(pre_history, title="the pretrained model: 50,000 iterations of 100", window=50)
 
 # %% [markdown]
-# The losses fall in the first few thousand iterations and then hardly move: $L_{rec}$ averaged 0.187 over
-# iterations 7,500-10,000 and 0.186 over the last 2,500. Most components are background, whose error no posture can
-# explain, so they dominate the mean; the body is a small share of the image. Yet the mask match still grew with
-# training (82.4 % at 352 k images, the quick profile; 83.2 % at 640 k).
+# The losses fall in the first few thousand iterations and then hardly move: $L_{rec}$ averaged 0.184 over
+# iterations 20,001-25,000 and 0.183 over the last 5,000. Most components are background, whose error no posture can
+# explain, so they dominate the mean; the body is a small share of the image. Yet the mask match grew all the way:
+# on the 500 validation samples 86.1 % at iteration 20,000 and 90.7 % at 50,000 (docs/fidelity.md).
 #
 # > **Think! 3.5** If the loss hardly moves, how could you tell, during training and without ground truth, that the
 # > network is still improving its body image?
@@ -342,7 +341,7 @@ fig = figures.losses_figure(pre_history, title="the pretrained model: 20,000 ite
 #   detached, so $L_{err}$'s gradient pulls $\lvert \hat s - s\rvert$ towards $\hat e$.
 # - Adam; the LR falls linearly to 1e-5; α rises linearly from 0 over the first half, so the image branch learns
 #   first and the error branch gets a meaningful target.
-# - The paper's 5 M images would take about 3.5 h on this CPU; the quick profile is 11,000 × 32 at an LR peak of
-#   2e-3, the pretrained model 20,000 × 32.
+# - The paper's 5 M images take hours on a CPU (the pretrained model was trained so, over several sittings); the
+#   quick profile is 11,000 × 32 at an LR peak of 2e-3.
 # - A short run predicts a blur and one lump of errors; the body's low-error mode grows with training.
 # - Next, lesson 4: the histogram of $\hat{\mathbf e}$, a 2-component Gaussian mixture, and the threshold T.

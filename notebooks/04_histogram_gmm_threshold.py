@@ -15,7 +15,7 @@
 # 1. compute the predicted errors of 100 training motor states and read their histogram (the paper's Fig. 5);
 # 2. find in closed form where two weighted Gaussians cross, and use it on a 2-component Gaussian mixture to get the
 #    paper's threshold T;
-# 3. check, without ground truth, that the low mode is a body, and explain why the kit's T (0.091) differs from the
+# 3. check, without ground truth, that the low mode is a body, and explain why the kit's T (0.073) differs from the
 #    paper's 0.056 and why that matters little;
 # 4. turn T into masks (Fig. 4), and say what $\hat e$ estimates compared with lesson 1's conditional variance.
 #
@@ -181,7 +181,7 @@ fig = figures.legends_below(figures.histogram_figure(errors, choice.fit))
 # > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-41).
 
 # %% [markdown]
-# ## 4. Is the low mode a body? And why 0.091, not 0.056? (Sec. III-B, IV)
+# ## 4. Is the low mode a body? And why 0.073, not 0.056? (Sec. III-B, IV)
 #
 # *About 8 min; about 24 of 32 min by the end of this section.*
 #
@@ -218,10 +218,10 @@ for method in ("gmm", "gmm-log"):
     print(f"{method:8s} T = {fit.threshold:.3f}: {fit.diagnosis}")
 
 # %% [markdown]
-# **Why the kit's T is 0.091 and the paper's 0.056.** T is where the two modes' *weighted densities* cross, so it
+# **Why the kit's T is 0.073 and the paper's 0.056.** T is where the two modes' *weighted densities* cross, so it
 # depends on both modes. The world mode comes from the backgrounds: the authors composited the arm over their own
 # office photos, the kit over a mix of public photos and procedural rooms, so the world's errors have another mean,
-# spread and weight (here: mean 0.175, sd 0.020, 88 % of the components), and the crossing lands elsewhere.
+# spread and weight (here: mean 0.174, sd 0.021, 88 % of the components), and the crossing lands elsewhere.
 #
 # **Does it matter?** Scoring masks needs ground truth, so the curve below is **for insight only: T is never chosen
 # this way.** It scores training samples (never choose anything with the test set), for a range of T.
@@ -246,9 +246,10 @@ print(
 )
 
 # %% [markdown]
-# The curve is nearly flat between the two modes (measured on 500 training samples: about 80 % at 0.056, 83 % at
-# 0.091, at most 83 %), and falls steeply outside them. Between the modes there are hardly any errors (only about 1 %
-# of the components of section 1 lie between 0.056 and 0.091), so moving T through the gap changes few components.
+# The curve is nearly flat between the two modes (measured on 500 training samples: about 88 % at 0.056, 89 % at
+# 0.073, at most 89 %), and falls steeply outside them. Between the modes there are hardly any errors (only about
+# 0.3 % of the components of section 1 lie between 0.056 and 0.073), so moving T through the gap changes few
+# components.
 # When the modes are far apart, *where* in the gap T sits matters little; what matters is that it lies in the gap.
 #
 # > **Think! 4.2** What would a 3-component GMM do with these errors? Where would you put T then?
@@ -330,7 +331,7 @@ for name, v in (("kNN mean |s - median|", knn_dev), ("network's e_hat", e6)):
 #   quadratic that lies between the means.
 # - Without ground truth the kit checks that the low mode is a body: a minority, its mean at most half the upper
 #   mean, and its mean + 2 sd below the upper mean; a log-domain GMM is the fallback for lumpy worlds.
-# - The kit's T (0.091) differs from the paper's 0.056 because its backgrounds make another world mode; with the
+# - The kit's T (0.073) differs from the paper's 0.056 because its backgrounds make another world mode; with the
 #   modes far apart, the mask match is nearly flat across the gap, so it matters little.
 # - The mask is per component (Fig. 4): R, G and B may disagree at the edges.
 # - L1 losses make $\hat e$ a median-type spread (half the interquartile range with the authors' target, the median

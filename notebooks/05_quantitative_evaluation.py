@@ -175,9 +175,9 @@ print("appearance match agrees on every sample:", np.allclose(my_appearance_matc
 display(Markdown(report.results_table(scores.summary())))
 
 # %% [markdown]
-# The paper trained on 5 million images; the kit's pretrained model saw 640 thousand, an eighth of that
-# (`data/pretrained/README.md`): read its numbers with that in mind. Its T is not the paper's 0.056 either: T is read
-# off this network's own error histogram, and another network has another error scale (lesson 4).
+# The kit's pretrained model was trained on the paper's 5 million images (`data/pretrained/README.md`), but on the
+# kit's own backgrounds and frames, not the authors'. Its T is not the paper's 0.056: T is read off this network's own
+# error histogram, and another network on other data has another error scale (lesson 4).
 
 # %% [markdown]
 # ## 3. What mean ± std hides
@@ -304,9 +304,11 @@ print(
 display(Markdown(fid["table"]))
 
 # %% [markdown]
-# Almost every wrong component is one the ceiling gets right: the gap is in what the network has learnt, not in the
+# Most wrong components are ones the ceiling gets right: the gap is in what the network has learnt, not in the
 # data. Missed body inside the arm, outline pixels either way, and world components whose ê fell under T all count;
-# small arms (up to 2 % of the image) score far below the ceiling.
+# small arms (up to 2 % of the image) score far below the ceiling. The last table does the same for the appearance
+# match: the median image is exact inside the arm, so what the network loses there is its own; on the outline,
+# where a pixel mixes arm and background, no prediction can match the clean image.
 #
 # > **Think! 5.4** Which class of wrong components would you attack first, and with what change to the training
 # > (longer schedule, another loss, more filters, other backgrounds)? How would you check, without touching the test

@@ -37,7 +37,12 @@ def test_the_paired_difference_has_a_known_answer():
 def test_compare_pairs_samples_and_names_checkpoint_looks(tmp_path):
     share = [0.0, 0.1, 0.2, 0.05]
     base = _evaluation(
-        tmp_path / "base", [0.5, 0.6, 0.7, 0.8], [0.9] * 4, share, model="data/pretrained/model.pt"
+        tmp_path / "base",
+        [0.5, 0.6, 0.7, 0.8],
+        [0.9] * 4,
+        share,
+        model="data/pretrained/model.pt",
+        training={"iterations": 20000, "train_config": {"iterations": 20000, "batch_size": 32}},
     )
     cand = _evaluation(
         tmp_path / "cand",
@@ -49,7 +54,10 @@ def test_compare_pairs_samples_and_names_checkpoint_looks(tmp_path):
     )
     result = run_comparison(base, [cand], out=tmp_path / "out")
     row = result["candidates"][0]
-    assert row["label"] == "paper5m, iteration 30,000" and result["baseline"]["label"] == "pretrained"
+    assert (
+        row["label"] == "paper5m, iteration 30,000"
+        and result["baseline"]["label"] == "pretrained, 20,000 x 32"
+    )
     assert row["paired"]["mask_match"]["mean"] == pytest.approx(0.1)
     assert row["paired"]["mask_match"]["se"] == pytest.approx(0.0, abs=1e-12)
     assert row["paired"]["appearance_match"]["mean"] == pytest.approx(-0.05)

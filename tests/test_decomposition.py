@@ -52,6 +52,21 @@ def test_mask_match_by_arm_size():
     assert all(r["n"] == 0 for r in rows if r is not big)
 
 
+def test_the_appearance_is_split_into_interior_and_outline():
+    coverage, _, _ = _case()
+    clean = np.full((1, 1, 5, 3), 0.5, np.float32)
+    # off by 0.01 on the interior, 0.03 on the outline body pixel, 0.3 in the world (which never counts)
+    s_hat = clean + np.array([0.01, 0.03, 0.3, 0.3, 0.3], np.float32)[None, None, :, None]
+    e_hat = np.full((1, 1, 5, 3), 0.05, np.float32)  # everything called body: the intersection is pixels 1-2
+    a = decomposition.appearance_split(coverage, clean, s_hat, e_hat, 0.1)
+    assert a["appearance_match"] == pytest.approx(1 - 0.02)
+    assert a["interior"] == pytest.approx({"share": 0.5, "mean_error": 0.01, "error_share": 0.25})
+    assert a["outline"] == pytest.approx({"share": 0.5, "mean_error": 0.03, "error_share": 0.75})
+    # nothing called body: an empty intersection, appearance 1 by the paper's rule, no error to split
+    none = decomposition.appearance_split(coverage, clean, s_hat, e_hat + 1.0, 0.1)
+    assert none["appearance_match"] == 1.0 and none["interior"]["mean_error"] is None
+
+
 def test_the_command_decomposes_a_trained_model(tmp_path, small_dataset_path):
     """`bodyimage decompose` end to end: a real (tiny) run, its T, K backgrounds a posture."""
     ds = load_dataset(small_dataset_path)
@@ -68,4 +83,6 @@ def test_the_command_decomposes_a_trained_model(tmp_path, small_dataset_path):
     assert r["settings"] == {"postures": 3, "k": 4, "seed": 2, "backgrounds": "mixed"}
     assert 0 <= r["classes"]["total_wrong"]["network"] <= 1
     assert sum(row["n"] for row in r["arm_sizes"]) == 3
+    assert set(r["appearance"]) == {"network", "ceiling"}
+    assert 0 <= r["appearance"]["ceiling"]["appearance_match"] <= 1
     assert {p.name for p in (tmp_path / "d").iterdir()} >= {"decomposition.json", "decomposition.md"}

@@ -40,10 +40,17 @@ class Evaluation:
 
 
 def _label(record: dict, folder: Path) -> str:
-    """The run's name (the model file's folder), with the iteration of a checkpoint look."""
+    """The run's name (the model file's folder), with the iteration of a checkpoint look or, for a
+    finished run, its schedule ("pretrained, 20,000 x 32"): a shipped model replaced later keeps its name."""
     name = Path(record.get("model", str(folder))).parent.name or folder.name
-    iteration = (record.get("training") or {}).get("checkpoint_iteration")
-    return f"{name}, iteration {iteration:,}" if iteration is not None else name
+    training = record.get("training") or {}
+    iteration = training.get("checkpoint_iteration")
+    if iteration is not None:
+        return f"{name}, iteration {iteration:,}"
+    config = training.get("train_config") or {}
+    if config.get("iterations") and config.get("batch_size"):
+        return f"{name}, {config['iterations']:,} x {config['batch_size']}"
+    return name
 
 
 def load_evaluation(folder) -> Evaluation:

@@ -12,7 +12,9 @@ one class:
 
 Each class is split again by whether e* <= T gets that component right: where it does, the data
 allowed it and the network has not learnt it (the learning gap); where it does not, no predictor of
-the image from the motor state could (the data's limit). Mask match is also tabled by arm size.
+the image from the motor state could (the data's limit). Mask match is also tabled by arm size, and the
+appearance match is split where it is lost: inside the body (coverage 1) and on its outline (mixed
+pixels), for the network's ŝ and for the data's median image.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from bodyimage_lite.config import arm_for
 from bodyimage_lite.experiments.ceiling import ceiling_samples
 from bodyimage_lite.inference import predict
 from bodyimage_lite.masks import body_mask, true_mask
-from bodyimage_lite.metrics import mask_match
+from bodyimage_lite.metrics import appearance_match, mask_match
 from bodyimage_lite.runs import load_model, load_threshold, model_path, recorded_path, write_json, write_text
 from bodyimage_lite.threshold import ThresholdError
 
@@ -95,6 +97,41 @@ def by_arm_size(coverage, e_hat, e_star, threshold: float) -> list[dict]:
     return rows
 
 
+def appearance_split(coverage, clean, s_hat, e_hat, threshold: float) -> dict:
+    """Where the appearance match is lost: the components of the intersection of the mask ê <= T with
+    the ground truth, split into the body's interior (coverage 1) and its outline (coverage in [0.5, 1)).
+
+    coverage (N, h, w); clean (N, h, w, 3) float in [0, 1] (the image before composition); s_hat, e_hat
+    (N, h, w, 3). Returns {"appearance_match": mean over samples, "interior"/"outline": {"share": the
+    class's share of the intersection's components, "mean_error": mean |ŝ - s| there, "error_share": the
+    class's share of the summed |ŝ - s|}}. The same call with the median image and e* gives the ceiling's.
+    """
+    cov = np.broadcast_to(np.asarray(coverage)[..., None], np.shape(e_hat))
+    truth = true_mask(cov)
+    pred = body_mask(e_hat, threshold)
+    inter = pred & truth
+    diff = np.abs(np.asarray(s_hat, np.float64) - np.asarray(clean, np.float64))
+    total = float(diff[inter].sum())
+    out = {"appearance_match": float(appearance_match(s_hat, clean, pred, truth).mean())}
+    for name, where in (("interior", inter & (cov >= 1.0)), ("outline", inter & (cov < 1.0))):
+        n = int(where.sum())
+        out[name] = {
+            "share": n / max(int(inter.sum()), 1),
+            "mean_error": float(diff[where].mean()) if n else None,
+            "error_share": float(diff[where].sum()) / total if total > 0 else None,
+        }
+    return out
+
+
+def _pct(v) -> str:
+    return "" if v is None else f"{v:.1%}"
+
+
+def _cell(part: dict) -> str:
+    err = "" if part["mean_error"] is None else f"{part['mean_error']:.3f}"
+    return f"{_pct(part['share'])}, {err}, {_pct(part['error_share'])}"
+
+
 def _table(result: dict) -> str:
     d, t = result["classes"], result["threshold"]
     lines = [
@@ -120,6 +157,20 @@ def _table(result: dict) -> str:
         net = "" if r["network"] is None else f"{r['network']:.1%}"
         best = "" if r["ceiling"] is None else f"{r['ceiling']:.1%}"
         lines.append(f"| {r['arm size']} | {r['n']} | {net} | {best} |")
+    a = result.get("appearance")
+    if a:
+        lines += [
+            "",
+            "Where the appearance match is lost (components of the mask's intersection with the ground truth;"
+            " mean |ŝ - s| there, and that class's share of the summed error):",
+            "",
+            "| | appearance match | interior: share, mean error, of the error | outline: share, mean error, of the error |",
+            "|---|---|---|---|",
+        ]
+        for who, label in (("network", "network (ŝ, ê <= T)"), ("ceiling", "ceiling (median, e* <= T)")):
+            r = a[who]
+            cells = [_cell(r[c]) for c in ("interior", "outline")]
+            lines.append(f"| {label} | {r['appearance_match']:.1%} | {cells[0]} | {cells[1]} |")
     return "\n".join(lines) + "\n"
 
 
@@ -142,16 +193,21 @@ def run_decomposition(
             "compares its mask e_hat <= T with the ceiling's, so it needs one: train it longer"
         )
     t = float(record["threshold"])
-    ds, _, e_star = ceiling_samples(
+    ds, median, e_star = ceiling_samples(
         n_postures, seed=seed, arm=arm_for(model.config.joints), k=k, progress=progress
     )
-    _, e_hat = predict(model, ds.motor)
+    s_hat, e_hat = predict(model, ds.motor)
+    clean = ds.clean.astype(np.float32) / 255.0
     result = {
         "model": recorded_path(path),
         "threshold": t,
         "settings": {"postures": n_postures, "k": k, "seed": seed, "backgrounds": "mixed"},
         "classes": decompose(ds.coverage, e_hat, e_star, t),
         "arm_sizes": by_arm_size(ds.coverage, e_hat, e_star, t),
+        "appearance": {
+            "network": appearance_split(ds.coverage, clean, s_hat, e_hat, t),
+            "ceiling": appearance_split(ds.coverage, clean, median, e_star, t),
+        },
     }
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
