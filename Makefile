@@ -67,7 +67,7 @@ bench: setup
 	$(BIN)/python benchmarks/bench_training.py
 
 # How data/pretrained/ was made: the paper's network, losses and schedule (50,000 iterations of 100,
-# LR 1e-3 -> 1e-5; about 5.8 h on a 2-core Xeon with AMX-BF16, days on a CPU with AVX2 only, so it
+# LR 1e-3 -> 1e-5; about 4.5-6 h on a 2-core Xeon with AMX-BF16, days on a CPU with AVX2 only, so it
 # checkpoints and continues with --resume), then evaluated on the test set.
 PRETRAINED_RUN := runs/paper5m
 pretrained: setup
