@@ -154,9 +154,7 @@ def _table(result: dict) -> str:
     ]
     lines += ["| arm size | postures | network mask match | ceiling mask match |", "|---|---|---|---|"]
     for r in result["arm_sizes"]:
-        net = "" if r["network"] is None else f"{r['network']:.1%}"
-        best = "" if r["ceiling"] is None else f"{r['ceiling']:.1%}"
-        lines.append(f"| {r['arm size']} | {r['n']} | {net} | {best} |")
+        lines.append(f"| {r['arm size']} | {r['n']} | {_pct(r['network'])} | {_pct(r['ceiling'])} |")
     a = result.get("appearance")
     if a:
         lines += [
