@@ -249,7 +249,9 @@ def _cmd_time_to_quality(args) -> None:
         print(f"{args.val} is missing: generating the validation set (500 samples, seed {VALIDATION_SEED})")
     ensure_dataset(args.val, 500, VALIDATION_SEED, workers=args.workers)
     only = [s for s in SCHEDULES if s.key in args.only] if args.only else SCHEDULES
-    run_time_to_quality(args.data, args.val, args.out, args.images, args.points, only, **_sweep_kwargs(args))
+    run_time_to_quality(
+        args.data, args.val, args.out, args.images, args.points, only, seeds=args.seeds, **_sweep_kwargs(args)
+    )
     print(f"wrote {Path(args.out) / 'time_to_quality.json'} and {Path(args.out) / 'time_to_quality.png'}")
 
 
@@ -505,6 +507,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--points", type=int, default=4, help="evaluations along each run (default 4)")
     p.add_argument(
         "--only", nargs="*", choices=[s.key for s in SCHEDULES], help="schedules to run (default all)"
+    )
+    p.add_argument(
+        "--seeds", type=int, nargs="+", default=[0], help="training seeds of each schedule (default 0)"
     )
     _sweep_arguments(p)
     p.set_defaults(func=_cmd_time_to_quality)

@@ -2,6 +2,7 @@
 
 import dataclasses
 import itertools
+import json
 
 import pytest
 
@@ -47,3 +48,19 @@ def test_a_warmup_fraction_outside_the_run_is_refused(small_dataset, tmp_path):
 
     with pytest.raises(SettingError, match="warmup_fraction"):
         train(small_dataset, tmp_path / "r", profile("ci", warmup_fraction=1.0), progress=False)
+
+
+def test_each_seed_is_its_own_curve_and_folder(small_dataset_path, tmp_path):
+    kw = dict(out=tmp_path / "t", images=32, points=1, progress=False, workers=2)
+    results = ttq.run_time_to_quality(
+        small_dataset_path, small_dataset_path, schedules=(ttq.Schedule("a", "plain"),), seeds=(0, 3), **kw
+    )
+    assert set(results["curves"]) == {"plain", "plain, seed 3"}
+    assert (tmp_path / "t" / "a" / "model.pt").exists() and (tmp_path / "t" / "a-seed3" / "model.pt").exists()
+    seeds = {
+        json.loads((tmp_path / "t" / k / "config.json").read_text())["train"]["seed"]
+        for k in ("a", "a-seed3")
+    }
+    assert seeds == {0, 3}
+    with pytest.raises(SettingError, match="seeds"):
+        ttq.run_time_to_quality(small_dataset_path, small_dataset_path, seeds=(), **kw)

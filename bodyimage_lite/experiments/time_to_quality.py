@@ -53,15 +53,19 @@ def run_time_to_quality(
     workers=None,
     threads: int = 1,
     device: str | None = None,
+    seeds=(0,),
 ) -> dict:
     """Train every schedule for ``images`` images, scoring ``points`` times; write and return the curves.
 
     ``train_path``, ``val_path``: the data set files (the validation set made if missing is the
     caller's job). The schedules are one sweep (``experiments.sweep``: ``engine``, ``address``,
-    ``workers`` as there), each run a curve. Returns {"images", "points", "curves": {name:
+    ``workers`` as there), each run a curve. ``seeds``: training seeds of every schedule (the data are the
+    same); seed 0's curve is the schedule's name and folder, seed k's adds ", seed k" and "-seedk". Returns {"images", "points", "curves": {name:
     {"iteration", "minutes", "mask_match", "appearance_match", "threshold"} lists, "died": None or a
     message}}; a point where no body mode was found yet has mask match None.
     """
+    if not seeds or any(int(k) < 0 for k in seeds):
+        raise SettingError(f"seeds must be one or more training seeds >= 0; got {list(seeds)}", "seeds")
     if points < 1 or images < points:
         raise SettingError(f"points must be at least 1 and at most images; got {points}", "points")
     out = Path(out)
@@ -78,7 +82,11 @@ def run_time_to_quality(
         if device:
             settings["device"] = device
         stops = tuple(round(iterations * (i + 1) / points) for i in range(points))
-        specs.append(RunSpec(s.name, 0, str((out / s.key).resolve()), train, val, settings, stops=stops))
+        for seed in seeds:
+            name, key = (s.name, s.key) if seed == 0 else (f"{s.name}, seed {seed}", f"{s.key}-seed{seed}")
+            specs.append(
+                RunSpec(name, int(seed), str((out / key).resolve()), train, val, settings, stops=stops)
+            )
     for spec, r in zip(
         specs,
         run_sweep(specs, engine=engine, workers=workers, address=address, progress=progress, threads=threads),
