@@ -25,7 +25,8 @@ from bodyimage_lite.inference import joint_sweeps, predict
 from bodyimage_lite.masks import body_mask, true_mask
 from bodyimage_lite.metrics import PROTOCOLS, Scores, score_predictions, summarise
 from bodyimage_lite.runs import (
-    load_checkpoint_model,
+    has_checkpoint,
+    load_checkpoint,
     load_model,
     model_path,
     recorded_path,
@@ -63,10 +64,10 @@ def evaluate(
     """
     h, w = test_ds.size
     folder = Path(str(model_name))
-    if folder.is_dir() and not (folder / "model.pt").exists() and (folder / "checkpoint.pt").exists():
-        # A run still training: its latest checkpoint, named in the record (a look half-way).
-        mfile = folder / "checkpoint.pt"
-        model, iteration = load_checkpoint_model(folder)
+    if folder.is_dir() and not (folder / "model.pt").exists() and has_checkpoint(folder):
+        # A run still training: its latest usable checkpoint (runs.load_checkpoint), named in the record.
+        checkpoint = load_checkpoint(folder, "run")
+        mfile, model, iteration = checkpoint.path, checkpoint.model(), checkpoint.iteration
         if (model.config.height, model.config.width) != (h, w):
             raise ValueError(
                 f"{folder} predicts {model.config.height}x{model.config.width}, the data are {h}x{w}"

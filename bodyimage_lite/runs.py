@@ -5,7 +5,8 @@ A run folder (``runs/NAME/``, or the shipped ``data/pretrained/``) holds:
 - ``config.json``      the training, model and data settings (and the training time);
 - ``environment.json`` the machine and versions it was trained on;
 - ``losses.csv``       one row every 10 iterations (see :data:`LOSS_FIELDS`);
-- ``checkpoint.pt``    the state needed to resume (while a run is unfinished);
+- ``checkpoint.pt``    the state needed to resume (while a run is unfinished), and
+  ``checkpoint.previous.pt`` the one saved before it (:func:`save_checkpoint`, :func:`load_checkpoint`);
 - ``model.pt``         the trained weights and model config (:func:`save_model`);
 - ``threshold.json``   T from the paper's GMM procedure (``bodyimage_lite.threshold``);
 - ``metrics.json``, ``per_sample_metrics.npz``, ``figures/``, ``report.md`` after evaluation;
@@ -25,22 +26,32 @@ import os
 import socket
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from bodyimage_lite.config import ModelConfig, SettingError
+from bodyimage_lite.config import ModelConfig, SettingError, TrainConfig
 from bodyimage_lite.model import BodyImageNet
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 PRETRAINED = REPO_ROOT / "data" / "pretrained"
 MODEL_FORMAT = "bodyimage_lite.model/1"
+CHECKPOINT_FORMAT = "bodyimage_lite.checkpoint/1"
+CHECKPOINT = "checkpoint.pt"
+PREVIOUS_CHECKPOINT = "checkpoint.previous.pt"
+# a damaged newest checkpoint, set aside when a run resumes from the previous one
+DAMAGED_CHECKPOINT = "checkpoint.damaged.pt"
 LOSS_FIELDS = ("iteration", "loss", "l_rec", "l_err", "lr", "alpha")
 
 
 class ModelFileError(ValueError):
     """A model file is missing, foreign, or made for another architecture or resolution."""
+
+
+class CheckpointError(SettingError, ModelFileError):
+    """Neither checkpoint of a run folder can be used; the message names each file and what is wrong."""
 
 
 class RunLockedError(SettingError):
@@ -292,25 +303,171 @@ def load_model(path, expect: ModelConfig | None = None, device="cpu"):
     return model.to(device).eval(), payload.get("extra", {})
 
 
-def load_checkpoint_model(run):
-    """The network as a run's ``checkpoint.pt`` holds it (mid-training): (model in eval mode on the
-    CPU, the iteration it was saved at). The network's size comes from the run's ``config.json``."""
+# --- checkpoints: the newest and the one before it ----------------------------------------------
+
+
+def train_settings(stored: dict | None) -> dict:
+    """Training settings as a run's records store them (``config.json``'s ``train``, a checkpoint's
+    ``train_config``), read as JSON gives them back, settings added to TrainConfig after the run
+    started read as their defaults: two runs of the same settings compare equal."""
+    defaults = json.loads(json.dumps(dataclasses.asdict(TrainConfig())))
+    return {**defaults, **json.loads(json.dumps(stored or {}))}
+
+
+def checkpoint_files(run) -> list[Path]:
+    """The checkpoints a run folder holds, newest first: ``checkpoint.pt``, ``checkpoint.previous.pt``."""
     run = Path(run)
-    record = read_json(run / "config.json")
-    ck_path = run / "checkpoint.pt"
-    if record is None or "model" not in record or not ck_path.exists():
+    return [p for p in (run / CHECKPOINT, run / PREVIOUS_CHECKPOINT) if p.exists()]
+
+
+def has_checkpoint(run) -> bool:
+    """Does the run folder hold a checkpoint to resume from (the newest, or only the previous one)?"""
+    return bool(checkpoint_files(run))
+
+
+def save_checkpoint(run, payload: dict) -> Path:
+    """Write ``run/checkpoint.pt`` (a payload of plain tensors and containers) atomically, the checkpoint
+    it replaces kept as ``checkpoint.previous.pt``, so that one damaged file loses no progress.
+
+    Order: the new file is written whole under a temporary name; the old one is hard-linked to the
+    previous name (the newest stays in place meanwhile); then the new one is renamed into place.
+    Where the file system has no hard links the old one is renamed instead: until the new one is in
+    place only the previous exists, which :func:`load_checkpoint` also reads. Returns the path.
+    """
+    run = Path(run)
+    newest, previous = run / CHECKPOINT, run / PREVIOUS_CHECKPOINT
+    with atomic_path(newest) as tmp:
+        torch.save(payload, tmp)
+        if newest.exists():
+            link = previous.with_name(f".{previous.stem}.partial-{os.getpid()}{previous.suffix}")
+            link.unlink(missing_ok=True)
+            try:
+                os.link(newest, link)
+                os.replace(link, previous)
+            except OSError:
+                link.unlink(missing_ok=True)
+                os.replace(newest, previous)
+    return newest
+
+
+@dataclass
+class Checkpoint:
+    """A checkpoint that passed :func:`load_checkpoint`'s checks: its file, its payload (``format``,
+    ``iteration``, ``train_config``, ``model``, ``optimizer``, ``generator``, ``torch_rng``,
+    ``history``) and the network's settings from the run's ``config.json``."""
+
+    path: Path
+    state: dict
+    model_config: ModelConfig
+
+    @property
+    def iteration(self) -> int:
+        return int(self.state["iteration"])
+
+    def model(self) -> BodyImageNet:
+        """The network as the checkpoint holds it, in eval mode on the CPU."""
+        model = BodyImageNet(self.model_config)
+        model.load_state_dict(self.state["model"])
+        return model.eval()
+
+
+_CHECKPOINT_KEYS = ("iteration", "train_config", "model", "optimizer", "generator", "torch_rng", "history")
+
+
+def _checkpoint_problem(path: Path, record: dict, shapes: dict) -> tuple[dict | None, str]:
+    """(payload, "") when ``path`` is a whole checkpoint of the run whose ``config.json`` is ``record``
+    (the network's weight shapes in ``shapes``), else (None, what is wrong, in words)."""
+    try:
+        ck = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # truncation, a file that is not torch's, pickled objects: never unpickled
+        first = (str(e).strip().splitlines() or [type(e).__name__])[0][:120]
+        return None, f"cannot be read (cut short, or not a checkpoint: {first})"
+    if not isinstance(ck, dict) or ck.get("format") != CHECKPOINT_FORMAT:
+        return None, f"is not a bodyimage_lite checkpoint (format {CHECKPOINT_FORMAT!r} expected)"
+    missing = [k for k in _CHECKPOINT_KEYS if k not in ck]
+    if missing:
+        return None, f"lacks {', '.join(missing)}"
+    if train_settings(ck["train_config"]) != train_settings(record.get("train")):
+        return None, "was saved by a run of other settings than this folder's config.json"
+    iterations = train_settings(record.get("train"))["iterations"]
+    it, history = ck["iteration"], ck["history"]
+    if not isinstance(it, int) or not 0 <= it <= iterations:
+        return None, f"is at iteration {it!r}, outside this run's 0 .. {iterations}"
+    if history and not (isinstance(history[-1], list | tuple) and history[-1] and history[-1][0] <= it):
+        return None, f"holds a loss history that does not end by its iteration {it}"
+    weights = ck["model"]
+    if not isinstance(weights, dict) or {k: tuple(v.shape) for k, v in weights.items()} != shapes:
+        return None, "holds weights of another network than this folder's config.json describes"
+    return ck, ""
+
+
+def load_checkpoint(run, setting: str = "resume", set_aside: bool = False) -> Checkpoint:
+    """The run folder's checkpoint to continue from: the newest (``checkpoint.pt``) when it loads and
+    agrees with the run's ``config.json`` (format, settings, iteration, the network's weights), else the
+    previous one (``checkpoint.previous.pt``), with a one-line note naming what was wrong. The one rule
+    for every reader of checkpoints (resuming, evaluating a run half-way, the latest weights).
+
+    ``set_aside`` (a resume, with the folder locked): a damaged newest is renamed
+    ``checkpoint.damaged.pt``, so that the next save keeps the good one as the previous. A folder of
+    one checkpoint (made before previous ones were kept) reads as before. Raises ModelFileError when
+    the folder holds no checkpoint, CheckpointError (``setting`` names the flag) when none is usable.
+    """
+    run = Path(run)
+    try:
+        record = read_json(run / "config.json")
+    except ValueError:
+        record = None
+    if record is None or "model" not in record or not has_checkpoint(run):
         raise ModelFileError(f"{run} holds no checkpoint of a training run (config.json and checkpoint.pt)")
-    ck = torch.load(ck_path, map_location="cpu", weights_only=True)
-    model = BodyImageNet(ModelConfig(**record["model"]))
-    model.load_state_dict(ck["model"])
-    return model.eval(), int(ck["iteration"])
+    try:
+        with torch.random.fork_rng(devices=[]):  # a throwaway network's weights: leave the RNG as it was
+            net = BodyImageNet(ModelConfig(**record["model"]))
+    except (TypeError, ValueError) as e:
+        raise ModelFileError(f"{run / 'config.json'}: unknown model settings: {e}") from None
+    shapes = {k: tuple(v.shape) for k, v in net.state_dict().items()}
+    newest, previous = run / CHECKPOINT, run / PREVIOUS_CHECKPOINT
+    problems = []
+    for path in (newest, previous):
+        if not path.exists():
+            problems.append(f"{path} is missing")
+            continue
+        state, why = _checkpoint_problem(path, record, shapes)
+        if state is None:
+            problems.append(f"{path} {why}")
+            continue
+        if path == previous:
+            aside = ""
+            if set_aside and newest.exists():
+                os.replace(newest, run / DAMAGED_CHECKPOINT)
+                aside = f" ({newest.name} kept as {DAMAGED_CHECKPOINT})"
+            print(
+                f"note: {problems[0]}; using {path.name}, the checkpoint saved before it "
+                f"(iteration {state['iteration']}){aside}"
+            )
+        return Checkpoint(path, state, ModelConfig(**record["model"]))
+    if not previous.exists() and newest.exists():
+        problems[-1] = f"there is no previous checkpoint beside it ({previous.name})"
+    raise CheckpointError(
+        f"no checkpoint of {run} can be used: {'; '.join(problems)}. Nothing was loaded or changed. If "
+        "the folder was copied, copy it again from where it came from; otherwise train the run afresh "
+        "(delete the checkpoints, or train into another folder)",
+        setting,
+    )
+
+
+def load_checkpoint_model(run, setting: str = "run"):
+    """The network as a run's checkpoint holds it (mid-training; :func:`load_checkpoint`'s rule):
+    (model in eval mode on the CPU, the iteration it was saved at). The network's size comes from
+    the run's ``config.json``."""
+    ck = load_checkpoint(run, setting)
+    return ck.model(), ck.iteration
 
 
 def latest_model(run):
-    """A run folder's latest weights: its ``checkpoint.pt`` while it trains (also after a stop with
-    ``until=``), else its ``model.pt``. Returns the model in eval mode on the CPU."""
+    """A run folder's latest weights: its checkpoint while it trains (also after a stop with
+    ``until=``; :func:`load_checkpoint`), else its ``model.pt``. Returns the model in eval mode on the CPU."""
     run = Path(run)
-    if (run / "checkpoint.pt").exists():
+    if has_checkpoint(run):
         return load_checkpoint_model(run)[0]
     if (run / "model.pt").exists():
         return load_model(run / "model.pt")[0]

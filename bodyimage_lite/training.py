@@ -30,20 +30,23 @@ from bodyimage_lite.figures import loss_figure, progress_figure, save_figure
 from bodyimage_lite.losses import paper_losses
 from bodyimage_lite.model import BodyImageNet
 from bodyimage_lite.runs import (
+    CHECKPOINT_FORMAT,
     ModelFileError,
+    has_checkpoint,
+    load_checkpoint,
     load_model,
     model_path,
     read_json,
     run_lock,
+    save_checkpoint,
     save_model,
-    save_torch,
+    train_settings,
     write_json,
     write_losses,
 )
 from bodyimage_lite.schedules import alpha_at, lr_at
 from bodyimage_lite.threshold import ThresholdError, threshold_for_model
 
-CHECKPOINT_FORMAT = "bodyimage_lite.checkpoint/1"
 # On a CPU in fp32 (no bf16 units), a batch is run forward and backward in chunks of at most this
 # many images, their gradients summed before the one Adam step: the activations of 16 images (about
 # 12 MB a layer) stay in the caches, those of 100 do not: against whole batches the step per image ran
@@ -222,7 +225,7 @@ def _save_checkpoint(path: Path, model, opt, gen: torch.Generator, it: int, hist
         "torch_rng": torch.get_rng_state(),
         "history": history,
     }
-    save_torch(path, payload)
+    save_checkpoint(path.parent, payload)  # the one it replaces kept beside it (runs.load_checkpoint)
 
 
 @dataclass
@@ -256,12 +259,11 @@ def _check_settings(cfg: TrainConfig, out: Path, resume: bool) -> None:
     ckpt = out / "checkpoint.pt"
     finished = (out / "model.pt").exists()  # written only when a run ends
     if resume:
-        if not ckpt.exists():
+        if not has_checkpoint(out):
             raise SettingError(f"resuming needs {ckpt}, which does not exist; start the run afresh", "resume")
         saved = read_json(out / "config.json") or {}
         # settings added to TrainConfig after the run started read as their defaults
-        saved_train = {**json_roundtrip(dataclasses.asdict(TrainConfig())), **(saved.get("train") or {})}
-        if saved_train != json_roundtrip(dataclasses.asdict(cfg)):
+        if train_settings(saved.get("train")) != train_settings(dataclasses.asdict(cfg)):
             raise SettingError(
                 f"the settings differ from the run's config.json in {out}; resume with the same settings",
                 "resume",
@@ -272,7 +274,7 @@ def _check_settings(cfg: TrainConfig, out: Path, resume: bool) -> None:
                 "it, or train a longer run into another folder",
                 "resume",
             )
-    elif finished or ckpt.exists():
+    elif finished or has_checkpoint(out):
         state = "finished (its model.pt is there); evaluate it" if finished else "stopped half-way; resume it"
         raise SettingError(f"{out} already holds a run, {state}, or choose another output folder", "resume")
 
@@ -339,9 +341,8 @@ def _train(
     gen = torch.Generator(device="cpu").manual_seed(cfg.seed + 1)
     start, history = 0, []
     if resume:
-        ck = torch.load(ckpt_path, map_location="cpu", weights_only=True)
-        if ck.get("format") != CHECKPOINT_FORMAT:
-            raise SettingError(f"{ckpt_path} is not a bodyimage_lite checkpoint", "resume")
+        # the newest checkpoint, or the one before it when the newest is damaged (with a note)
+        ck = load_checkpoint(out, "resume", set_aside=True).state
         model.load_state_dict(ck["model"])
         opt.load_state_dict(ck["optimizer"])
         gen.set_state(ck["generator"])
@@ -483,7 +484,7 @@ def train_or_resume(ds, out, cfg: TrainConfig, **kw) -> Path:
     start (:func:`run_training`; ``kw`` as there). Returns ``out`` as a Path."""
     out = Path(out)
     if not (out / "model.pt").exists():
-        run_training(ds, out, cfg, resume=(out / "checkpoint.pt").exists(), **kw)
+        run_training(ds, out, cfg, resume=has_checkpoint(out), **kw)
     return out
 
 

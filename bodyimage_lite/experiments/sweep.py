@@ -43,7 +43,7 @@ from bodyimage_lite import hardware
 from bodyimage_lite.config import SettingError, profile
 from bodyimage_lite.dataset import ensure_dataset, load_dataset
 from bodyimage_lite.evaluation import evaluate, score_model
-from bodyimage_lite.runs import load_checkpoint_model, read_json, write_json
+from bodyimage_lite.runs import has_checkpoint, load_checkpoint_model, read_json, write_json
 from bodyimage_lite.threshold import ThresholdError, threshold_for_model
 from bodyimage_lite.training import DeadErrorBranchError, train, train_or_resume
 
@@ -204,9 +204,7 @@ def _curve(spec: RunSpec, cfg, train_ds, scored_ds) -> dict:
     for stop in spec.stops[len(curve["iteration"]) :]:
         t0 = time.process_time()
         try:
-            train(
-                train_ds, folder, cfg, resume=(folder / "checkpoint.pt").exists(), progress=False, until=stop
-            )
+            train(train_ds, folder, cfg, resume=has_checkpoint(folder), progress=False, until=stop)
         except DeadErrorBranchError as e:
             curve["died"] = str(e)
             break
