@@ -1,18 +1,32 @@
 # bodyimage_lite: `make reproduce` (set up + main job) and `make test` (set up + all tests).
-PYTHON ?= python3.11
 # BIN is Linux and macOS's layout; on Windows use kit.py (README).
 VENV   ?= .venv
+# The Python: PYTHON=... when given; else the one $(VENV) was made with; else the newest supported on
+# PATH (python3.13, python3.12, python3.11).
+PYTHON ?= $(shell v=$$(sed -n 's/^version *= *\([0-9]*\.[0-9]*\).*/\1/p' $(VENV)/pyvenv.cfg 2>/dev/null); \
+  for p in $${v:+python$$v} python3.13 python3.12 python3.11; do \
+  command -v $$p >/dev/null 2>&1 && { echo $$p; break; }; done)
+ifeq ($(strip $(PYTHON)),)
+$(error no supported Python on PATH: the kit needs Python 3.13, 3.12 or 3.11 (python3.13 ...). Install one \
+  (python.org, Homebrew: brew install python@3.13, Debian/Ubuntu: apt install python3.13-venv), or name it: \
+  make PYTHON=/path/to/python3.13 ...)
+endif
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: setup pepper reproduce test lint lab bench pretrained notebooks notebooks-executed student explorer \
+.PHONY: which-python colab setup pepper reproduce test lint lab bench pretrained notebooks notebooks-executed student explorer \
 	babbling time-to-quality ablation
 
 # kit.py makes the venv with $(PYTHON) (3.11, 3.12 or 3.13) and installs requirements/py3.X.txt.
 $(STAMP): requirements/py3.11.txt requirements/py3.12.txt requirements/py3.13.txt requirements/no-deps.txt pyproject.toml
+	@echo "using $(PYTHON) ($$(command -v $(PYTHON))); make PYTHON=python3.X ... picks another"
 	$(PYTHON) kit.py setup --venv $(VENV)
 
 setup: $(STAMP) pepper
+
+# The Python that make chose, and why (the set-up also says it when it makes $(VENV)).
+which-python:
+	@echo "$(PYTHON)"
 
 # Shows where SoftBank's licence is and asks for acceptance (or BODYIMAGE_ACCEPT_PEPPER_LICENSE=1).
 pepper: $(STAMP)
@@ -30,15 +44,22 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check . && $(BIN)/ruff check .
 
 # The lessons' sources are notebooks/0N_name.py (jupytext percent format); these write the notebooks.
-# notebooks: the instructor edition notebooks/0N_name.ipynb (unchanged cells keep their outputs).
+# notebooks: both editions, notebooks/0N_name.ipynb (instructor: unchanged cells keep their outputs) and
+# notebooks/student/0N_name.ipynb (both committed, so that Colab opens them), and the README's Colab links.
 notebooks: $(STAMP)
-	$(BIN)/python notebooks/editions.py instructor
+	$(BIN)/python notebooks/editions.py both
+
+# colab: the course's repository (REPO=owner/name, e.g. your school's fork) for every Colab link and for
+# the lessons' first cell, which clones the kit from it; then commit notebooks/ and README.md.
+colab: $(STAMP)
+	@test -n "$(REPO)" || { echo "usage: make colab REPO=owner/name (your course's copy of this repository on GitHub)"; exit 2; }
+	$(BIN)/python notebooks/editions.py course $(REPO)
 
 # notebooks-executed: the same, then run each one (without BODYIMAGE_FAST) and store every output.
 notebooks-executed: setup
 	$(BIN)/python notebooks/editions.py instructor --execute
 
-# student: notebooks/student/0N_name.ipynb (git-ignored): no outputs, exercise solutions stubbed.
+# student: notebooks/student/0N_name.ipynb only: no outputs, exercise solutions stubbed.
 student: $(STAMP)
 	$(BIN)/python notebooks/editions.py student
 
