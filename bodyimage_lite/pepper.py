@@ -121,6 +121,11 @@ def license_path() -> Path:
     return _qibullet_paths()[1]
 
 
+def license_text() -> str:
+    """SoftBank's licence for the meshes, as qibullet ships it (the text a user accepts or declines)."""
+    return license_path().read_text(encoding="utf-8", errors="replace").strip()
+
+
 def resources_folder() -> Path:
     """The folder qibullet loads Pepper from: ``~/.qibullet/<resources version>``."""
     with quiet_stdout_fd():
@@ -386,9 +391,15 @@ def setup_pepper_asking(ask=input, stdout=None) -> Path | None:
         return setup_pepper(stdout=stdout)
     require_simulator("Installing Pepper's meshes")
     yes = ("y", "yes")
-    stdout.write(f"Pepper's meshes are under SoftBank Robotics' end-user licence:\n  {license_path()}\n")
-    if ask("Do you accept it? [y/N] ").strip().lower() not in yes:
-        stdout.write("Not accepted: Pepper's meshes are not installed (lessons 02, 06 and 07 need them).\n")
+    stdout.write(
+        f"Pepper's meshes are under SoftBank Robotics' end-user licence ({license_path()}):\n\n"
+        f"{license_text()}\n\n"
+    )
+    if ask("Do you accept SoftBank Robotics' licence above? [y/N] ").strip().lower() not in yes:
+        stdout.write(
+            "Not accepted: Pepper's meshes are not installed (lessons 02, 06 and 07 need them). "
+            "Run this cell again to be asked again.\n"
+        )
         return None
     install = False
     if sys.version_info[:2] not in SUPPORTED and find_installer_python() is None:
@@ -403,3 +414,18 @@ def setup_pepper_asking(ask=input, stdout=None) -> Path | None:
             )
             return None
     return setup_pepper(accept_license=True, install_python=install, stdout=stdout)
+
+
+def offer_meshes(ask=input, stdout=None) -> Path | None:
+    """The lessons' first cell: while the simulator is here and Pepper's meshes are not, show SoftBank's
+    licence in full and ask (:func:`setup_pepper_asking`), so that a student who declined is asked again
+    by the same cell; with ``BODYIMAGE_ACCEPT_PEPPER_LICENSE=1`` the licence counts as accepted. Says
+    nothing where the meshes are installed or there is no simulator (those lessons then say what they
+    need). Returns the meshes' folder, or None."""
+    if simulator_missing():
+        return None
+    if meshes_installed():
+        return resources_folder()
+    if os.environ.get(ACCEPT_ENV, "") in ("1", "yes", "true", "y"):
+        return setup_pepper(accept_license=True, stdout=stdout)
+    return setup_pepper_asking(ask, stdout=stdout)

@@ -1,5 +1,7 @@
-# Colab (or a Python without the kit): this cell installs the kit here; where it is installed it does nothing.
-# On Colab it clones the kit from KIT_REPO, your course's copy of the repository (docs/platforms.md).
+# Colab (or a Python without the kit): this cell installs the kit here, keeping the runtime's own packages
+# where the kit supports their versions, and asks for SoftBank's licence while Pepper's meshes are missing.
+# Where the kit and the meshes are installed it does nothing. KIT_REPO, your course's copy of the kit, is
+# set for every lesson at once by `make colab REPO=owner/name` (docs/teaching.md).
 import importlib.util
 import subprocess
 import sys
@@ -13,9 +15,12 @@ if importlib.util.find_spec("bodyimage_lite") is None:
         kit = Path.cwd() / "bodyimage_lite"
         if "YOUR-COURSE" in KIT_REPO:
             raise SystemExit("Set KIT_REPO above to your course's copy of the kit, then run this cell again.")
-        subprocess.run(["git", "clone", "--depth", "1", KIT_REPO, str(kit)], check=True)
-    subprocess.run([sys.executable, str(kit / "kit.py"), "install-here"], check=True)  # pins for this Python
+        if not (kit / "kit.py").exists():
+            subprocess.run(["git", "clone", "--depth", "1", KIT_REPO, str(kit)], check=True)
+    loaded = ",".join(sorted({name.split(".")[0] for name in sys.modules}))  # for the restart note
+    if subprocess.run([sys.executable, str(kit / "kit.py"), "install-here", "--imported", loaded]).returncode:
+        raise SystemExit("The kit could not be installed: the reason is above.")
     sys.path.insert(0, str(kit))
-    from bodyimage_lite.pepper import setup_pepper_asking
+from bodyimage_lite.pepper import offer_meshes
 
-    setup_pepper_asking(input)  # SoftBank's licence first; then a Python 3.9 for its installer (asked)
+offer_meshes(input)  # while the meshes are missing: SoftBank's licence in full, then y/N (asked again)

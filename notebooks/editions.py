@@ -12,7 +12,7 @@ keeps the outputs and execution count the previous ``.ipynb`` had (nbval compare
 ``nbval-check-output`` against them); a changed or new cell has none until ``--execute``, which
 runs the notebook without ``BODYIMAGE_FAST`` and stores every output (the figures).
 
-Student edition (``notebooks/student/``, git-ignored): no outputs; each cell tagged ``solution`` is
+Student edition (``notebooks/student/``, committed too, so that Colab can open it): no outputs; each cell tagged ``solution`` is
 replaced by its stub (its ``# Exercise X.Y: title`` line, its imports, and each top-level ``def``'s
 signature and docstring, the body being ``raise NotImplementedError("Exercise X.Y: name")``); cells
 tagged ``solution-only`` are dropped; every other tag is kept.
@@ -22,6 +22,11 @@ Cell tags in a source (percent format), e.g.::
     # %% tags=["nbval-check-output"]           nbval compares this cell's output
     # %% tags=["solution"]                     an exercise's worked solution (stubbed for students)
     # %% [markdown] tags=["solution-only"]     shown to instructors only
+
+Both editions carry an "Open in Colab" link under the title (to the same edition), and the first code
+cell clones the kit from the course's repository: ``notebooks/course.json`` names it, set with
+``editions.py course owner/name`` (``make colab REPO=owner/name``), which rebuilds both editions and the
+README's table of links.
 
 Both editions are deterministic (same source and previous notebook, same bytes): cell ids are the
 lesson's number and the cell's position (``02-07``), the notebook metadata is fixed.
@@ -33,6 +38,7 @@ import argparse
 import ast
 import copy
 import io
+import json
 import os
 import re
 import sys
@@ -90,6 +96,62 @@ class EditionError(ValueError):
 
 COLAB_CELL = HERE / "colab_cell.py"
 COLAB_TAG = "colab-setup"
+COURSE_FILE = HERE / "course.json"
+README = HERE.parent / "README.md"
+COLAB_BADGE = "https://colab.research.google.com/assets/colab-badge.svg"
+COLAB_LINK_RE = re.compile(r"\[!\[Open In Colab\]\([^)]*\)\]\((?P<url>[^)]*)\)")
+README_LINKS = ("<!-- colab-links: written by notebooks/editions.py -->", "<!-- colab-links end -->")
+REPO_RE = re.compile(r"^[A-Za-z0-9_.-]+/[A-Za-z0-9_.-]+$")
+
+
+def course(path: Path | str = COURSE_FILE) -> dict:
+    """The course's repository on GitHub: {"repo": "owner/name", "branch": "main"} (``course.json``)."""
+    setting = json.loads(Path(path).read_text(encoding="utf-8"))
+    if not REPO_RE.match(setting.get("repo", "")):
+        raise EditionError(f"{path}: repo must be a GitHub owner/name, e.g. my-school/bodyimage_lite")
+    return {"repo": setting["repo"], "branch": setting.get("branch") or "main"}
+
+
+def colab_url(notebook: str, setting: dict | None = None) -> str:
+    """Colab's address of ``notebook`` (a path under notebooks/, e.g. ``student/02_data_synthesis.ipynb``)."""
+    setting = setting or course()
+    return f"https://colab.research.google.com/github/{setting['repo']}/blob/{setting['branch']}/notebooks/{notebook}"
+
+
+def colab_cell_source(setting: dict | None = None) -> str:
+    """``colab_cell.py`` with KIT_REPO set to the course's repository."""
+    setting = setting or course()
+    text = COLAB_CELL.read_text().rstrip("\n")
+    return re.sub(
+        r'^KIT_REPO = ".*"$', f'KIT_REPO = "https://github.com/{setting["repo"]}"', text, flags=re.M
+    )
+
+
+def readme_links(sources, setting: dict | None = None) -> str:
+    """The README's table of Colab links, one row per lesson, both editions (between its markers)."""
+    rows = [README_LINKS[0], "| lesson | open in Colab |", "|---|---|"]
+    for source in map(Path, sources):
+        student, instructor = (
+            colab_url(f"student/{source.stem}.ipynb", setting),
+            colab_url(f"{source.stem}.ipynb", setting),
+        )
+        rows.append(
+            f"| `{source.stem}` | [student edition]({student}) · [instructor edition]({instructor}) |"
+        )
+    return "\n".join([*rows, README_LINKS[1]])
+
+
+def write_readme_links(sources, readme: Path = README, log=print) -> bool:
+    """Put :func:`readme_links` between the README's markers; True if it changed."""
+    text = readme.read_text(encoding="utf-8")
+    start, end = text.index(README_LINKS[0]), text.index(README_LINKS[1]) + len(README_LINKS[1])
+    new = text[:start] + readme_links(sources) + text[end:]
+    if new == text:
+        log(f"{readme.name}'s Colab links are up to date")
+        return False
+    readme.write_text(new, encoding="utf-8")
+    log(f"wrote {readme.name}'s Colab links")
+    return True
 
 
 def lesson_sources(directory: Path | str = HERE, only: tuple[str, ...] | list[str] = ()) -> list[Path]:
@@ -145,12 +207,17 @@ def normalise(nb, id_prefix: str, *, keep_outputs: bool = True, pair: bool = Tru
 def read_source(path: Path | str):
     """The notebook a percent-format source describes: no outputs, ids ``NN-ii``, fixed metadata.
 
-    After the title cell comes the Colab set-up cell (``colab_cell.py``, one file for every lesson):
+    The title cell ends with an "Open in Colab" link to this notebook (the instructor edition). After it comes the Colab set-up cell (``colab_cell.py``, one file for every lesson):
     on Colab, or in a Python without the kit, it installs the kit; elsewhere it does nothing.
     """
     path = Path(path)
     nb = jupytext.read(path, fmt=SOURCE_FORMAT)
-    cell = nbformat.v4.new_code_cell(COLAB_CELL.read_text().rstrip("\n"))
+    setting = course()
+    title = nb.cells[0]
+    title.source = (
+        f"{title.source}\n\n[![Open In Colab]({COLAB_BADGE})]({colab_url(f'{path.stem}.ipynb', setting)})"
+    )
+    cell = nbformat.v4.new_code_cell(colab_cell_source(setting))
     _set_tags(cell, [COLAB_TAG])
     nb.cells.insert(1, cell)
     return normalise(nb, _id_prefix(path), keep_outputs=False)
@@ -395,6 +462,11 @@ def student_notebook(nb, name: str = "notebook"):
             cell.outputs, cell.execution_count = [], None
         else:
             cell.source = ANSWER_LINK_RE.sub("", cell.source)
+            # the Colab link opens this edition: notebooks/student/0N_name.ipynb
+            cell.source = COLAB_LINK_RE.sub(
+                lambda m: m[0].replace(m["url"], m["url"].replace("/notebooks/", "/notebooks/student/", 1)),
+                cell.source,
+            )
         cells.append(cell)
     out.cells = cells
     out.metadata.pop("jupytext", None)  # no pairing: a student's saves must not write a .py
@@ -466,9 +538,25 @@ def main(argv=None) -> int:
     )
     p_stud = sub.add_parser("student", help="write notebooks/student/0N_name.ipynb")
     p_stud.add_argument("--out", type=Path, default=STUDENT_DIR, help="folder (default notebooks/student)")
-    for p in (p_inst, p_stud):
+    p_both = sub.add_parser("both", help="both editions and the README's Colab links (make notebooks)")
+    for p in (p_inst, p_stud, p_both):
         p.add_argument("only", nargs="*", help="lesson name prefixes, e.g. 02 05 (default: all)")
+    p_course = sub.add_parser(
+        "course", help="set the course's repository (notebooks/course.json), then rebuild both editions"
+    )
+    p_course.add_argument("repo", help="the course's copy of the kit on GitHub: owner/name")
+    p_course.add_argument("--branch", default="main", help="its branch (default main)")
     args = ap.parse_args(argv)
+    if args.edition == "course":
+        if not REPO_RE.match(args.repo):
+            print(
+                f"error: {args.repo!r} is not a GitHub owner/name, e.g. my-school/bodyimage_lite",
+                file=sys.stderr,
+            )
+            return 1
+        COURSE_FILE.write_text(json.dumps({"repo": args.repo, "branch": args.branch}, indent=2) + "\n")
+        print(f"wrote {COURSE_FILE.name}: Colab links and the first cell now use {args.repo} ({args.branch})")
+        args.edition, args.only = "both", []
 
     sources = lesson_sources(HERE, args.only)
     if not sources:
@@ -477,8 +565,12 @@ def main(argv=None) -> int:
     try:
         if args.edition == "instructor":
             build_instructor(sources, run=args.execute, timeout=args.timeout)
-        else:
+        elif args.edition == "student":
             build_student(sources, args.out)
+        else:
+            build_instructor(sources)
+            build_student(sources)
+            write_readme_links(lesson_sources(HERE))
     except EditionError as err:
         print(f"error: {err}", file=sys.stderr)
         return 1

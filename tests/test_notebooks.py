@@ -470,3 +470,48 @@ def test_synthetic_executed_edition(synthetic, monkeypatch):
     assert nb.metadata.language_info == editions.LANGUAGE_INFO  # no interpreter version
     assert all(set(c.metadata) <= {"tags"} for c in nb.cells)  # no execution timings
     assert editions.build_instructor([synthetic], log=lambda *_: None) == []
+
+
+# ------------------------------------------------------------------------------------------------
+# Colab: the committed student edition, the links, the course's repository
+
+
+@LESSONS
+def test_committed_student_edition_is_what_make_notebooks_writes(source):
+    target = NOTEBOOKS / "student" / f"{source.stem}.ipynb"
+    assert target.exists(), f"{target} is missing: run `make notebooks` and commit notebooks/student/"
+    built = editions.dumps(editions.student_notebook(editions.read_source(source), name=source.name))
+    assert target.read_text(encoding="utf-8") == built, f"{target} is out of date: run `make notebooks`"
+
+
+@LESSONS
+def test_each_edition_links_to_itself_on_colab_and_clones_the_courses_repo(source):
+    setting = editions.course()
+    instructor = editions.read_source(source)
+    student = editions.student_notebook(instructor, name=source.name)
+    for nb, path in ((instructor, f"{source.stem}.ipynb"), (student, f"student/{source.stem}.ipynb")):
+        links = editions.COLAB_LINK_RE.findall(nb.cells[0].source)
+        assert links == [editions.colab_url(path, setting)], links
+        assert f'KIT_REPO = "https://github.com/{setting["repo"]}"' in nb.cells[1].source
+
+
+def test_the_readme_lists_every_lesson_in_both_editions():
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert editions.readme_links(SOURCES) in text, (
+        "README's Colab links are out of date: run `make notebooks`"
+    )
+
+
+def test_one_setting_moves_every_link_and_the_cell(tmp_path):
+    setting = {"repo": "my-school/body-kit", "branch": "autumn"}
+    url = editions.colab_url("student/01_x.ipynb", setting)
+    assert (
+        url
+        == "https://colab.research.google.com/github/my-school/body-kit/blob/autumn/notebooks/student/01_x.ipynb"
+    )
+    assert 'KIT_REPO = "https://github.com/my-school/body-kit"' in editions.colab_cell_source(setting)
+    assert "my-school/body-kit" in editions.readme_links(SOURCES, setting)
+    bad = tmp_path / "course.json"
+    bad.write_text('{"repo": "https://github.com/x/y"}')
+    with pytest.raises(editions.EditionError, match="owner/name"):
+        editions.course(bad)

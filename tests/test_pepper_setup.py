@@ -131,3 +131,28 @@ def test_with_consent_uv_installs_one_or_says_why_not(monkeypatch, tmp_path):
     else:
         assert pepper._version_of(found) == (3, 9) and Path(found).is_relative_to(tmp_path)
     assert "Installing one with uv" in out.getvalue()
+
+
+def test_the_lessons_cell_shows_the_licence_text_and_asks_again_after_a_no(monkeypatch):
+    monkeypatch.setattr(pepper, "meshes_installed", lambda: False)
+    monkeypatch.delenv(pepper.ACCEPT_ENV, raising=False)
+    questions = []
+
+    def say_no(question):
+        questions.append(question)
+        return "n"
+
+    for _ in range(2):  # the same cell, run twice: asked both times
+        out = io.StringIO()
+        assert pepper.offer_meshes(say_no, stdout=out) is None
+        text = out.getvalue()
+        assert "END USER LICENSE AGREEMENT" in text and "SOFTBANK ROBOTICS" in text  # the text, not a path
+        assert text.index("END USER LICENSE") < text.index("Not accepted")
+        assert "Run this cell again to be asked again" in text
+    assert len(questions) == 2 and all("[y/N]" in q for q in questions)
+
+
+def test_the_lessons_cell_is_silent_where_the_meshes_are_installed():
+    out = io.StringIO()
+    assert pepper.offer_meshes(lambda q: pytest.fail(f"asked {q!r}"), stdout=out) == pepper.resources_folder()
+    assert out.getvalue() == ""
