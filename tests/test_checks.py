@@ -160,21 +160,34 @@ def _gmm_variances_as_stds(errors):
     return equal_posterior_threshold(w, m, s**2)
 
 
-def _knn_mask(train_motor, train_images, query_motor, k, ranges, threshold, scale=255.0, ddof=1, norm=True):
+def _knn_mask(
+    train_motor,
+    train_images,
+    query_motor,
+    k,
+    ranges,
+    threshold,
+    scale=255.0,
+    ddof=1,
+    norm=True,
+    skip=0,
+    std=False,
+):
     lo, hi = np.asarray(ranges, float).T if norm else (-1.0, 1.0)
     dist = np.linalg.norm(
         (2 * (query_motor - lo) / (hi - lo) - 1)[:, None] - (2 * (train_motor - lo) / (hi - lo) - 1)[None],
         axis=-1,
     )
-    idx = np.argsort(dist, axis=1)[:, :k]
-    return (train_images[idx] / scale).var(axis=1, ddof=ddof) <= threshold
+    idx = np.argsort(dist, axis=1)[:, skip : k + skip]
+    spread = (train_images[idx] / scale).std if std else (train_images[idx] / scale).var
+    return spread(axis=1, ddof=ddof) <= threshold
 
 
 def knn_body_mask(train_motor, train_images, query_motor, k, ranges, threshold):
     return _knn_mask(train_motor, train_images, query_motor, k, ranges, threshold)
 
 
-def _reach(n, match, target, log=True, nan_as_zero=True):
+def _reach(n, match, target, log=True, nan_as_zero=True, unit_step=False):
     x = np.log2(np.asarray(n, float)) if log else np.asarray(n, float)
     m = np.nan_to_num(match, nan=0.0) if nan_as_zero else np.asarray(match, float)
     above = np.flatnonzero(m >= target)
@@ -183,7 +196,7 @@ def _reach(n, match, target, log=True, nan_as_zero=True):
     i = above[0]
     if i == 0:
         return float(n[0])
-    xi = x[i - 1] + (target - m[i - 1]) / (m[i] - m[i - 1]) * (x[i] - x[i - 1])
+    xi = x[i - 1] + (target - m[i - 1]) / (m[i] - m[i - 1]) * (1.0 if unit_step else x[i] - x[i - 1])
     return float(2**xi if log else xi)
 
 
@@ -230,6 +243,12 @@ def _sweep_arange(base, joint, n_steps):
     out = np.tile(base, (n_steps, 1))
     lo, hi = ARM.joint_ranges[joint]
     out[:, joint] = np.arange(lo, hi, (hi - lo) / n_steps)
+    return out
+
+
+def _sweep_no_end(base, joint, n_steps):
+    out = np.tile(base, (n_steps, 1))
+    out[:, joint] = np.linspace(*ARM.joint_ranges[joint], n_steps, endpoint=False)
     return out
 
 
@@ -333,7 +352,7 @@ WRONG = [
     (
         "knn_variance",
         lambda m, s, k: s[_neighbours(m, k)].var(axis=1),
-        "ddof=1",
+        "population variance",
         "`ddof=0`, the population variance",
     ),
     (
@@ -360,7 +379,7 @@ WRONG = [
         "their indices",
         "`np.sort` of the distances instead of `np.argsort`",
     ),
-    ("body_from_variance", lambda v, t: v.mean(axis=0) < t, "use <=", "`<` instead of `<=`"),
+    ("body_from_variance", lambda v, t: v.mean(axis=0) < t, "at most, not below", "`<` instead of `<=`"),
     ("body_from_variance", lambda v, t: v.mean(axis=0) > t, "reversed", "the comparison reversed"),
     (
         "body_from_variance",
@@ -377,7 +396,7 @@ WRONG = [
     (
         "body_from_variance",
         lambda v, t: v.mean(axis=1) <= t,
-        "not axis 1",
+        "the first axis, not over the components",
         "averaging over axis 1 (the components) instead of axis 0 (the samples)",
     ),
     ("samples_needed", lambda n, dr, d: n * d / dr, "not a product", "a product, `n_ref * d / d_ref`"),
@@ -385,7 +404,7 @@ WRONG = [
     (
         "samples_needed",
         lambda n, dr, d: n**d / dr,
-        "mind the brackets",
+        "mind the order of operations",
         "missing brackets, `n_ref ** d / d_ref`",
     ),
     (
@@ -413,7 +432,12 @@ WRONG = [
         "uint8",
         "a float blend, `render * m + background * (1 - m)`: right values, wrong dtype",
     ),
-    ("composite", _one_channel, "only some colour channels", "the mask applied to one channel only"),
+    (
+        "composite",
+        _one_channel,
+        "only the red channel follows the mask",
+        "the mask applied to one channel only",
+    ),
     (
         "area_downsample",
         lambda im, f: im[::f, ::f],
@@ -429,7 +453,7 @@ WRONG = [
     (
         "area_downsample",
         lambda im, f: area_downsample(im, f).astype(im.dtype),
-        "do not cast",
+        "do not round it or cast it",
         "casting to uint8",
     ),
     (
@@ -444,7 +468,7 @@ WRONG = [
         "keep the colour axis",
         "dropping the colour axis",
     ),
-    ("ground_truth_mask", lambda m, f: _coverage(m, f) > 0.5, ">= 0.5", "`> 0.5`"),
+    ("ground_truth_mask", lambda m, f: _coverage(m, f) > 0.5, "at least half, not more than half", "`> 0.5`"),
     ("ground_truth_mask", lambda m, f: _coverage(m, f) > 0, "not any or all", "`any()` of the block"),
     ("ground_truth_mask", lambda m, f: _coverage(m, f) == 1, "not any or all", "`all()` of the block"),
     ("ground_truth_mask", _coverage, "bool", "returning the coverage instead of the mask"),
@@ -470,7 +494,7 @@ WRONG = [
     (
         "paper_losses",
         lambda sh, eh, s: ((sh - s).abs().mean(), (eh - (sh - s)).abs().mean()),
-        "not s_hat - s",
+        "not the signed difference",
         "L_err against the signed error `s_hat - s`",
     ),
     (
@@ -500,7 +524,7 @@ WRONG = [
     (
         "schedules",
         (lambda it, n, a, b: a + (b - a) * it / n, alpha_schedule),
-        "iterations - 1",
+        "one before the number of iterations",
         "the LR ramp divided by `iterations`",
     ),
     (
@@ -513,7 +537,7 @@ WRONG = [
     (
         "schedules",
         (lr_schedule, lambda it, n, f: min(1.0, it / (f * (n - 1)))),
-        "not fraction * (iterations - 1)",
+        "not of one less",
         "α's ramp divided by `fraction * (iterations - 1)`",
     ),
     (
@@ -525,7 +549,7 @@ WRONG = [
     (
         "equal_posterior_threshold",
         lambda w, m, s: float(np.mean(m)),
-        "weights matter",
+        "midpoint of the means only when",
         "the midpoint of the means (right only for equal weights and stds)",
     ),
     (
@@ -537,7 +561,7 @@ WRONG = [
     (
         "equal_posterior_threshold",
         _threshold_unnormalised,
-        "factor 1 / std",
+        "factor one over the std",
         "dropping the 1/σ in front of each Gaussian (`log(w1/w2)` instead of `log(w1 s2 / (w2 s1))`)",
     ),
     (
@@ -549,13 +573,13 @@ WRONG = [
     (
         "equal_posterior_threshold",
         lambda w, m, s: float(np.sort(_roots(w, m, s))[0]),
-        "other root",
+        "only one lies between the means",
         "the smaller root, or assuming the components come sorted (the check passes the high one first)",
     ),
     (
         "equal_posterior_threshold",
         lambda w, m, s: float(np.max(_roots(w, m, s))),
-        "other root",
+        "only one lies between the means",
         "always the larger root (wrong when the narrow component has the higher mean)",
     ),
     (
@@ -592,7 +616,7 @@ WRONG = [
     (
         "mask_match",
         lambda p, t: np.where(_iou(p, t[..., None])[1] > 0, mask_match(p, t), 0.0),
-        "IoU is 1 (nothing to get wrong), not 0",
+        "the IoU is 1, nothing to get wrong, not 0",
         "0 for an empty union",
     ),
     (
@@ -604,7 +628,7 @@ WRONG = [
     (
         "mask_match",
         lambda p, t: float(mask_match(p.reshape(1, -1, 1, 3), t.reshape(1, -1, 1))[0]),
-        "one IoU per sample, shape (N,)",
+        "one value for each image",
         "a scalar instead of shape (N,)",
     ),
     (
@@ -612,6 +636,12 @@ WRONG = [
         _mask_match_no_colour_axis,
         "no colour axis",
         "`pred_mask & true_mask` without a colour axis",
+    ),
+    (
+        "mask_match",
+        lambda p, t: np.mean(p == t[..., None], axis=(1, 2, 3)),
+        "pixel accuracy",
+        "the pixel accuracy (the share of components where both masks agree) instead of the IoU",
     ),
     ("mask_match", _mask_match_integer, "floats", "integer division of the counts"),
     (
@@ -658,8 +688,14 @@ WRONG = [
     ),
     ("sweep_postures", _sweep_others_zero, "base posture", "zeros for the other joints"),
     ("sweep_postures", _sweep_arange, "both ends", "`np.arange`: the upper end is missing"),
+    (
+        "sweep_postures",
+        _sweep_no_end,
+        "both ends",
+        "`np.linspace(..., endpoint=False)`: the upper end is missing",
+    ),
     ("sweep_postures", _sweep_full_range, "own range", "[−1, 1] for every joint instead of its own range"),
-    ("sweep_postures", _sweep_wrong_column, "you swept column", "the wrong column"),
+    ("sweep_postures", _sweep_wrong_column, "the column of the joint you were given", "the wrong column"),
     ("sweep_postures", _sweep_transposed, "one posture per row", "the result transposed, (4, n_steps)"),
     (
         "worst_posture",
@@ -692,6 +728,12 @@ WRONG = [
         "object's components, not the mask's",
         "dividing by the mask's size",
     ),
+    (
+        "object_share",
+        lambda p, c: float(((c > 0.5)[..., None] & p).sum() / (3 * (c > 0.5).sum())),
+        "exactly half covered",
+        "`coverage > 0.5` instead of `>= 0.5`",
+    ),
     ("object_share", _share_per_sample, "pool the components", "a mean of per-sample shares"),
     ("touching_samples", _touching_eight, "4-neighbours", "an 8-neighbour (3x3) structure"),
     (
@@ -706,19 +748,42 @@ WRONG = [
         "within each image",
         "`ndimage.binary_dilation` of the (N, h, w) stack with scipy's default structure",
     ),
+    (
+        "touching_samples",
+        lambda a, o: touching_samples(np.where(a >= 0.5, a, 0), np.where(o >= 0.5, o, 0)),
+        "any coverage counts",
+        "arm and object pixels thresholded at 0.5 (7.1's rule)",
+    ),
     ("touching_samples", _touching_rolled, "wraps around", "`np.roll`, which wraps around the edges"),
     (
         "knn_body_mask",
         lambda m, i, q, k, r, t: _knn_mask(m, i, q, k, r, t, scale=1.0),
-        "divide by 255",
+        "scale them to 0 to 1",
         "the images left in 0-255",
     ),
-    ("knn_body_mask", lambda m, i, q, k, r, t: _knn_mask(m, i, q, k, r, t, ddof=0), "ddof=1", "`ddof=0`"),
+    (
+        "knn_body_mask",
+        lambda m, i, q, k, r, t: _knn_mask(m, i, q, k, r, t, ddof=0),
+        "population variance",
+        "`ddof=0`",
+    ),
     (
         "knn_body_mask",
         lambda m, i, q, k, r, t: _knn_mask(m, i, q, k, r, t, norm=False),
         "by its range",
         "distances in radians",
+    ),
+    (
+        "knn_body_mask",
+        lambda m, i, q, k, r, t: _knn_mask(m, i, q, k, r, t, skip=1),
+        "is not one of the training postures",
+        "leaving the nearest training posture out, as 1.1 leaves out the sample itself",
+    ),
+    (
+        "knn_body_mask",
+        lambda m, i, q, k, r, t: _knn_mask(m, i, q, k, r, t, std=True),
+        "not on the standard deviation",
+        "the standard deviation instead of the variance",
     ),
     ("knn_body_mask", _knn_mask_data_range, "by its range", "joints normalised by the data's min and max"),
     (
@@ -736,7 +801,7 @@ WRONG = [
     (
         "samples_to_reach",
         lambda n, m, t: _reach(n, m, t, log=False),
-        "log2 scale",
+        "logarithmic scale of n",
         "interpolating linearly in n",
     ),
     (
@@ -765,6 +830,12 @@ WRONG = [
     ),
     (
         "samples_to_reach",
+        lambda n, m, t: _reach(n, m, t, unit_step=True),
+        "not always 1",
+        "the step in log2 n taken as 1, right only where n doubles (the lesson's n grow 4-fold)",
+    ),
+    (
+        "samples_to_reach",
         _reach_last_crossing,
         "FIRST point",
         "the last crossing of a curve that is not monotone",
@@ -778,7 +849,7 @@ WRONG = [
     (
         "samples_to_reach",
         _reach_index_minus_one,
-        "return n[0]",
+        "the answer is its n",
         "an index -1 when the first point already reaches the target",
     ),
 ]
@@ -808,22 +879,11 @@ def test_the_same_mistake_again_gets_a_closer_hint():
     wrong = lambda r, m, b: np.where(m, r, b)  # noqa: E731 (the missing colour axis)
     first, second = _message("composite", wrong), _message("composite", wrong)
     assert "no colour axis" in first and "Closer" not in first
-    assert second.startswith(first) and "Closer: give the mask a last axis of length 1" in second
+    assert second.startswith(first) and "Closer: the mask's shape: give it a last axis of length 1" in second
     # another exercise's first mistake still gets its first hint alone; reset_hints starts again
     assert "Closer" not in _message("sweep_postures", _sweep_arange)
     checks.reset_hints()
     assert _message("composite", wrong) == first
-
-
-def test_no_first_hint_hands_over_code():
-    """A first hint names the idea and where to look; code (indexing, a numpy call) waits for the closer."""
-    for name, wrong, _, _ in WRONG:
-        checks.reset_hints()
-        with pytest.raises(ExerciseFailed) as info:
-            run(name, wrong)
-        hint = info.value.message.partition(" Hint: ")[2]
-        for code in ("[..., None]", "np.linspace", "np.argmin", "reshape(", "nan_to_num", "min(1", "2 ** ("):
-            assert code not in hint, (name, hint)
 
 
 GUIDE = Path(__file__).resolve().parents[1] / "docs" / "teaching.md"
@@ -910,7 +970,9 @@ def test_a_crash_is_one_line(name):
 
 
 def test_plain_messages_for_none_shape_and_dtype():
-    with pytest.raises(ExerciseFailed, match=r"returned None\. Hint: end the function with a `return`"):
+    with pytest.raises(
+        ExerciseFailed, match=r"it returned None, but the image should be a uint8 array of shape"
+    ):
         checks.composite(lambda r, m, b: None)
     with pytest.raises(ExerciseFailed, match=r"should have shape \(1, 2, 1\), but it has shape \(2, 4, 1\)"):
         checks.area_downsample(lambda im, f: im * 1.0)

@@ -15,25 +15,31 @@ Conventions
   each exercise number to that name and a one-line description; :data:`SIGNATURES` holds a stub
   of each function (signature, docstring, ``raise NotImplementedError``) for the notebooks.
   Exercise 3.2 has two functions and one check: ``checks.schedules(lr_schedule, alpha_schedule)``.
-- A check first runs the student's function on two to four small cases whose answers can be
-  worked out by hand (the simplest first), then on a random case against the kit's own code
-  (the reference). The random cases are seeded: a check gives the same verdict every time.
+- A check runs the student's function on two to nine small cases whose answers can be worked out
+  by hand (the simplest first) and a random case, each against the kit's own code (the reference).
+  The random cases are seeded: a check gives the same verdict every time.
 - On success it prints one line starting with "Correct:" and returns None.
 - On failure it raises :class:`ExerciseFailed`. Its message starts with "Exercise <number>
-  (<function>)" and says in one or two sentences which input failed, what was expected and what
-  came back (for arrays: the first differing index and both values, 4 significant digits); when
-  the answer matches a typical mistake, a hint names it. IPython shows the message alone.
-- A hint names the idea and where to look (the equation, the axis, the case), never the code. When
-  the student makes the same mistake on the same exercise again, a :class:`Hint` adds its "Closer:"
-  part, which names the piece to change (:func:`reset_hints` forgets what was shown).
+  (<function>)" and says in one or two sentences which input failed first, what was expected and what
+  came back (for arrays: the first differing index and both values, 4 significant digits).
+- Whatever comes back gets one line, never a traceback: None, a string, NaN, a generator, a wrong
+  shape or dtype, a ragged list; torch tensors are read as arrays (detached, on the CPU).
+- Floats are compared with tolerances that suit the computation: ``rtol``/``atol`` for float64, and
+  for float32 ``cond * eps32`` where looser (``cond``: how many units in the last place the computation
+  may lose). A result below float32 (float16, bfloat16) is judged as float32; where that fails but its
+  own precision would pass, the message says so ("your result is float16; ..."). Bools and uint8
+  images are compared exactly.
+- A hint is earned: it is shown only when the student's function returned what a typical mistake
+  returns on EVERY case the check ran (the same values, or the same exception and first line).
+  A :class:`Hint`'s idea names the concept and where to look, in words (no code); when the student
+  makes the same mistake on the same exercise again, its "Closer:" part names the piece to change,
+  not the line (:func:`reset_hints` forgets what was shown).
 - A function that still raises NotImplementedError is "not done yet"; any other exception is
-  reported in one line (its type and the first line of its message), never as a traceback.
+  reported in one line (its type and the first line of its message).
 - The student's function gets copies of the inputs: changing them in place does no harm.
-- Floats are compared with ``np.allclose`` and tolerances that suit the computation (a float32
-  reference more loosely); bools and uint8 images exactly.
 
-Layout: :mod:`.exercises` (the table and the stubs), :mod:`.feedback` (how a check calls, compares and
-explains), one module a lesson (:mod:`.lesson01` ... :mod:`.lesson08`).
+Layout: :mod:`.exercises` (the table and the stubs), :mod:`.feedback` (how a check calls, reads, compares
+and explains), one module a lesson (:mod:`.lesson01` ... :mod:`.lesson08`).
 """
 
 from bodyimage_lite.checks.exercises import EXERCISES, SIGNATURES

@@ -5,11 +5,14 @@ from __future__ import annotations
 import numpy as np
 
 from bodyimage_lite import dataset
-from bodyimage_lite.checks.feedback import (
-    Hint,
-    _correct,
-    _Exercise,
-)
+from bodyimage_lite.checks.feedback import Case, Hint, Result, _correct, _Exercise
+
+
+def _one_channel(render, mask, background):
+    """The mask applied to the red channel only (a typical mistake of 2.1)."""
+    out = background.copy()
+    out[..., 0][mask] = render[..., 0][mask]
+    return out
 
 
 def composite(student) -> None:
@@ -26,67 +29,56 @@ def composite(student) -> None:
     left[:, 0] = True
     rng = np.random.default_rng(21)
     cases = [
-        (
+        Case(
             "a 2 x 3 image (red arm (200, 10, 10) in the left column, green background (0, 255, 0))",
-            red,
-            left,
-            green,
+            (red, left, green),
         ),
-        (
+        Case(
             "a random 12 x 16 image",
-            rng.integers(0, 256, (12, 16, 3), np.uint8),
-            rng.random((12, 16)) < 0.4,
-            rng.integers(0, 256, (12, 16, 3), np.uint8),
+            (
+                rng.integers(0, 256, (12, 16, 3), np.uint8),
+                rng.random((12, 16)) < 0.4,
+                rng.integers(0, 256, (12, 16, 3), np.uint8),
+            ),
         ),
     ]
-    for case, render, mask, background in cases:
-        got = ex.call(
-            student,
-            (render, mask, background),
-            case,
-            error_hints=[
-                (
-                    "broadcast",
-                    Hint(
-                        "the (H, W) mask has no colour axis, so it cannot broadcast against the (H, W, 3) "
-                        "images.",
-                        "give the mask a last axis of length 1 (index it with None there).",
-                    ),
-                )
-            ],
-        )
-        expected = dataset.composite(render, mask, background)
-
-        def channels(arr, expected=expected):
-            ok = [np.array_equal(arr[..., c], expected[..., c]) for c in range(3)]
-            return (
-                Hint(
-                    "only some colour channels are right: the mask must choose all three channels of a "
-                    "pixel alike.",
-                    "give the mask a last axis of length 1, so that it broadcasts over R, G and B.",
-                )
-                if (any(ok) and not all(ok))
-                else None
-            )
-
-        mistakes = [
-            (
-                dataset.composite(render, ~mask, background),
-                "the mask is inverted: take the render where mask is True.",
+    mistakes = [
+        (
+            lambda r, m, b: np.where(m, r, b),
+            Hint(
+                "the mask has no colour axis, so it cannot broadcast against the colour images.",
+                "the mask's shape: give it a last axis of length 1.",
             ),
-            (render * mask[..., None], "the background must fill the pixels outside the mask."),
-        ]
-        ex.compare(
-            got,
-            expected,
-            case,
-            "the image",
-            mistakes=mistakes,
-            dtype="uint8",
-            diagnose=channels,
-            dtype_hint="keep the images' uint8: choosing each pixel from one image or the other keeps the "
-            "dtype, while multiplying by a float mask makes floats.",
-        )
+        ),
+        (
+            lambda r, m, b: dataset.composite(r, ~m, b),
+            Hint("the mask is inverted: take the render where the mask is True.", "swap the two images."),
+        ),
+        (
+            lambda r, m, b: r * m[..., None],
+            Hint(
+                "the background must fill the pixels outside the mask.",
+                "where the mask is False, the pixel comes from the background, not zero.",
+            ),
+        ),
+        (
+            lambda r, m, b: r * m[..., None] + b * (1.0 - m[..., None]),
+            Hint(
+                "keep the images' uint8: choosing each pixel from one image or the other keeps the dtype, "
+                "while multiplying by a float mask makes floats.",
+                "choose pixels instead of blending them, or cast the blend back to uint8.",
+            ),
+        ),
+        (
+            _one_channel,
+            Hint(
+                "only the red channel follows the mask: the mask must choose all three channels of a "
+                "pixel alike.",
+                "the channel you index: take every channel of the masked pixels.",
+            ),
+        ),
+    ]
+    ex.check(student, cases, dataset.composite, Result("the image", "uint8"), mistakes)
     _correct("composite keeps the arm's pixels and takes the background everywhere else.")
 
 
@@ -104,10 +96,16 @@ def _block_mean(x: np.ndarray, f: int, layout: str = "right") -> np.ndarray:
     return x.reshape(h, f, w, f, *rest).mean(axis=(1, 3))
 
 
+def _block_mean_hwc(image: np.ndarray, f: int) -> np.ndarray:
+    """2.2's block mean written for (H, W, C) images only: unpacking a 2-D mask's shape raises."""
+    h, w, c = image.shape
+    return image.reshape(h // f, f, w // f, f, c).mean(axis=(1, 3))
+
+
 _RESHAPE_HINT = Hint(
     "your blocks mix rows and columns: each block must hold f neighbouring rows and f neighbouring columns.",
-    "reshape to (H // f, f, W // f, f, C), so that a block's rows and its columns get axes of their own, "
-    "then average those two axes.",
+    "the shape you reshape to: a block's rows and its columns each need an axis of their own, next to "
+    "the axis that counts the blocks.",
 )
 
 
@@ -120,41 +118,41 @@ def area_downsample(student) -> None:
     ex = _Exercise("2.2")
     rng = np.random.default_rng(22)
     cases = [
-        (
+        Case(
             "the 2 x 4 one-channel image [[0, 1, 2, 3], [4, 5, 6, 7]] with factor 2",
-            np.arange(8.0).reshape(2, 4, 1),
-            2,
+            (np.arange(8.0).reshape(2, 4, 1), 2),
         ),
-        ("a random 4 x 6 uint8 RGB image with factor 2", rng.integers(0, 256, (4, 6, 3), np.uint8), 2),
-        ("a random 12 x 18 float RGB image with factor 3", rng.random((12, 18, 3)), 3),
+        Case("a random 4 x 6 uint8 RGB image with factor 2", (rng.integers(0, 256, (4, 6, 3), np.uint8), 2)),
+        Case("a random 12 x 18 float RGB image with factor 3", (rng.random((12, 18, 3)), 3)),
+        Case("a random 6 x 6 float RGB image with factor 3", (rng.random((6, 6, 3)), 3)),
     ]
-    for case, image, f in cases:
-        got = ex.call(student, (image, f), case)
-        expected = _block_mean(image, f)
-        nearest = (
-            "that samples one pixel per block (nearest neighbour); average all f x f pixels of each block."
-        )
-        mistakes = [
-            (image[::f, ::f], nearest),
-            (image[f // 2 :: f, f // 2 :: f], nearest),
-            (_block_mean(image, f, "rows-cols"), _RESHAPE_HINT),
-            (_block_mean(image, f, "strided"), _RESHAPE_HINT),
-            (
-                np.floor(expected),
-                "the mean of a block is rarely a whole number: do not round it or cast it to uint8.",
-            ),
-        ]
-        shape_hints = {expected.shape[:2]: "keep the colour axis: the result is (H / f, W / f, C)."}
-        ex.compare(
-            got,
-            expected,
-            case,
-            "the downsampled image",
-            mistakes=mistakes,
-            dtype="float",
-            shape_hints=shape_hints,
-            dtype_hint="return floats: the mean of a block is rarely a whole number (do not cast to uint8).",
-        )
+    nearest = Hint(
+        "that samples one pixel per block, nearest neighbour; average all the pixels of each block.",
+        "the step slicing: replace it by a mean over each block.",
+    )
+    rounded = Hint(
+        "the mean of a block is rarely a whole number: do not round it or cast it to uint8.",
+        "the last step: drop the rounding or the cast.",
+    )
+    mistakes = [
+        (lambda im, f: im[::f, ::f], nearest),
+        (lambda im, f: im[f // 2 :: f, f // 2 :: f], nearest),
+        (lambda im, f: _block_mean(im, f, "rows-cols"), _RESHAPE_HINT),
+        (lambda im, f: _block_mean(im, f, "strided"), _RESHAPE_HINT),
+        (lambda im, f: np.floor(_block_mean(im, f)), rounded),
+        (lambda im, f: _block_mean(im, f).astype(im.dtype), rounded),
+        (
+            lambda im, f: _block_mean(im, f)[..., 0],
+            Hint("keep the colour axis: the result has C channels, as the image has.", "the colour axis."),
+        ),
+    ]
+    ex.check(
+        student,
+        cases,
+        lambda im, f: _block_mean(im, f),
+        Result("the downsampled image", "float", rtol=1e-9, atol=1e-9, cond=30),
+        mistakes,
+    )
     _correct("area_downsample averages each factor x factor block.")
 
 
@@ -174,32 +172,39 @@ def ground_truth_mask(student) -> None:
     rand = rng.random((12, 16)) < 0.5
     rand[:4, :4] = False
     rand[:2, :4] = True  # one block exactly half covered
+    square = rng.random((9, 9)) < 0.5
     cases = [
-        ("the 2 x 10 mask with factor 2 (blocks covered 4, 2, 1, 3 and 0 of 4)", hand, 2),
-        ("a random 12 x 16 mask with factor 4", rand, 4),
+        Case("the 2 x 10 mask with factor 2 (blocks covered 4, 2, 1, 3 and 0 of 4)", (hand, 2)),
+        Case("a random 12 x 16 mask with factor 4", (rand, 4)),
+        Case("a random 9 x 9 mask with factor 3", (square, 3)),
     ]
-    no_colour = Hint(
-        "the mask is (H, W), with no colour axis: a block mean written for (H, W, C) images does not fit it.",
-        "reshape the mask to (H // f, f, W // f, f), without the colour axis, or give it one of length 1.",
+    rule = Hint(
+        "the rule is a coverage of at least half of the block, not any or all of its pixels.",
+        "compare the block's mean with one half.",
     )
-    for case, mask, f in cases:
-        got = ex.call(student, (mask, f), case, error_hints=[("reshape", no_colour), ("unpack", no_colour)])
-        coverage = _block_mean(mask, f)
-        rule = "the rule is a coverage of at least half of the block, not any or all of its pixels."
-        mistakes = [
-            (coverage > 0.5, "use >= 0.5: a block exactly half covered counts as body."),
-            (coverage > 0, rule),
-            (coverage == 1, rule),
-            (_block_mean(mask, f, "rows-cols") >= 0.5, _RESHAPE_HINT),
-            (_block_mean(mask, f, "strided") >= 0.5, _RESHAPE_HINT),
-        ]
-        ex.compare(
-            got,
-            coverage >= 0.5,
-            case,
-            "the mask",
-            mistakes=mistakes,
-            dtype="bool",
-            dtype_hint="compare the coverage with 0.5: that gives bools.",
-        )
+    mistakes = [
+        (
+            lambda m, f: _block_mean(m, f) > 0.5,
+            Hint(
+                "a block exactly half covered counts as body: at least half, not more than half.",
+                "the comparison with one half: it must include equality.",
+            ),
+        ),
+        (lambda m, f: _block_mean(m, f) > 0, rule),
+        (lambda m, f: _block_mean(m, f) == 1, rule),
+        (lambda m, f: _block_mean(m, f, "rows-cols") >= 0.5, _RESHAPE_HINT),
+        (lambda m, f: _block_mean(m, f, "strided") >= 0.5, _RESHAPE_HINT),
+        (
+            _block_mean_hwc,
+            Hint(
+                "the mask has no colour axis: a block mean written for colour images does not fit it.",
+                "the shape you reshape to, or unpack: two axes here, not three.",
+            ),
+        ),
+        (
+            lambda m, f: _block_mean(m, f),
+            Hint("return the mask, bools, not the coverage.", "compare the coverage with one half."),
+        ),
+    ]
+    ex.check(student, cases, lambda m, f: _block_mean(m, f) >= 0.5, Result("the mask", "bool"), mistakes)
     _correct("ground_truth_mask marks a block as body where at least half of it is covered.")

@@ -2,99 +2,87 @@
 
 from __future__ import annotations
 
-import numpy as np
+from dataclasses import dataclass
+
 import torch
 
-from bodyimage_lite.checks.feedback import (
-    Hint,
-    _correct,
-    _Exercise,
-    _fmt,
-    _kind,
-)
+from bodyimage_lite.checks.feedback import Case, Hint, Result, Unreadable, _correct, _Exercise, _fmt, _kind
 from bodyimage_lite.config import TrainConfig
 from bodyimage_lite.schedules import alpha_at, lr_at
 
 _SUM_HINT = Hint(
-    "average the errors over all elements, do not sum them (Eq. 2 and 3 are means).",
-    "reduce with the tensor's mean, not its sum.",
+    "average the errors over all elements, do not sum them: Eq. 2 and 3 are means.",
+    "the reduction: the tensor's mean, not its sum.",
 )
+_SQUARED = Hint("use absolute errors, not squared ones.", "the power of the error: none, an absolute value.")
 
 
-def _reference_losses(s_hat, e_hat, s, detach: bool = False):
-    """L_rec, L_err and the gradients of their sum with respect to s_hat and e_hat (as numpy)."""
-    sh, eh = s_hat.clone().requires_grad_(True), e_hat.clone().requires_grad_(True)
-    err = (sh - s).abs()
-    l_rec, l_err = err.mean(), (eh - (err.detach() if detach else err)).abs().mean()
-    g_s, g_e = torch.autograd.grad(l_rec + l_err, (sh, eh))
-    return l_rec.item(), l_err.item(), g_s.numpy(), g_e.numpy()
+@dataclass(frozen=True)
+class _Odd:
+    """Losses that are not two scalar tensors with gradients: ``text`` says what they are instead."""
+
+    text: str
 
 
-def _check_losses(ex: _Exercise, student, case: str, s_hat, e_hat, s) -> None:
-    sh, eh = s_hat.clone().requires_grad_(True), e_hat.clone().requires_grad_(True)
-    out = ex.call(student, (sh, eh, s.clone()), case, copy_args=False)
-    if not isinstance(out, (tuple, list)) or len(out) != 2:
-        ex.fail(f"on {case} it returned {_kind(out)}; return the pair (L_rec, L_err).")
-    for name, t in zip(("L_rec", "L_err"), out, strict=True):
-        if not isinstance(t, torch.Tensor):
-            ex.fail(
-                f"on {case}, {name} is {_kind(t)}, not a torch tensor. Hint: stay with torch "
-                "operations (a number from .item() or numpy carries no gradient)."
-            )
-        if t.numel() != 1:
-            ex.fail(
-                f"on {case}, {name} should be one number, but it has shape {tuple(t.shape)}. "
-                "Hint: average over all elements (Eq. 2 and 3 are means over every pixel component)."
-            )
-        if not t.requires_grad:
-            ex.fail(
-                f"on {case}, {name} carries no gradient. Hint: compute it with torch operations on s_hat and "
-                "e_hat, without .detach(), .item() or numpy."
-            )
-    l_rec, l_err, g_s, g_e = _reference_losses(s_hat, e_hat, s)
-    diff = s_hat - s
-    err = diff.abs()
-    squared = "use absolute errors, not squared ones."
-    tol = {"rtol": 1e-5, "atol": 1e-7}
-    rec_mistakes = [
-        (float((diff**2).mean()), squared),
-        (float(err.sum()), _SUM_HINT),
-    ]
-    ex.compare(out[0].detach().item(), l_rec, case, "L_rec", mistakes=rec_mistakes, **tol)
-    ex.compare(
-        out[1].detach().item(),
-        l_err,
-        case,
-        "L_err",
-        **tol,
-        mistakes=[
-            (float((e_hat - s).abs().mean()), "L_err must compare e_hat with |s_hat - s|, not with s."),
-            (float(((e_hat - err) ** 2).mean()), squared),
-            (
-                float((e_hat - diff**2).abs().mean()),
-                "the target of e_hat is the absolute error |s_hat - s|, not squared.",
-            ),
-            (
-                float((e_hat - diff).abs().mean()),
-                "the target of e_hat is the absolute error |s_hat - s|, not s_hat - s.",
-            ),
-            (float((e_hat - err).abs().sum()), _SUM_HINT),
-        ],
+def _with_gradients(fn):
+    """``fn`` as the check sees it: on fresh leaf copies of s_hat and e_hat, the pair it returns read
+    as (L_rec, L_err, gradient of their sum with respect to s_hat, with respect to e_hat), float64
+    numpy, or an :class:`_Odd` saying why it cannot be read so."""
+
+    def run(s_hat, e_hat, s):
+        sh, eh = s_hat.clone().requires_grad_(True), e_hat.clone().requires_grad_(True)
+        out = fn(sh, eh, s)
+        if not isinstance(out, (tuple, list)) or len(out) != 2:
+            return _Odd(f"it returned {_kind(out)}, but it should return the pair (L_rec, L_err)")
+        for name, t in zip(("L_rec", "L_err"), out, strict=True):
+            if not isinstance(t, torch.Tensor):
+                return _Odd(
+                    f"{name} should be a scalar torch tensor, but it is {_kind(t)}: a number from .item() "
+                    "or numpy carries no gradient"
+                )
+            if t.numel() != 1:
+                return _Odd(f"{name} should be one number, a mean, but it has shape {tuple(t.shape)}")
+            if not t.requires_grad:
+                return _Odd(
+                    f"{name} carries no gradient: compute it with torch operations on s_hat and e_hat, "
+                    "without .detach(), .item() or numpy"
+                )
+        grads = torch.autograd.grad((out[0] + out[1]).sum(), (sh, eh), allow_unused=True)
+        g_s, g_e = (torch.zeros(tuple(s.shape)) if g is None else g.detach() for g in grads)
+        # tensors as they are: the check reads their precision (float32, float16, bfloat16)
+        return (out[0].detach().reshape(()), out[1].detach().reshape(()), g_s, g_e)
+
+    return run
+
+
+class _Losses:
+    """The spec of 3.1's result: L_rec, L_err and the two gradients, each a :class:`Result`."""
+
+    parts = (
+        Result("L_rec", rtol=1e-6, atol=1e-9),
+        Result("L_err", rtol=1e-6, atol=1e-9),
+        Result("the gradient of L_rec + L_err with respect to s_hat", rtol=1e-6, atol=1e-9),
+        Result("the gradient of L_rec + L_err with respect to e_hat", rtol=1e-6, atol=1e-9),
     )
-    grads = torch.autograd.grad((out[0] + out[1]).sum(), (sh, eh), allow_unused=True)
-    g_s_got, g_e_got = (np.zeros(s.shape) if g is None else g.numpy() for g in grads)
-    _, _, g_s_detached, _ = _reference_losses(s_hat, e_hat, s, detach=True)
-    ex.compare(
-        g_s_got,
-        g_s,
-        case,
-        "the gradient of L_rec + L_err with respect to s_hat",
-        rtol=1e-4,
-        atol=1e-7,
-        mistakes=[(g_s_detached, "the paper's L_err is not detached: its gradient also reaches s_hat.")],
-    )
-    ex.compare(
-        g_e_got, g_e, case, "the gradient of L_rec + L_err with respect to e_hat", rtol=1e-4, atol=1e-7
+
+    def differs(self, got, expected) -> str | None:
+        if isinstance(got, _Odd):
+            raise Unreadable(got.text)
+        for part, g, e in zip(self.parts, got, expected, strict=True):
+            text = part.differs(g, e)
+            if text:
+                return text
+        return None
+
+    def same(self, got, alt) -> bool:
+        return all(p.same(g, a) for p, g, a in zip(self.parts, got, alt, strict=True))
+
+
+def _reference(s_hat, e_hat, s):
+    """The paper's losses in float64 (whatever the inputs' precision), read as the check reads them."""
+    err = lambda sh, eh, s: (sh - s).abs()  # noqa: E731
+    return _with_gradients(lambda sh, eh, t: (err(sh, eh, t).mean(), (eh - err(sh, eh, t)).abs().mean()))(
+        s_hat.double(), e_hat.double(), s.double()
     )
 
 
@@ -108,30 +96,68 @@ def paper_losses(student) -> None:
     g = torch.Generator().manual_seed(31)
     pixel = [torch.tensor(v).reshape(1, 3, 1, 1) for v in ([0.5, 0.2, 0.9], [0.5, 0.2, 0.1], [0.1, 0.3, 0.6])]
     cases = [
-        ("one pixel (s_hat = (0.5, 0.2, 0.9), e_hat = (0.5, 0.2, 0.1), s = (0.1, 0.3, 0.6))", *pixel),
-        (
+        Case(
+            "one pixel (s_hat = (0.5, 0.2, 0.9), e_hat = (0.5, 0.2, 0.1), s = (0.1, 0.3, 0.6))", tuple(pixel)
+        ),
+        Case(
             "random tensors of shape (2, 3, 4, 5)",
-            torch.rand(2, 3, 4, 5, generator=g),
-            0.5 * torch.rand(2, 3, 4, 5, generator=g),
-            torch.rand(2, 3, 4, 5, generator=g),
+            (
+                torch.rand(2, 3, 4, 5, generator=g),
+                0.5 * torch.rand(2, 3, 4, 5, generator=g),
+                torch.rand(2, 3, 4, 5, generator=g),
+            ),
         ),
     ]
-    for case, s_hat, e_hat, s in cases:
-        _check_losses(ex, student, case, s_hat, e_hat, s)
+    mistakes = [
+        (lambda sh, eh, s: (((sh - s) ** 2).mean(), (eh - (sh - s).abs()).abs().mean()), _SQUARED),
+        (lambda sh, eh, s: ((sh - s).abs().mean(), ((eh - (sh - s).abs()) ** 2).mean()), _SQUARED),
+        (lambda sh, eh, s: (((sh - s) ** 2).mean(), ((eh - (sh - s) ** 2) ** 2).mean()), _SQUARED),
+        (lambda sh, eh, s: (((sh - s) ** 2).mean(), (eh - (sh - s) ** 2).abs().mean()), _SQUARED),
+        (
+            lambda sh, eh, s: ((sh - s).abs().mean(), (eh - (sh - s) ** 2).abs().mean()),
+            Hint(
+                "the target of ê is the absolute error, not the squared one.",
+                "the target inside L_err: the absolute value of the difference.",
+            ),
+        ),
+        (
+            lambda sh, eh, s: ((sh - s).abs().mean(), (eh - s).abs().mean()),
+            Hint(
+                "L_err must compare ê with the absolute error of ŝ, not with s.",
+                "the target inside L_err.",
+            ),
+        ),
+        (
+            lambda sh, eh, s: ((sh - s).abs().mean(), (eh - (sh - s)).abs().mean()),
+            Hint(
+                "the target of ê is the absolute error, not the signed difference.",
+                "the target inside L_err: take its absolute value.",
+            ),
+        ),
+        (
+            lambda sh, eh, s: ((sh - s).abs().mean(), (eh - (sh - s).abs().detach()).abs().mean()),
+            Hint(
+                "the paper's L_err is not detached: its gradient also reaches ŝ.",
+                "the target inside L_err: leave it attached to the graph.",
+            ),
+        ),
+        (lambda sh, eh, s: ((sh - s).abs().sum(), (eh - (sh - s).abs()).abs().sum()), _SUM_HINT),
+        (lambda sh, eh, s: ((sh - s).abs().sum(), (eh - (sh - s).abs()).abs().mean()), _SUM_HINT),
+        (lambda sh, eh, s: ((sh - s).abs().mean(), (eh - (sh - s).abs()).abs().sum()), _SUM_HINT),
+        (
+            lambda sh, eh, s: (sh - s).abs().mean() + (eh - (sh - s).abs()).abs().mean(),
+            Hint(
+                "return the pair of losses, not their sum: the training weighs L_err by alpha.",
+                "the return statement: two values.",
+            ),
+        ),
+    ]
+    ex.check(student, cases, _reference, _Losses(), mistakes, adapt=_with_gradients)
     _correct("paper_losses gives the paper's L_rec and L_err, and the gradient of L_err also reaches s_hat.")
 
 
-def _check_points(ex: _Exercise, student, names, points, reference, what: str, mistakes) -> None:
-    """Call ``student(*p)`` at each point and compare with ``reference(*p)``.
-
-    ``mistakes(*p)``: (what a typical mistake returns, hint) pairs.
-
-    ``names``: the arguments' names, for the messages.
-    """
-    for p in points:
-        case = ", ".join(f"{n}={_fmt(v)}" for n, v in zip(names, p, strict=True))
-        got = ex.call(student, p, case)
-        ex.compare(got, reference(*p), case, what, mistakes=mistakes(*p), rtol=1e-12, atol=1e-15)
+def _points(names, points) -> list[Case]:
+    return [Case(", ".join(f"{n}={_fmt(v)}" for n, v in zip(names, p, strict=True)), p) for p in points]
 
 
 def schedules(lr_schedule, alpha_schedule) -> None:
@@ -139,63 +165,69 @@ def schedules(lr_schedule, alpha_schedule) -> None:
     ``alpha_schedule(it, iterations, fraction)``.
 
     The LR falls linearly from lr_start at it = 0 to lr_end at it = iterations - 1; alpha rises linearly
-    from 0 at it = 0 to 1 at it = fraction * iterations, then stays 1. Exact to 1e-12 (relative).
+    from 0 at it = 0 to 1 at it = fraction * iterations, then stays 1. Exact to 1e-12 (relative) in float64.
     References: ``schedules.lr_at`` and ``schedules.alpha_at``.
     """
     lr = _Exercise("3.2", "lr_schedule")
     points = [(0, 11, 1.0, 0.0), (5, 11, 1.0, 0.0), (10, 11, 1.0, 0.0)] + [
         (it, 50, 2e-3, 1e-5) for it in range(50)
     ]
-
-    def lr_mistakes(it, n, a, b):
-        return [
-            (
-                a + (b - a) * it / n,
-                "the LR must reach lr_end at the last iteration, it = iterations - 1: "
-                "divide by iterations - 1, not iterations.",
-            ),
-            (b + (a - b) * it / (n - 1), "the LR starts at lr_start and falls to lr_end, not the other way."),
-        ]
-
-    _check_points(
-        lr,
+    lr.check(
         lr_schedule,
-        ("it", "iterations", "lr_start", "lr_end"),
-        points,
+        _points(("it", "iterations", "lr_start", "lr_end"), points),
         lambda it, n, a, b: lr_at(TrainConfig(n, lr_start=a, lr_end=b), it),
-        "the LR",
-        lr_mistakes,
+        Result("the LR", rtol=1e-12, atol=1e-15, cond=1e3),
+        [
+            (
+                lambda it, n, a, b: a + (b - a) * it / n,
+                Hint(
+                    "the LR must reach its end value at the last iteration, which is one before the number "
+                    "of iterations: the ramp's length is one step shorter.",
+                    "the divisor of the ramp.",
+                ),
+            ),
+            (
+                lambda it, n, a, b: b + (a - b) * it / (n - 1),
+                Hint(
+                    "the LR starts at its start value and ends at its end value, not the other way.",
+                    "swap the start and the end.",
+                ),
+            ),
+        ],
     )
 
     alpha = _Exercise("3.2", "alpha_schedule")
     points = [(0, 100, 0.5), (25, 100, 0.5), (50, 100, 0.5), (80, 100, 0.5)] + [
         (it, 40, 0.3) for it in range(40)
     ]
-
-    def alpha_mistakes(it, n, f):
-        return [
+    alpha.check(
+        alpha_schedule,
+        _points(("it", "iterations", "fraction"), points),
+        lambda it, n, f: alpha_at(TrainConfig(n, alpha_fraction=f), it),
+        Result("alpha", rtol=1e-12, atol=1e-15, cond=10),
+        [
             (
-                it / (f * n),
+                lambda it, n, f: it / (f * n),
                 Hint(
                     "alpha must stay at 1 once the ramp gets there.",
-                    "return the smaller of 1 and the ramp's value.",
+                    "cap the ramp's value at 1.",
                 ),
             ),
             (
-                min(1.0, it / (f * (n - 1))),
-                "alpha reaches 1 at it = fraction * iterations, not fraction * (iterations - 1).",
+                lambda it, n, f: min(1.0, it / (f * (n - 1))),
+                Hint(
+                    "alpha reaches 1 at the fraction of the number of iterations, not of one less.",
+                    "the ramp's length.",
+                ),
             ),
-            (min(1.0, it * f / n), "divide by the ramp's length, fraction * iterations."),
-        ]
-
-    _check_points(
-        alpha,
-        alpha_schedule,
-        ("it", "iterations", "fraction"),
-        points,
-        lambda it, n, f: alpha_at(TrainConfig(n, alpha_fraction=f), it),
-        "alpha",
-        alpha_mistakes,
+            (
+                lambda it, n, f: min(1.0, it * f / n),
+                Hint(
+                    "the ramp's length is the fraction times the iterations: divide by it.",
+                    "where the fraction goes: in the divisor.",
+                ),
+            ),
+        ],
     )
     _correct(
         "lr_schedule falls linearly from lr_start to lr_end at the last iteration, and alpha_schedule rises "

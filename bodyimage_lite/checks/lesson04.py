@@ -8,11 +8,7 @@ import math
 import numpy as np
 from sklearn.mixture import GaussianMixture
 
-from bodyimage_lite.checks.feedback import (
-    Hint,
-    _correct,
-    _Exercise,
-)
+from bodyimage_lite.checks.feedback import Case, Hint, Result, _correct, _Exercise
 
 
 def _scan_crossing(weights, means, stds, n: int = 200_001) -> float | None:
@@ -48,17 +44,43 @@ def _quadratic_roots(weights, means, stds, normalised: bool = True) -> list[floa
     return [(-b - math.sqrt(disc)) / (2 * a), (-b + math.sqrt(disc)) / (2 * a)]
 
 
+def _between(roots, means) -> float:
+    """The first of ``roots`` between the two means, NaN when none is (a mistake's answer)."""
+    lo, hi = sorted(np.asarray(means, np.float64).ravel())
+    inside = [r for r in roots if lo <= r <= hi]
+    return inside[0] if inside else float("nan")
+
+
+def _nth_root(n: int):
+    """A mistake's answer: always the n-th root of the quadratic, whether between the means or not."""
+    return lambda w, m, s: (_quadratic_roots(w, m, s) or [float("nan")])[n]
+
+
+_OTHER_ROOT = Hint(
+    "the quadratic has two roots, and only one lies between the means: take that one.",
+    "the choice of the root: test which one lies between the two means.",
+)
+_STDS = Hint(
+    "the stds matter: each Gaussian's exponent divides the squared distance by twice the variance.",
+    "the exponent of each Gaussian.",
+)
+_WEIGHTS = Hint(
+    "the weights matter: the heavier component pushes T towards the lighter one's mean.",
+    "the constant term of the quadratic: the log of the ratio of the weights.",
+)
+
+
 def equal_posterior_threshold(student) -> None:
     """Check exercise 4.1: ``equal_posterior_threshold(weights, means, stds)``.
 
     Two components (arrays of 2, any order) -> float T between the means where
-    w1 N(T; m1, s1) = w2 N(T; m2, s2). Compared with a brute-force scan between the means.
+    w1 N(T; m1, s1) = w2 N(T; m2, s2). Compared with a brute-force scan between the means; a grid
+    search (within 1/500 of the distance between the means) passes with a note on its precision.
     """
     ex = _Exercise("4.1")
-    imprecise = 0.0  # the largest deviation a grid search left, as a share of the means' distance
     rng = np.random.default_rng(41)
     rand = (np.r_[0.35, 0.65], rng.uniform(0.0, 1.0, 2) + np.r_[0.0, 0.6], rng.uniform(0.05, 0.2, 2))
-    cases = [
+    params = [
         ("weights (0.5, 0.5), means (0, 1), stds (0.2, 0.2)", ([0.5, 0.5], [0.0, 1.0], [0.2, 0.2])),
         ("weights (0.8, 0.2), means (0, 1), stds (0.25, 0.25)", ([0.8, 0.2], [0.0, 1.0], [0.25, 0.25])),
         (
@@ -71,52 +93,54 @@ def equal_posterior_threshold(student) -> None:
             ([0.5, 0.5], [0.0, 1.0], [0.5, 0.1]),
         ),
         (
+            "weights (0.3, 0.7), means (1, 0), stds (0.3, 0.3): equal stds, the high component first",
+            ([0.3, 0.7], [1.0, 0.0], [0.3, 0.3]),
+        ),
+        (
             "a random pair: weights ({:.4g}, {:.4g}), means ({:.4g}, {:.4g}), stds ({:.4g}, {:.4g})".format(
                 *np.concatenate(rand)
             ),
             rand,
         ),
     ]
-    for case, params in cases:
-        w, m, s = (np.asarray(a, np.float64) for a in params)
-        got = ex.call(student, (w, m, s), case)
-        expected = _scan_crossing(w, m, s)
-        lo, hi = sorted(m)
-        equal_w = [0.5, 0.5]
-        mistakes = [
-            (r, "the quadratic's other root lies outside the means: take the one between them.")
-            for r in _quadratic_roots(w, m, s)
-            if not lo <= r <= hi
-        ]
-        mistakes += [
-            (r, "the weights matter: the heavier component pushes T towards the lighter one's mean.")
-            for r in _quadratic_roots(equal_w, m, s)
-        ]
-        mistakes += [
-            (r, "the Gaussian density has a factor 1 / std in front: a wider component is also lower.")
-            for r in _quadratic_roots(w, m, s, normalised=False)
-        ]
-        mistakes += [
-            (r, "the stds matter: each Gaussian's exponent is -(T - mean)^2 / (2 std^2).")
-            for r in _quadratic_roots(w, m, np.ones(2))
-        ]
-        mistakes += [
-            (
-                (lo + hi) / 2,
-                "T is the midpoint of the means only when the weights and the stds are equal: "
-                "solve w1 N(T; m1, s1) = w2 N(T; m2, s2).",
-            )
-        ]
-        # A grid search (the authors' code scans 1000 points) is right to within its step: accepted,
-        # and said so below, where the closed form would be exact.
-        try:
-            off = abs(float(got) - expected) if np.ndim(got) == 0 else np.inf
-        except (TypeError, ValueError):
-            off = np.inf  # not a number: compare() says what came back
-        if 1e-6 * (hi - lo) < off <= (hi - lo) / 500:
-            imprecise = max(imprecise, off / (hi - lo))
-            continue
-        ex.compare(got, expected, case, "T", mistakes=mistakes, rtol=0.0, atol=1e-6 * (hi - lo))
+    cases = [Case(text, tuple(np.asarray(a, np.float64) for a in p)) for text, p in params]
+    spans = [float(np.ptp(c.args[1])) for c in cases]
+    mistakes = [
+        (_nth_root(0), _OTHER_ROOT),
+        (_nth_root(-1), _OTHER_ROOT),
+        (lambda w, m, s: min(_quadratic_roots(w, m, s) or [float("nan")]), _OTHER_ROOT),
+        (lambda w, m, s: max(_quadratic_roots(w, m, s) or [float("nan")]), _OTHER_ROOT),
+        (lambda w, m, s: _between(_quadratic_roots([0.5, 0.5], m, s), m), _WEIGHTS),
+        (lambda w, m, s: _between(_quadratic_roots(w[::-1], m, s), m), _WEIGHTS),
+        (
+            lambda w, m, s: _between(_quadratic_roots(w, m, s, normalised=False), m),
+            Hint(
+                "the Gaussian density has a factor one over the std in front: a wider component is also lower.",
+                "the constant term of the quadratic: the log of the ratio of the stds belongs there too.",
+            ),
+        ),
+        (lambda w, m, s: _between(_quadratic_roots(w, m, np.ones(2)), m), _STDS),
+        (lambda w, m, s: (_quadratic_roots(w, m, np.ones(2)) or [float("nan")])[0], _STDS),
+        (
+            lambda w, m, s: float(np.mean(m)),
+            Hint(
+                "T is the midpoint of the means only when the weights and the stds are equal: solve for "
+                "where the two weighted densities are equal.",
+                "the equation: set the two weighted densities equal and solve the quadratic in T.",
+            ),
+        ),
+    ]
+    # A grid search (the authors' code scans 1000 points) is right to within its step: accepted,
+    # and said so below, where the closed form would be exact.
+    grid = [Result("T", rtol=0.0, atol=span / 500) for span in spans]
+    got = ex.check(student, cases, _scan_crossing, grid, mistakes)
+    imprecise = 0.0  # the largest deviation left, as a share of the means' distance
+    for g, c, span in zip(got, cases, spans, strict=True):
+        exact = Result("T", rtol=0.0, atol=1e-6 * span, cond=1e3)
+        arr, _, eps = exact.read(g, 0.0)
+        expected = np.asarray(_scan_crossing(*c.args))
+        if not exact.close(arr, expected, eps):
+            imprecise = max(imprecise, float(abs(arr - expected)) / span)
     if imprecise:
         _correct(
             "equal_posterior_threshold finds the crossing, to within "
@@ -129,10 +153,17 @@ def equal_posterior_threshold(student) -> None:
     )
 
 
+def _fit(errors: np.ndarray):
+    """The kit's fit of 4.2: (weights, means, variances), float64."""
+    gmm = GaussianMixture(n_components=2, n_init=5, random_state=0).fit(np.reshape(errors, (-1, 1)))
+    return gmm.weights_, gmm.means_.ravel(), gmm.covariances_.ravel()
+
+
 @functools.lru_cache(maxsize=1)
-def _gmm_cases() -> list[tuple[str, np.ndarray, float, float, float | None]]:
-    """(description, errors, reference T, midpoint of the fitted means, T with the variances taken
-    for standard deviations) for the 4.2 check, computed once."""
+def _gmm_cases() -> list[tuple[str, np.ndarray, dict[str, float]]]:
+    """(description, errors, answers) for the 4.2 check, computed once; ``answers``: the reference T
+    ("right"), the midpoint of the fitted means ("midpoint"), T with the variances taken for standard
+    deviations ("variances"), T with the weights dropped ("no weights")."""
     rng = np.random.default_rng(42)
     specs = [
         (
@@ -156,12 +187,20 @@ def _gmm_cases() -> list[tuple[str, np.ndarray, float, float, float | None]]:
         n_body = round(body * n)
         e = np.r_[rng.normal(m1, s1, n_body), rng.normal(m2, s2, n - n_body)]
         e = np.clip(rng.permutation(e), 0.0, None).reshape(shape)
-        gmm = GaussianMixture(n_components=2, n_init=5, random_state=0).fit(e.reshape(-1, 1))
-        means = gmm.means_.ravel()
-        t = _scan_crossing(gmm.weights_, means, np.sqrt(gmm.covariances_.ravel()))
-        t_var = _scan_crossing(gmm.weights_, means, gmm.covariances_.ravel())
-        out.append((case, e, t, float(means.mean()), t_var))
+        w, m, v = _fit(e)
+        answers = {
+            "right": _scan_crossing(w, m, np.sqrt(v)),
+            "midpoint": float(m.mean()),
+            "variances": _scan_crossing(w, m, v),
+            "no weights": _scan_crossing(np.full(2, 0.5), m, np.sqrt(v)),
+        }
+        out.append((case, e, {k: float("nan") if a is None else a for k, a in answers.items()}))
     return out
+
+
+def _answer(key: str):
+    """The cached answer ``key`` of the 4.2 case whose errors have this shape."""
+    return lambda errors: next(a[key] for _, e, a in _gmm_cases() if e.shape == np.shape(errors))
 
 
 def gmm_threshold(student) -> None:
@@ -172,28 +211,31 @@ def gmm_threshold(student) -> None:
     """
     ex = _Exercise("4.2")
     shape_hint = Hint(
-        "GaussianMixture wants a 2-D array: one sample per row, one feature per column.",
-        "make the flat errors one column, N rows of 1 value, before you fit.",
+        "the mixture model wants a 2-D array: one sample per row, one feature per column.",
+        "the array you fit: the flat errors as one column, N rows of 1 value.",
     )
-    for case, errors, expected, midpoint, t_var in _gmm_cases():
-        got = ex.call(
-            student,
-            (errors,),
-            case,
-            error_hints=[("2D array", shape_hint), ("dim", shape_hint), ("n_samples", shape_hint)],
-        )
-        mistakes = [
-            (midpoint, "T is where the two weighted densities are equal, not the midpoint of the means."),
-        ]
-        if t_var is not None:
-            mistakes.append(
-                (
-                    t_var,
-                    "covariances_ holds variances (one number a component here): the standard deviation "
-                    "is their square root.",
-                )
-            )
-        ex.compare(got, expected, case, "T", mistakes=mistakes, rtol=0.0, atol=2e-3)
+    mistakes = [
+        (lambda e: GaussianMixture(n_components=2, n_init=5, random_state=0).fit(e), shape_hint),
+        (lambda e: GaussianMixture(n_components=2, n_init=5, random_state=0).fit(np.ravel(e)), shape_hint),
+        (
+            _answer("midpoint"),
+            Hint(
+                "T is where the two weighted densities are equal, not the midpoint of the means.",
+                "the last step: solve 4.1's equation with the fitted weights, means and stds.",
+            ),
+        ),
+        (
+            _answer("variances"),
+            Hint(
+                "the mixture's covariances are variances, one number a component here: the standard "
+                "deviation is their square root.",
+                "the stds you pass on: the square roots of the covariances.",
+            ),
+        ),
+        (_answer("no weights"), _WEIGHTS),
+    ]
+    cases = [Case(case, (errors,)) for case, errors, _ in _gmm_cases()]
+    ex.check(student, cases, _answer("right"), Result("T", rtol=0.0, atol=2e-3), mistakes)
     _correct(
-        f"gmm_threshold finds the paper's threshold (T = {_gmm_cases()[0][2]:.4g} on the first test errors)."
+        f"gmm_threshold finds the paper's threshold (T = {_gmm_cases()[0][2]['right']:.4g} on the first test errors)."
     )

@@ -5,11 +5,15 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-from bodyimage_lite.checks.feedback import (
-    Hint,
-    _correct,
-    _Exercise,
-)
+from bodyimage_lite.checks.feedback import Case, Hint, Result, _correct, _Exercise
+
+
+def _share(pred: np.ndarray, coverage: np.ndarray, at_least: float = 0.5, strict: bool = False) -> float:
+    """The share of the object's components (pixels covered at least ``at_least``, more than it when
+    ``strict``, x 3 channels) that ``pred`` calls body, over all samples together."""
+    pixels = coverage > at_least if strict else coverage >= at_least
+    obj = np.broadcast_to(pixels[..., None], pred.shape)
+    return float((obj & pred).sum() / max(obj.sum(), 1))
 
 
 def object_share(student) -> None:
@@ -18,40 +22,79 @@ def object_share(student) -> None:
     cov = np.zeros((2, 4, 4), np.float32)
     cov[0, 0, :2] = 1.0
     cov[1, 3, 3] = 0.4  # under half covered: not an object pixel
+    cov[1, 0, 0] = 0.5  # exactly half covered: an object pixel
     pred = np.zeros((2, 4, 4, 3), bool)
     pred[0, 0, 0] = True
     pred[0, 0, 1, 0] = True
     pred[1, 3, 3] = True
+    pred[1, 0, 0, 0] = True
     rng = np.random.default_rng(71)
     big_cov = rng.uniform(0, 1, (6, 10, 12)).astype(np.float32) * (rng.uniform(size=(6, 10, 12)) < 0.3)
     big_pred = rng.uniform(size=(6, 10, 12, 3)) < 0.4
     cases = [
-        ("two object pixels, one taken in all channels and one in one channel", pred, cov, 4 / 6),
-        ("a random case", big_pred, big_cov, None),
+        Case(
+            "three object pixels (one exactly half covered), one taken in all channels and two in one "
+            "channel, and a pixel 0.4 covered taken in all channels",
+            (pred, cov),
+        ),
+        Case("a random case", (big_pred, big_cov)),
     ]
-    for case, p, c, known in cases:
-        obj = np.broadcast_to((c >= 0.5)[..., None], p.shape)
-        expected = known if known is not None else float((obj & p).sum() / obj.sum())
-        got = ex.call(student, (p, c), case)
-        pixels = (c >= 0.5) & p.any(-1)
-        mistakes = [
-            (
-                float(pixels.sum() / max((c >= 0.5).sum(), 1)),
+    mistakes = [
+        (
+            lambda p, c: float(((c >= 0.5) & p.any(-1)).sum() / max((c >= 0.5).sum(), 1)),
+            Hint(
                 "count R, G and B as separate components, not pixels.",
+                "the object's pixels need the mask's channel axis: one of length 1, broadcast to 3.",
             ),
-            (
-                float(((c > 0)[..., None] & p).sum() / max(3 * (c > 0).sum(), 1)),
-                "an object pixel is one at least half covered (coverage >= 0.5), not any coverage.",
+        ),
+        (
+            lambda p, c: _share(p, c, at_least=0.0, strict=True),
+            Hint(
+                "an object pixel is one at least half covered, not one with any coverage.",
+                "the comparison of the coverage: with one half.",
             ),
-            (float((obj & p).sum() / max(p.sum(), 1)), "divide by the object's components, not the mask's."),
-            (
-                float(np.mean([(o & q).sum() / o.sum() for o, q in zip(obj, p) if o.sum()])),
+        ),
+        (
+            lambda p, c: _share(p, c, strict=True),
+            Hint(
+                "a pixel exactly half covered is an object pixel: at least half, not more than half.",
+                "the comparison with one half: it must include equality.",
+            ),
+        ),
+        (
+            lambda p, c: float((np.broadcast_to((c >= 0.5)[..., None], p.shape) & p).sum() / max(p.sum(), 1)),
+            Hint(
+                "divide by the object's components, not the mask's.",
+                "the denominator: the count of the object's components.",
+            ),
+        ),
+        (
+            lambda p, c: float(
+                np.mean([_share(q[None], o[None]) for q, o in zip(p, c, strict=True) if (o >= 0.5).any()])
+            ),
+            Hint(
                 "pool the components of all samples, then divide once: a mean of per-sample shares "
                 "weighs a sample with a small object as much as one with a large object.",
+                "the order of the steps: count over all samples first, divide last.",
             ),
-        ]
-        ex.compare(got, expected, case, "the share", mistakes=mistakes, rtol=1e-9)
+        ),
+    ]
+    ex.check(student, cases, _share, Result("the share", rtol=1e-9, cond=30), mistakes)
     _correct("object_share counts the object's components inside the body mask.")
+
+
+def _touching(arm, obj, structure=None, wrap: bool = False, overlap: bool = False) -> np.ndarray:
+    """(N,) bool: some object pixel is an arm pixel or beside one, with the arm grown by ``structure``
+    (the 4-neighbour cross within each image by default), by np.roll (``wrap``) or not at all."""
+    m = arm > 0
+    if overlap:
+        grown = m
+    elif wrap:
+        grown = m | np.roll(m, 1, 1) | np.roll(m, -1, 1) | np.roll(m, 1, 2) | np.roll(m, -1, 2)
+    else:
+        four = ndimage.generate_binary_structure(2, 1)[None]
+        grown = ndimage.binary_dilation(m, four if structure is None else structure)
+    return ((obj > 0) & grown).any((1, 2))
 
 
 def touching_samples(student) -> None:
@@ -72,40 +115,59 @@ def touching_samples(student) -> None:
     apart[0, 2, 2] = apart[2, 0, 2] = 1.0
     apart_obj = np.zeros((4, 5, 5), np.float32)
     apart_obj[1, 2, 2] = apart_obj[2, 4, 2] = apart_obj[3, 2, 2] = 1.0
-    four = ndimage.generate_binary_structure(2, 1)[None]
-    for case, a, o in (
-        ("an object beside, diagonal to and far from one arm pixel", arm, obj),
-        (
+    # faint coverages: an arm pixel 0.3 covered and an object pixel 0.2 covered still count
+    faint, faint_obj = np.zeros((2, 4, 4), np.float32), np.zeros((2, 4, 4), np.float32)
+    faint[:, 1, 1] = 0.3
+    faint_obj[0, 1, 2] = 0.2
+    faint_obj[1, 3, 3] = 0.2
+    cases = [
+        Case("an object beside, diagonal to and far from one arm pixel", (arm, obj)),
+        Case(
             "an arm and an object in neighbouring samples, and across the image's top and bottom edges",
-            apart,
-            apart_obj,
+            (apart, apart_obj),
         ),
-        ("random arms and objects", big_arm, big_obj),
-    ):
-        expected = ((o > 0) & ndimage.binary_dilation(a > 0, four)).any((1, 2))
-        got = ex.call(student, (a, o), case)
-        eight = ((o > 0) & ndimage.binary_dilation(a > 0, np.ones((1, 3, 3), bool))).any((1, 2))
-        overlap = ((o > 0) & (a > 0)).any((1, 2))
-        stack = ((o > 0) & ndimage.binary_dilation(a > 0)).any((1, 2))  # scipy's default: a 3-D cross
-        m = a > 0
-        rolled = m | np.roll(m, 1, 1) | np.roll(m, -1, 1) | np.roll(m, 1, 2) | np.roll(m, -1, 2)
-        wrapped = ((o > 0) & rolled).any((1, 2))
-        mistakes = [
-            (eight, "diagonal pixels are not 4-neighbours: grow the arm up, down, left and right only."),
-            (overlap, "an object beside the arm touches it too: grow the arm by one pixel first."),
-            (
-                stack,
-                Hint(
-                    "grow the arm within each image only: on an (N, h, w) stack scipy's default structure "
-                    "also grows it into the samples before and after.",
-                    "give the dilation a cross one sample deep, of shape (1, 3, 3).",
-                ),
+        Case("an arm pixel 0.3 covered, beside and far from an object pixel 0.2 covered", (faint, faint_obj)),
+        Case("random arms and objects", (big_arm, big_obj)),
+    ]
+    mistakes = [
+        (
+            lambda a, o: _touching(a, o, structure=np.ones((1, 3, 3), bool)),
+            Hint(
+                "diagonal pixels are not 4-neighbours: grow the arm up, down, left and right only.",
+                "the structure you grow the arm with: a cross, not a full square.",
             ),
-            (
-                wrapped,
-                "np.roll wraps around the image's edges: a pixel in the top row is not beside one in the "
-                "bottom row (pad the image, or dilate with scipy).",
+        ),
+        (
+            lambda a, o: _touching(a, o, overlap=True),
+            Hint(
+                "an object beside the arm touches it too: grow the arm by one pixel first.",
+                "the arm's pixels, before you compare them with the object's: grown.",
             ),
-        ]
-        ex.compare(got, expected, case, "the touching samples", mistakes=mistakes, dtype="bool")
+        ),
+        (
+            lambda a, o: _touching(a, o, structure=ndimage.generate_binary_structure(3, 1)),
+            Hint(
+                "grow the arm within each image only: on a stack of images scipy's default structure "
+                "also grows it into the samples before and after.",
+                "the structure's shape: one sample deep, a cross in the image's two axes.",
+            ),
+        ),
+        (
+            lambda a, o: _touching(a, o, wrap=True),
+            Hint(
+                "rolling an image wraps around its edges: a pixel in the top row is not beside one in the "
+                "bottom row.",
+                "the shift: pad the image instead of rolling it, or dilate with scipy.",
+            ),
+        ),
+        (
+            lambda a, o: _touching(np.where(a >= 0.5, a, 0), np.where(o >= 0.5, o, 0)),
+            Hint(
+                "here any coverage counts: an arm or object pixel is one with coverage above 0, not at "
+                "least half as for 7.1's object pixels.",
+                "the comparison of each coverage: with 0.",
+            ),
+        ),
+    ]
+    ex.check(student, cases, _touching, Result("the touching samples", "bool"), mistakes)
     _correct("touching_samples finds the samples where the object touches the arm.")

@@ -4,32 +4,25 @@ from __future__ import annotations
 
 import numpy as np
 
-from bodyimage_lite.checks.feedback import (
-    Hint,
-    _correct,
-    _Exercise,
-    _fmt,
-    _kind,
-)
+from bodyimage_lite.checks.feedback import Case, Hint, Maybe, Result, _correct, _Exercise, _fmt
 from bodyimage_lite.config import ARM
 from bodyimage_lite.experiments import sample_efficiency
 from bodyimage_lite.variance import knn_conditional_variance
 
-_LOG_STEP = (
-    "with f the fraction of the way from m0 to the target, n = 2 ** (log2 n0 + f (log2 n1 - log2 n0))."
-)
 
-
-def _knn_var_at(train_motor, images, query, k, ranges, scale=1 / 255, ddof=1, axis=1):
-    """Brute-force kNN variance at other postures, each joint mapped by ``ranges`` (for the mistakes)."""
+def _knn_var_at(train_motor, images, query, k, ranges, scale=1 / 255, ddof=1, axis=1, skip=0, std=False):
+    """Brute-force kNN variance at other postures, each joint mapped by ``ranges``, in float64 (the
+    reference, and with other arguments the mistakes: ``skip`` nearest neighbours left out, ``std``
+    the standard deviation instead)."""
     lo, hi = np.asarray(ranges, np.float64).T
 
     def norm(m):
         return 2 * (np.asarray(m, np.float64) - lo) / (hi - lo) - 1
 
     dist = np.linalg.norm(norm(query)[:, None] - norm(train_motor)[None], axis=-1)
-    idx = np.argsort(dist, axis=1, kind="stable")[:, :k]
-    return (images[idx].astype(np.float64) * scale).var(axis=axis, ddof=ddof)
+    idx = np.argsort(dist, axis=1, kind="stable")[:, skip : k + skip]
+    spread = (images[idx].astype(np.float64) * scale).var(axis=axis, ddof=ddof)
+    return np.sqrt(spread) if std else spread
 
 
 def _knn_mask_cases():
@@ -93,98 +86,154 @@ def knn_body_mask(student) -> None:
 
     -> (Q, h, w, 3) bool: each joint mapped to [-1, 1] by its range, the k nearest training postures
     of each query, the sample variance (ddof=1) of their images in [0, 1] units, body where <= T.
-    Reference: ``variance.knn_conditional_variance(..., at=query_motor, ranges=ranges) <= threshold``.
+    Reference: the same in float64 (``variance.knn_conditional_variance(..., at=query_motor,
+    ranges=ranges) <= threshold`` computes it in float32).
     """
     ex = _Exercise("8.1")
-    axis_hint = Hint(
-        "take the variance over the k neighbours of each query, not over the queries.",
-        "reduce axis 1 of the (Q, k, h, w, 3) neighbour images.",
-    )
     ranges_hint = Hint(
-        "map each joint to [-1, 1] by its range first, the training and the query postures alike; then "
-        "take the k nearest.",
-        "a joint of range (lo, hi) maps to 2 * (m - lo) / (hi - lo) - 1.",
+        "map each joint to minus one to one by its range first, the training and the query postures "
+        "alike; then take the k nearest.",
+        "the postures you measure distances between: each joint shifted by its range's low end and "
+        "scaled by the range's width.",
     )
-    for case, motor, imgs, query, k, ranges, t in _knn_mask_cases():
-        got = ex.call(student, (motor, imgs, query, k, ranges, t), case)
-        var = knn_conditional_variance(motor, imgs, k, ranges=ranges, at=query)
-        expected = var <= t
-        var64 = _knn_var_at(motor, imgs, query, k, ranges)
-        data_range = list(zip(motor.min(0), motor.max(0)))
-        d = motor.shape[1]
-        mistakes = [
-            (
-                _knn_var_at(motor, imgs, query, k, ranges, scale=1.0) <= t,
-                "the images are uint8 (0-255): scale them to [0, 1] (divide by 255) before taking the "
-                "variance, so that it is in the threshold's units.",
+    reversed_hint = Hint(
+        "the comparison is reversed: the body is where the variance is LOW, at most the threshold.",
+        "the direction of the comparison with the threshold.",
+    )
+    var = _knn_var_at
+    mistakes = [
+        (
+            lambda m, i, q, k, r, t: var(m, i, q, k, r, scale=1.0) <= t,
+            Hint(
+                "the images are uint8, 0 to 255: scale them to 0 to 1 before taking the variance, so that "
+                "it is in the threshold's units.",
+                "the images' scale, before the variance: one 255th.",
             ),
-            (
-                var64 * (k - 1) / k <= t,
-                "that is the population variance (ddof=0); use the sample variance, ddof=1, as in lesson 01.",
+        ),
+        (
+            lambda m, i, q, k, r, t: var(m, i, q, k, r, ddof=0) <= t,
+            Hint(
+                "that is the population variance; use the sample variance, as in lesson 01.",
+                "the degrees of freedom of the variance: ddof=1.",
             ),
-            (_knn_var_at(motor, imgs, query, k, [(-1.0, 1.0)] * d) <= t, ranges_hint),
-            (_knn_var_at(motor, imgs, query, k, data_range) <= t, ranges_hint),
-            (var64 < t, "use <=: a component whose variance equals the threshold is body."),
-            (var64 > t, "the comparison is reversed: the body is where the variance is LOW, <= threshold."),
-            (
-                _knn_var_at(motor, imgs, query, k, ranges, axis=0) <= t if len(query) == k else None,
-                axis_hint,
+        ),
+        (
+            lambda m, i, q, k, r, t: var(m, i, q, k, r, std=True) <= t,
+            Hint(
+                "the threshold is on the variance, not on the standard deviation.",
+                "the statistic of the neighbours' images: their variance.",
             ),
-        ]
-        q, h, w, c = expected.shape
-        shape_hints = {
-            (q, h, w): "keep the last axis: R, G and B are separate components, (Q, h, w, 3).",
-            imgs.shape: "one mask per query posture, from its k nearest training postures: (Q, h, w, 3).",
-            (k, h, w, c): axis_hint,
-        }
-        ex.compare(
-            got,
-            expected,
-            case,
-            "the body mask",
-            mistakes=mistakes,
-            dtype="bool",
-            shape_hints=shape_hints,
-            dtype_hint="compare the variance with the threshold: that gives bools.",
-        )
+        ),
+        (
+            lambda m, i, q, k, r, t: var(m, i, q, k, r, skip=1) <= t,
+            Hint(
+                "a new posture is not one of the training postures: its nearest training posture is a "
+                "neighbour like the others, none is left out as in lesson 01's itself.",
+                "the slice of the sorted neighbours: the first k.",
+            ),
+        ),
+        (lambda m, i, q, k, r, t: var(m, i, q, k, [(-1.0, 1.0)] * m.shape[1]) <= t, ranges_hint),
+        (lambda m, i, q, k, r, t: var(m, i, q, k, list(zip(m.min(0), m.max(0)))) <= t, ranges_hint),
+        (
+            lambda m, i, q, k, r, t: var(m, i, q, k, r) < t,
+            Hint(
+                "a component whose variance equals the threshold is body too: at most, not below.",
+                "the comparison: strict where it should include equality.",
+            ),
+        ),
+        (lambda m, i, q, k, r, t: var(m, i, q, k, r) > t, reversed_hint),
+        (lambda m, i, q, k, r, t: var(m, i, q, k, r) >= t, reversed_hint),
+        (
+            lambda m, i, q, k, r, t: var(m, i, q, k, r, axis=0) <= t,
+            Hint(
+                "take the variance over the k neighbours of each query, not over the queries.",
+                "the axis you reduce: the neighbours' axis, the second of the neighbour images.",
+            ),
+        ),
+        (
+            lambda m, i, q, k, r, t: (var(m, i, q, k, r) <= t).all(-1),
+            Hint(
+                "keep the last axis: R, G and B are separate components.",
+                "the last step: no reduction over the channels.",
+            ),
+        ),
+    ]
+    ex.check(
+        student,
+        [Case(text, tuple(args)) for text, *args in _knn_mask_cases()],
+        lambda m, i, q, k, r, t: var(m, i, q, k, r) <= t,
+        Result("the body mask", "bool"),
+        mistakes,
+    )
     _correct(
         "knn_body_mask finds each new posture's k nearest training postures and calls body the components "
         "whose variance over their images is at most T."
     )
 
 
-def _reach_cases():
-    """(description, n, match, target) for exercise 8.2; hand-checkable first, then a random curve."""
+def _reach_cases() -> list[Case]:
+    """The cases of exercise 8.2; hand-checkable first, then the lesson's grid and a random curve."""
     n4 = np.array([1000, 2000, 4000, 8000])
     up = np.array([0.2, 0.4, 0.6, 0.8])
     rng = np.random.default_rng(82)
     n_r = 2 ** np.arange(7, 14)
     m_r = np.sort(rng.uniform(0.05, 0.9, len(n_r)))
     m_r[0] = np.nan
+    lesson = np.array([250, 1000, 4000, 16000])  # the lesson's grid: n grows 4-fold
     return [
-        ("n = 1000, 2000, 4000, 8000 with mask matches 0.2, 0.4, 0.6, 0.8 and target 0.5", n4, up, 0.5),
-        ("the same curve, target 0.4 (reached exactly at 2000)", n4, up, 0.4),
-        ("the same curve, target 0.9 (never reached)", n4, up, 0.9),
-        ("the same curve, target 0.1 (already reached at 1000)", n4, up, 0.1),
-        (
+        Case("n = 1000, 2000, 4000, 8000 with mask matches 0.2, 0.4, 0.6, 0.8 and target 0.5", (n4, up, 0.5)),
+        Case("the same curve, target 0.4 (reached exactly at 2000)", (n4, up, 0.4)),
+        Case("the same curve, target 0.9 (never reached)", (n4, up, 0.9)),
+        Case("the same curve, target 0.1 (already reached at 1000)", (n4, up, 0.1)),
+        Case("the same curve, target 0.2 (reached exactly at 1000)", (n4, up, 0.2)),
+        Case(
             "n = 1000, 2000, 4000, 8000 with mask matches 0.2, 0.6, 0.5, 0.8 (not monotone) and target 0.55",
-            n4,
-            np.array([0.2, 0.6, 0.5, 0.8]),
-            0.55,
+            (n4, np.array([0.2, 0.6, 0.5, 0.8]), 0.55),
         ),
-        (
+        Case(
             "n = 1000, 2000, 4000 with mask matches NaN (no body mode), 0.8, 0.9 and target 0.4",
-            n4[:3],
-            np.array([np.nan, 0.8, 0.9]),
-            0.4,
+            (n4[:3], np.array([np.nan, 0.8, 0.9]), 0.4),
         ),
-        (
+        Case(
+            "the lesson's n = 250, 1000, 4000, 16000 with mask matches NaN, 0.3, 0.5, 0.7 and target 0.6",
+            (lesson, np.array([np.nan, 0.3, 0.5, 0.7]), 0.6),
+        ),
+        Case(
             f"a random curve over n = 128 ... 8192 (NaN first), target {_fmt(float(np.nanmean(m_r)))}",
-            n_r,
-            m_r,
-            float(np.nanmean(m_r)),
+            (n_r, m_r, float(np.nanmean(m_r))),
         ),
     ]
+
+
+def _reach(n, match, target, log=True, nan=0.0, interpolate="log", first_index=True, last=False, none=None):
+    """:func:`sample_efficiency.samples_to_reach` and its typical mistakes: ``log=False`` interpolates
+    in n; ``nan``: what a NaN counts as (None: dropped); ``interpolate``: "log", "unit step" (the step
+    in log2 n taken as 1), "none" (the first n reached), "before" (the point before it);
+    ``first_index=False``: interpolates from index -1 when the first point reaches the target;
+    ``last``: the last crossing; ``none``: what comes back when no point reaches the target."""
+    n, m = np.asarray(n, np.float64), np.asarray(match, np.float64)
+    if nan is None:
+        n, m = n[~np.isnan(m)], m[~np.isnan(m)]
+    elif not np.isnan(nan):
+        m = np.nan_to_num(m, nan=nan)
+    hit = np.flatnonzero(m >= target)
+    if last:
+        ups = np.flatnonzero((m[1:] >= target) & (m[:-1] < target)) + 1
+        hit = ups[-1:] if ups.size else hit
+    if not hit.size:
+        return none
+    i = int(hit[0])
+    if i == 0 and first_index:
+        return float(n[0])
+    if interpolate == "none":
+        return float(n[i])
+    if interpolate == "before":
+        return float(n[i - 1])
+    f = (target - m[i - 1]) / (m[i] - m[i - 1])
+    if not log:
+        return float(n[i - 1] + f * (n[i] - n[i - 1]))
+    step = 1.0 if interpolate == "unit step" else np.log2(n[i]) - np.log2(n[i - 1])
+    return float(2 ** (np.log2(n[i - 1]) + f * step))
 
 
 def samples_to_reach(student) -> None:
@@ -197,58 +246,61 @@ def samples_to_reach(student) -> None:
     ex = _Exercise("8.2")
     interpolate = Hint(
         "interpolate between the last point below the target and the first at or above it, linearly "
-        "in log2(n) (the plot's x axis).",
-        _LOG_STEP,
+        "in the logarithm of n to base 2, the plot's x axis.",
+        "the value you return: the point the line between those two points reaches at the target.",
     )
-    for case, n, match, target in _reach_cases():
-        got = ex.call(student, (n, match, target), case)
-        expected = sample_efficiency.samples_to_reach(n, match, target)
-        if expected is None:
-            if got is not None:
-                ex.fail(
-                    f"on {case} it returned {_fmt(got) if np.isscalar(got) else _kind(got)}, but no point "
-                    "reaches the target. Hint: return None when the curve never reaches it."
-                )
-            continue
-        if got is None:
-            ex.fail(
-                f"on {case} it returned None, but the curve reaches the target: expected {_fmt(expected)}."
-            )
-        m0 = np.nan_to_num(match, nan=0.0)
-        i = int(np.flatnonzero(m0 >= target)[0])
-        mistakes = []
-        if np.isnan(match).any():
-            kept = ~np.isnan(match)
-            nan_hint = Hint(
-                "a run with no body mode (NaN) counts as a mask match of 0, as the plot draws it.",
-                "replace the NaNs by 0 before comparing with the target (numpy has a function for it).",
-            )
-            mistakes += [
-                (np.nan, nan_hint),
-                (sample_efficiency.samples_to_reach(n[kept], match[kept], target), nan_hint),
-            ]
-        mistakes += [(float(n[i]), interpolate), (float(n[i - 1]) if i else None, interpolate)]
-        if i:
-            f = (target - m0[i - 1]) / (m0[i] - m0[i - 1])
-            log_hint = Hint("interpolate on a log2 scale (the plot's x axis), not in n.", _LOG_STEP)
-            mistakes.append((n[i - 1] + f * (n[i] - n[i - 1]), log_hint))
-        last = np.flatnonzero((m0[1:] >= target) & (m0[:-1] < target))
-        if last.size > 1:
-            mistakes.append(
-                (
-                    sample_efficiency.samples_to_reach(n[last[-1] :], match[last[-1] :], target),
-                    "the fewest samples: the FIRST point at or above the target, not the last crossing.",
-                )
-            )
-
-        def diagnose(arr, i=i):
-            if i == 0:
-                return "when the first point already reaches the target, return n[0]."
-            return None
-
-        ex.compare(
-            got, expected, case, "the number of samples", mistakes=mistakes, rtol=1e-6, diagnose=diagnose
-        )
+    nan_hint = Hint(
+        "a run with no body mode, NaN, counts as a mask match of 0, as the plot draws it.",
+        "the NaNs: replace them by 0 before comparing with the target; numpy has a function for it.",
+    )
+    none_hint = Hint(
+        "return None when the curve never reaches the target.",
+        "the value returned when no point reaches it.",
+    )
+    mistakes = [
+        (
+            lambda n, m, t: _reach(n, m, t, log=False),
+            Hint(
+                "interpolate on the logarithmic scale of n, base 2, the plot's x axis, not in n itself.",
+                "where you interpolate: between the logs of the two n, then back with a power of 2.",
+            ),
+        ),
+        (
+            lambda n, m, t: _reach(n, m, t, interpolate="unit step"),
+            Hint(
+                "the step between two points on the logarithmic scale is not always 1: the lesson's n grow 4-fold.",
+                "the step you scale by the fraction: the difference of the two logs.",
+            ),
+        ),
+        (lambda n, m, t: _reach(n, m, t, interpolate="none"), interpolate),
+        (lambda n, m, t: _reach(n, m, t, interpolate="before"), interpolate),
+        (lambda n, m, t: _reach(n, m, t, nan=np.nan), nan_hint),
+        (lambda n, m, t: _reach(n, m, t, nan=None), nan_hint),
+        (lambda n, m, t: _reach(n, m, t, none=0.0), none_hint),
+        (lambda n, m, t: _reach(n, m, t, none=np.nan), none_hint),
+        (
+            lambda n, m, t: _reach(n, m, t, last=True),
+            Hint(
+                "the fewest samples: the FIRST point at or above the target, not the last crossing.",
+                "which crossing you take: the first.",
+            ),
+        ),
+        (
+            lambda n, m, t: _reach(n, m, t, first_index=False),
+            Hint(
+                "when the first point already reaches the target, there is no point before it: the answer "
+                "is its n.",
+                "the case of the first index: return the first n.",
+            ),
+        ),
+    ]
+    ex.check(
+        student,
+        _reach_cases(),
+        sample_efficiency.samples_to_reach,
+        Maybe(Result("the number of samples", rtol=1e-9, cond=100), "no point reaches the target"),
+        mistakes,
+    )
     _correct(
         "samples_to_reach finds where a curve first reaches the target, interpolated on the log2 scale of n."
     )
