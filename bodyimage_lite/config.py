@@ -155,6 +155,14 @@ class TrainConfig:
     # Not in the paper: a run folder or model.pt whose weights start this run (a second schedule
     # after a finished one); "" starts from ``init``. The run's config records it.
     start_from: str = ""
+    # Levers beyond the paper, each off by default (docs/experiments.md, "Time to quality"):
+    lr_shape: str = "linear"  # the paper's; "cosine": the same start and end, half a cosine between
+    optimizer: str = "adam"  # the paper's; "adamw": Adam with decoupled weight decay ``weight_decay``
+    weight_decay: float = 0.0
+    grad_clip: float = 0.0  # > 0: the gradient's global norm is clipped to this before each step
+    # > 0: the run's model is an exponential moving average of its weights (decay per iteration)
+    ema_decay: float = 0.0
+    error_lr_scale: float = 1.0  # the error branch's LR as a multiple of the LR
 
 
 # Named training profiles. "quick" fits a class's CPU: the paper's network and losses, batches of

@@ -32,6 +32,7 @@ from bodyimage_lite.model import BodyImageNet
 from bodyimage_lite.runs import (
     CHECKPOINT_FORMAT,
     ModelFileError,
+    check_unlocked,
     has_checkpoint,
     load_checkpoint,
     load_model,
@@ -113,13 +114,16 @@ def resolve_micro_batch(micro_batch: int, batch_size: int, device: torch.device,
     return batch_size
 
 
-def training_step(model, opt, m, x, alpha: float, loss_fn, device, precision: str, micro_batch: int):
+def training_step(
+    model, opt, m, x, alpha: float, loss_fn, device, precision: str, micro_batch: int, grad_clip: float = 0.0
+):
     """One Adam step on the batch (motor ``m`` (B, n_joints), images ``x`` (B, 3, h, w) in [0, 1]).
 
     L = L_rec + alpha * L_err, with ``loss_fn(s_hat, e_hat, x) -> (L_rec, L_err)`` batch means;
     the batch goes forward and backward ``micro_batch`` images at a time, each chunk's loss
     weighted by its share of the batch, so the summed gradient is the whole batch's (exactly so
-    in real arithmetic; one chunk is bit for bit the plain step). Returns (L, L_rec, L_err), scalar
+    in real arithmetic; one chunk is bit for bit the plain step); ``grad_clip`` > 0 clips the summed
+    gradient's global norm to it before the step. Returns (L, L_rec, L_err), scalar
     tensors (read with ``.item()``, which waits for a GPU, only when they are logged).
     """
     opt.zero_grad(set_to_none=True)
@@ -133,8 +137,52 @@ def training_step(model, opt, m, x, alpha: float, loss_fn, device, precision: st
         loss.backward()
         l_rec_sum = l_rec_sum + share * l_rec.detach()
         l_err_sum = l_err_sum + share * l_err.detach()
+    if grad_clip > 0:
+        torch.nn.utils.clip_grad_norm_(model.parameters(), grad_clip)
     opt.step()
     return l_rec_sum + alpha * l_err_sum, l_rec_sum, l_err_sum
+
+
+def make_optimizer(model: BodyImageNet, cfg: TrainConfig) -> torch.optim.Optimizer:
+    """Adam (the paper's) or AdamW (``cfg.optimizer``, decoupled ``weight_decay``). With ``error_lr_scale``
+    != 1 the error branch is a parameter group of its own, whose ``lr_scale`` the loop multiplies the
+    schedule's LR by."""
+    error = list(model.error_branch.parameters())
+    if cfg.error_lr_scale != 1.0:
+        mine = {id(p) for p in error}
+        rest = [p for p in model.parameters() if id(p) not in mine]
+        groups = [{"params": rest, "lr_scale": 1.0}, {"params": error, "lr_scale": cfg.error_lr_scale}]
+    else:
+        groups = [{"params": list(model.parameters())}]
+    if cfg.optimizer == "adamw":
+        return torch.optim.AdamW(groups, lr=cfg.lr_start, weight_decay=cfg.weight_decay)
+    return torch.optim.Adam(groups, lr=cfg.lr_start)
+
+
+class WeightAverage:
+    """An exponential moving average of a network's weights (``ema_decay``, the kit's lever): after each
+    step, avg <- avg + (1 - d) (w - avg) with d = min(decay, (1 + t) / (10 + t)) at step t, so that the
+    first steps do not keep the initial weights for long. Kept in float32 on the model's device."""
+
+    def __init__(self, model: BodyImageNet, decay: float):
+        self.decay, self.steps = decay, 0
+        self.average = {k: v.detach().float().clone() for k, v in model.state_dict().items()}
+
+    @torch.no_grad()
+    def update(self, model: BodyImageNet) -> None:
+        d = min(self.decay, (1 + self.steps) / (10 + self.steps))
+        for k, v in model.state_dict().items():
+            self.average[k].lerp_(v.detach().float(), 1.0 - d)
+        self.steps += 1
+
+    def state_dict(self) -> dict:
+        """The averaged weights, on the CPU (a model's state dict)."""
+        return {k: v.cpu().contiguous() for k, v in self.average.items()}
+
+    def load_state_dict(self, state: dict, steps: int) -> None:
+        for k, v in state.items():
+            self.average[k].copy_(v)
+        self.steps = int(steps)
 
 
 def _model_config(data, cfg: TrainConfig) -> ModelConfig:
@@ -156,12 +204,14 @@ def measure_speed(data, cfg: TrainConfig, seconds: float = 10.0) -> float:
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(cfg.seed)
         model = prepare_model(BodyImageNet(_model_config(data, cfg)), device)
-        opt = torch.optim.Adam(model.parameters(), lr=cfg.lr_start)
+        opt = make_optimizer(model, cfg)
         tensors = TrainingData(data, device)
         steps, t0 = 0, None
         while t0 is None or time.perf_counter() - t0 < seconds or steps < 3:
             m, x = tensors.batch(torch.randint(tensors.n, (cfg.batch_size,)).to(device))
-            loss, _, _ = training_step(model, opt, m, x, 0.5, paper_losses, device, precision, micro_batch)
+            loss, _, _ = training_step(
+                model, opt, m, x, 0.5, paper_losses, device, precision, micro_batch, cfg.grad_clip
+            )
             loss.item()  # waits for a GPU
             steps += 1
             if steps == 2 and t0 is None:
@@ -214,7 +264,9 @@ def _environment(device, precision, micro_batch: int) -> dict:
     return env
 
 
-def _save_checkpoint(path: Path, model, opt, gen: torch.Generator, it: int, history: list, cfg) -> None:
+def _save_checkpoint(
+    path: Path, model, opt, gen: torch.Generator, it: int, history: list, cfg, average=None
+) -> None:
     payload = {
         "format": CHECKPOINT_FORMAT,
         "iteration": it,
@@ -225,6 +277,8 @@ def _save_checkpoint(path: Path, model, opt, gen: torch.Generator, it: int, hist
         "torch_rng": torch.get_rng_state(),
         "history": history,
     }
+    if average is not None:  # the weight average: what the run's model is (runs.Checkpoint.model)
+        payload["ema"], payload["ema_steps"] = average.state_dict(), average.steps
     save_checkpoint(path.parent, payload)  # the one it replaces kept beside it (runs.load_checkpoint)
 
 
@@ -252,6 +306,7 @@ def _check_settings(cfg: TrainConfig, out: Path, resume: bool) -> None:
             f"warmup_fraction must be in [0, 1), a fraction of the run; got {cfg.warmup_fraction}",
             "warmup_fraction",
         )
+    _check_levers(cfg)
     if cfg.filters < 4 or cfg.filters % 4:
         raise SettingError(
             f"filters must be a multiple of 4 (the branches use f, f/2, f/4); got {cfg.filters}", "filters"
@@ -277,6 +332,30 @@ def _check_settings(cfg: TrainConfig, out: Path, resume: bool) -> None:
     elif finished or has_checkpoint(out):
         state = "finished (its model.pt is there); evaluate it" if finished else "stopped half-way; resume it"
         raise SettingError(f"{out} already holds a run, {state}, or choose another output folder", "resume")
+
+
+def _check_levers(cfg: TrainConfig) -> None:
+    """The levers beyond the paper (config.TrainConfig): each value in words when it cannot be used."""
+    if cfg.lr_shape not in ("linear", "cosine"):
+        raise SettingError(
+            f"lr_shape must be 'linear' (the paper's) or 'cosine'; got {cfg.lr_shape!r}", "lr_shape"
+        )
+    if cfg.optimizer not in ("adam", "adamw"):
+        raise SettingError(
+            f"optimizer must be 'adam' (the paper's) or 'adamw'; got {cfg.optimizer!r}", "optimizer"
+        )
+    if cfg.weight_decay < 0 or (cfg.weight_decay > 0 and cfg.optimizer != "adamw"):
+        raise SettingError(
+            f"weight_decay must be >= 0, and needs optimizer 'adamw'; got {cfg.weight_decay:g} with "
+            f"{cfg.optimizer!r}",
+            "weight_decay",
+        )
+    if not 0.0 <= cfg.ema_decay < 1.0:
+        raise SettingError(f"ema_decay must be in [0, 1) (0: no average); got {cfg.ema_decay:g}", "ema_decay")
+    if cfg.grad_clip < 0:
+        raise SettingError(f"grad_clip must be >= 0 (0: no clipping); got {cfg.grad_clip:g}", "grad_clip")
+    if cfg.error_lr_scale <= 0:
+        raise SettingError(f"error_lr_scale must be > 0; got {cfg.error_lr_scale:g}", "error_lr_scale")
 
 
 def _load_start_weights(model: BodyImageNet, start_from) -> None:
@@ -325,19 +404,14 @@ def train(
         return _train(data, out, cfg, resume, progress, progress_sample, until, loss_fn, device, precision)
 
 
-def _train(
-    data, out, cfg, resume, progress, progress_sample, until, loss_fn, device, precision
-) -> TrainingResult:
-    """:func:`train`'s work, done while the run folder is locked."""
-    micro_batch = resolve_micro_batch(cfg.micro_batch, cfg.batch_size, device, precision)
-    mcfg = _model_config(data, cfg)
-    ckpt_path = out / "checkpoint.pt"
-    loss_fn = loss_fn or functools.partial(paper_losses, detach_error_target=cfg.detach_error_target)
-
-    # 1. the model, the optimiser and the batch sampler, fresh or from the checkpoint
+def _begin(
+    data, out: Path, cfg: TrainConfig, resume: bool, mcfg: ModelConfig, device, precision, micro_batch
+):
+    """A run's starting state: (model, optimiser, batch sampler, weight average or None, iteration,
+    loss history), fresh (its config.json and environment.json written) or from its checkpoint."""
     torch.manual_seed(cfg.seed)
     model = prepare_model(BodyImageNet(mcfg), device)
-    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr_start)
+    opt = make_optimizer(model, cfg)
     gen = torch.Generator(device="cpu").manual_seed(cfg.seed + 1)
     start, history = 0, []
     if resume:
@@ -366,6 +440,25 @@ def _train(
         record = {"train": dataclasses.asdict(cfg), "model": dataclasses.asdict(mcfg), "data": data_record}
         write_json(out / "config.json", record)
         write_json(out / "environment.json", _environment(device, precision, micro_batch))
+    average = WeightAverage(model, cfg.ema_decay) if cfg.ema_decay > 0 else None  # from the start weights
+    if average is not None and resume:
+        average.load_state_dict(ck["ema"], ck["ema_steps"])
+    return model, opt, gen, average, start, history
+
+
+def _train(
+    data, out, cfg, resume, progress, progress_sample, until, loss_fn, device, precision
+) -> TrainingResult:
+    """:func:`train`'s work, done while the run folder is locked."""
+    micro_batch = resolve_micro_batch(cfg.micro_batch, cfg.batch_size, device, precision)
+    mcfg = _model_config(data, cfg)
+    ckpt_path = out / "checkpoint.pt"
+    loss_fn = loss_fn or functools.partial(paper_losses, detach_error_target=cfg.detach_error_target)
+
+    # 1. the model, the optimiser, the batch sampler and the weight average, fresh or from the checkpoint
+    model, opt, gen, average, start, history = _begin(
+        data, out, cfg, resume, mcfg, device, precision, micro_batch
+    )
 
     tensors = TrainingData(data, device)
     fixed = (
@@ -384,7 +477,7 @@ def _train(
     it, dead_rows, t0 = start, 0, time.perf_counter()
 
     def save_state():
-        _save_checkpoint(ckpt_path, model, opt, gen, it, history, cfg)
+        _save_checkpoint(ckpt_path, model, opt, gen, it, history, cfg, average)
         write_losses(out, history)
 
     try:
@@ -392,13 +485,15 @@ def _train(
             # 2. this iteration's LR and alpha (paper: both linear), a batch drawn with replacement
             lr, alpha = lr_at(cfg, it), alpha_at(cfg, it)
             for group in opt.param_groups:
-                group["lr"] = lr
+                group["lr"] = lr * group.get("lr_scale", 1.0)  # error_lr_scale: the error branch's group
             index = torch.randint(tensors.n, (cfg.batch_size,), generator=gen).to(device)
             m, x = tensors.batch(index)
             # 3. L = L_rec + alpha L_err, one Adam step (in micro-batches on a CPU in fp32)
             loss, l_rec, l_err = training_step(
-                model, opt, m, x, alpha, loss_fn, device, precision, micro_batch
+                model, opt, m, x, alpha, loss_fn, device, precision, micro_batch, cfg.grad_clip
             )
+            if average is not None:
+                average.update(model)
             it += 1
             # 4. log every 10 iterations; L_err == L_rec exactly means e_hat == 0 everywhere
             if it % 10 == 0 or it == cfg.iterations:
@@ -450,6 +545,8 @@ def _train(
     }
     write_json(out / "config.json", record)
     extra = {"train_config": dataclasses.asdict(cfg), "iterations": it}
+    if average is not None:  # the run's model is its weight average
+        model.load_state_dict(average.state_dict())
     save_model(model.cpu().to(memory_format=torch.contiguous_format), out / "model.pt", extra=extra)
     return TrainingResult(out, it, finished=True)
 
@@ -486,6 +583,15 @@ def train_or_resume(ds, out, cfg: TrainConfig, **kw) -> Path:
     if not (out / "model.pt").exists():
         run_training(ds, out, cfg, resume=has_checkpoint(out), **kw)
     return out
+
+
+def check_run(out, cfg: TrainConfig) -> None:
+    """Refuse now what :func:`train_or_resume` into ``out`` with ``cfg`` would refuse (the settings, a
+    half-way run of other settings, a process training there), before anything is spent on it."""
+    out = Path(out)
+    if not (out / "model.pt").exists():
+        _check_settings(cfg, out, resume=has_checkpoint(out))
+    check_unlocked(out)
 
 
 def _progress_figure(model, data, index: int, path: Path, it: int, device) -> None:

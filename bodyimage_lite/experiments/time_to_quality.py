@@ -32,11 +32,19 @@ class Schedule:
     train: dict = field(default_factory=dict)
 
 
+# The quick profile and, one at a time, the levers of issue "time to quality" (config.TrainConfig's
+# fields beyond the paper); combinations are added once the levers alone are screened.
 SCHEDULES = (
     Schedule("quick", "quick: LR 2e-3, batch 32"),
     Schedule("warmup", "LR 4e-3, 5 % warm-up", {"lr_start": 4e-3, "warmup_fraction": 0.05}),
     Schedule("batch64", "batch 64, LR 2e-3", {"batch_size": 64}),
     Schedule("lr4e-3", "LR 4e-3, no warm-up", {"lr_start": 4e-3}),
+    Schedule("cosine", "cosine LR 2e-3 -> 1e-5", {"lr_shape": "cosine"}),
+    Schedule("ema", "weight average (EMA 0.999)", {"ema_decay": 0.999}),
+    Schedule("adamw", "AdamW, weight decay 0.01", {"optimizer": "adamw", "weight_decay": 0.01}),
+    Schedule("clip", "LR 4e-3, gradient norm clipped to 1", {"lr_start": 4e-3, "grad_clip": 1.0}),
+    Schedule("errlr", "LR 4e-3, error branch at half", {"lr_start": 4e-3, "error_lr_scale": 0.5}),
+    Schedule("filters16", "16 filters", {"filters": 16}),
 )
 
 
