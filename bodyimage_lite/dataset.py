@@ -24,7 +24,6 @@ import platform
 import signal
 import sys
 import zipfile
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -32,15 +31,19 @@ from tqdm.auto import tqdm
 
 from bodyimage_lite import __version__, pixels
 from bodyimage_lite.backgrounds import make_backgrounds, rgbx_frame
-from bodyimage_lite.config import ARM, ArmConfig, SettingError, arm_for
-from bodyimage_lite.masks import true_mask
+from bodyimage_lite.config import SettingError
+from bodyimage_lite.datafile import (  # their home: datafile, which needs no torch
+    FORMAT,
+    KEYS,
+    Dataset,
+    DatasetError,
+    load_dataset,
+    sample_rng,
+)
 from bodyimage_lite.pepper import require_simulator
 from bodyimage_lite.runs import atomic_path
 from bodyimage_lite.scenarios import make_scenario
 from bodyimage_lite.scene import PepperScene
-
-FORMAT = "bodyimage_lite.dataset/1"
-KEYS = ("motor", "images", "clean", "coverage", "meta")
 
 
 def parse_size(size) -> tuple[int, int]:
@@ -55,11 +58,6 @@ def parse_size(size) -> tuple[int, int]:
     if not (1 <= h <= 240 and 1 <= w <= 320):
         raise ValueError(f"size {h}x{w} must be between 1x1 and the camera's 240x320")
     return int(h), int(w)
-
-
-def sample_rng(seed: int, index: int) -> np.random.Generator:
-    """The random stream of sample ``index`` in the data set of ``seed``: motor first, then background."""
-    return np.random.default_rng(np.random.SeedSequence([int(seed), int(index)]))
 
 
 def drawn_backgrounds(ds, n: int) -> np.ndarray:
@@ -196,6 +194,22 @@ def _versions() -> dict:
     return out
 
 
+def check_generation(
+    n: int, backgrounds: str = "mixed", size=(60, 80), pipeline: str = "kit", scenario: str = "paper"
+) -> None:
+    """Refuse at once what :func:`generate_arrays` would refuse, making nothing: an unknown scenario,
+    no simulator here, fewer than one sample, an unknown pipeline, a bad size, a background folder
+    that is not there."""
+    make_scenario(scenario)
+    require_simulator("Generating a data set")
+    if int(n) < 1:
+        raise SettingError(f"the number of samples n must be at least 1; got {n}", "n")
+    if pipeline not in PIPELINES:
+        raise SettingError(f"pipeline must be one of {', '.join(PIPELINES)}; got {pipeline!r}", "pipeline")
+    parse_size(size)
+    make_backgrounds(backgrounds)  # in this process, on a bad folder
+
+
 def generate_arrays(
     n: int,
     seed: int = 0,
@@ -213,18 +227,12 @@ def generate_arrays(
     ``scenario``: ``paper`` (default) or one of ``bodyimage_lite.scenarios.SCENARIOS``; a
     scenario's objects get ``<name>_coverage`` arrays (N, h, w) float32 beside ``coverage``.
     """
-    kind = make_scenario(scenario)  # fails early on an unknown name
-    require_simulator("Generating a data set")  # before any worker starts
+    check_generation(n, backgrounds, size, pipeline, scenario)  # before any worker starts
+    kind = make_scenario(scenario)
     arm = kind.arm
     extra_names = _EXTRA_OBJECTS.get(scenario, [])
-    if int(n) < 1:
-        raise SettingError(f"the number of samples n must be at least 1; got {n}", "n")
-    if pipeline not in PIPELINES:
-        raise SettingError(f"pipeline must be one of {', '.join(PIPELINES)}; got {pipeline!r}", "pipeline")
     size = parse_size(size)
     workers = max(1, min(int(workers or os.cpu_count() or 1), n))
-
-    make_backgrounds(backgrounds)  # fail early, in this process, on a bad folder
     h, w = size
     out = {
         "motor": np.empty((n, arm.n_joints), np.float64),
@@ -325,145 +333,23 @@ def generate_dataset(out, n: int, seed: int = 0, **options) -> Path:
 
     ``options``: as :func:`generate_arrays` (backgrounds, size, workers, progress).
     """
-    out = Path(out)
-    if out.suffix != ".npz":
-        raise SettingError(f"the output must be a .npz file, e.g. data/pepper_train.npz; got {out}", "out")
+    out = _data_file(out)
     return save_dataset(generate_arrays(n, seed, **options), out)
 
 
-@dataclass
-class Dataset:
-    """A loaded data set; arrays as in the module docstring, ``meta`` a dict."""
-
-    motor: np.ndarray
-    images: np.ndarray
-    clean: np.ndarray
-    coverage: np.ndarray
-    meta: dict
-    path: Path | None = None
-    extra_coverage: dict = field(default_factory=dict)  # scenario objects: {"tool": (N, h, w) float32}
-
-    def __len__(self) -> int:
-        return len(self.motor)
-
-    @property
-    def size(self) -> tuple[int, int]:
-        return tuple(self.images.shape[1:3])
-
-    @property
-    def arm(self) -> ArmConfig:
-        """The babbled joints (names and ranges) that ``motor``'s columns hold."""
-        return arm_for(self.meta.get("joint_names", ARM.joint_names))
-
-    def subset(self, n: int) -> Dataset:
-        """The first ``n`` samples (a data set of seed s and n samples is the first n of any larger one)."""
-        if not 1 <= n <= len(self):
-            raise SettingError(
-                f"samples must be between 1 and the data set's {len(self)}; got {n}", "samples"
-            )
-        if n == len(self):
-            return self
-        meta = {**self.meta, "n": int(n), "subset_of": int(self.meta.get("n", len(self)))}
-        extra = {k: v[:n] for k, v in self.extra_coverage.items()}
-        return Dataset(
-            self.motor[:n], self.images[:n], self.clean[:n], self.coverage[:n], meta, self.path, extra
+def _data_file(out, setting: str | None = "out") -> Path:
+    """``out`` as a Path, refused (before minutes of generating) unless a data set can be written
+    there: a ``.npz`` file in a folder that exists or can be made, and that this user can write to."""
+    out = Path(out)
+    if out.suffix != ".npz":
+        raise SettingError(f"the output must be a .npz file, e.g. data/pepper_train.npz; got {out}", setting)
+    folder = next(p for p in (out.parent, *out.parent.parents) if p.exists())  # "." or "/" at the latest
+    if not folder.is_dir() or not os.access(folder, os.W_OK):
+        raise SettingError(
+            f"cannot write the data set {out}: {folder} is not a folder you can write to; choose another place",
+            setting,
         )
-
-    def halved(self) -> Dataset:
-        """The same samples at half the height and width (60x80 -> 30x40), each 2x2 block of pixels
-        averaged: images and clean renders rounded to uint8, coverage exactly (a share of area).
-        Lesson 03's five-minute run trains on it (profile ``lesson``); the rest of the kit keeps the
-        paper's 60x80."""
-        h, w = self.size
-        if h % 2 or w % 2:
-            raise SettingError(f"only an even image size can be halved; this data set's is {h}x{w}", "size")
-
-        def half_bytes(a):  # (N, h, w, 3) uint8 -> (N, h/2, w/2, 3) uint8, the rounded 2x2 mean
-            total = (
-                a[:, 0::2, 0::2].astype(np.uint16) + a[:, 1::2, 0::2] + a[:, 0::2, 1::2] + a[:, 1::2, 1::2]
-            )
-            return ((total + 2) // 4).astype(np.uint8)
-
-        def half_share(c):  # (N, h, w) float32 shares -> their 2x2 mean
-            return ((c[:, 0::2, 0::2] + c[:, 1::2, 0::2] + c[:, 0::2, 1::2] + c[:, 1::2, 1::2]) / 4).astype(
-                np.float32
-            )
-
-        meta = {**self.meta, "halved_from": [h, w]}
-        extra = {k: half_share(v) for k, v in self.extra_coverage.items()}
-        return Dataset(
-            self.motor,
-            half_bytes(self.images),
-            half_bytes(self.clean),
-            half_share(self.coverage),
-            meta,
-            self.path,
-            extra,
-        )
-
-    def body_mask(self) -> np.ndarray:
-        """Ground-truth body mask (N, h, w) bool: pixels at least half covered by the body
-        (:func:`bodyimage_lite.masks.true_mask`)."""
-        return true_mask(self.coverage)
-
-
-class DatasetError(ValueError):
-    """A file is not a valid bodyimage_lite data set; the message says what is wrong."""
-
-
-def load_dataset(path, arm: ArmConfig | None = None) -> Dataset:
-    """Load and check a data set written by :func:`save_dataset` (``bodyimage generate``).
-
-    ``arm``: the joints the motor states must be (default: those the data set names).
-    """
-    path = Path(path)
-    hint = "make one with dataset.generate_dataset(path, n=8000, seed=0), or `bodyimage generate`"
-    if not path.exists():
-        raise DatasetError(f"data set {path} does not exist; {hint}")
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            missing = [k for k in KEYS if k not in z.files]
-            if missing:
-                raise DatasetError(f"{path} is not a bodyimage_lite data set: it lacks {', '.join(missing)}")
-            arrays = {k: z[k] for k in KEYS}
-            extra = {k[: -len("_coverage")]: z[k] for k in z.files if k.endswith("_coverage")}
-    except DatasetError:
-        raise
-    except Exception as e:  # zipfile.BadZipFile, EOFError, ValueError from a truncated entry...
-        raise DatasetError(
-            f"{path} cannot be read as a data set (truncated or not an .npz?): {e}; {hint}"
-        ) from None
-    try:
-        meta = json.loads(str(arrays["meta"].reshape(-1)[0]))
-    except (json.JSONDecodeError, IndexError):
-        raise DatasetError(f"{path}: its metadata is not valid JSON") from None
-    if meta.get("format") != FORMAT:
-        raise DatasetError(f"{path}: format {meta.get('format')!r} is not {FORMAT!r}")
-    n = len(arrays["motor"])
-    h, w = meta["size"]
-    if arm is None:
-        try:
-            arm = arm_for(meta.get("joint_names", ARM.joint_names))
-        except SettingError as e:
-            raise DatasetError(f"{path}: {e}") from None
-    expected = {
-        "motor": ((n, arm.n_joints), np.float64),
-        "images": ((n, h, w, 3), np.uint8),
-        "clean": ((n, h, w, 3), np.uint8),
-        "coverage": ((n, h, w), np.float32),
-    }
-    expected.update({f"{k}_coverage": ((n, h, w), np.float32) for k in extra})
-    arrays.update({f"{k}_coverage": v for k, v in extra.items()})
-    for key, (shape, dtype) in expected.items():
-        a = arrays[key]
-        if a.shape != shape or a.dtype != dtype:
-            raise DatasetError(f"{path}: {key} is {a.dtype}{a.shape}, expected {np.dtype(dtype)}{shape}")
-    if meta.get("n") != n:
-        raise DatasetError(f"{path}: metadata says {meta.get('n')} samples but it holds {n}")
-    if list(meta.get("joint_names", [])) != list(arm.joint_names):
-        raise DatasetError(f"{path}: joints {meta.get('joint_names')} are not {list(arm.joint_names)}")
-    arm.check_motor(arrays["motor"]) if n else None
-    return Dataset(arrays["motor"], arrays["images"], arrays["clean"], arrays["coverage"], meta, path, extra)
+    return out
 
 
 def ensure_dataset(path, n: int, seed: int, remake_stale: bool = False, **options) -> Dataset:
@@ -474,22 +360,39 @@ def ensure_dataset(path, n: int, seed: int, remake_stale: bool = False, **option
     scenario, or a file that is not a data set) is an error saying what it holds, unless
     ``remake_stale``: then it is made again (the lessons' caches).
     """
-    path = Path(path)
-    if path.exists():
-        try:
-            ds = load_dataset(path)
-            differs = _differences(ds, n, seed, options)
-        except DatasetError as e:
-            differs = [str(e)]
-        if not differs:
-            return ds
+    try:
+        ds = check_dataset(path, n, seed, **options)
+    except DatasetError:
         if not remake_stale:
-            raise DatasetError(
-                f"{path} is not the data set asked for ({'; '.join(differs)}); "
-                "move it away or use another data folder"
-            )
+            raise
+        ds = None
+    if ds is not None:
+        return ds
     generate_dataset(path, n, seed, **options)
     return load_dataset(path)
+
+
+def check_dataset(path, n: int, seed: int, **options) -> Dataset | None:
+    """The data set at ``path`` when it is the one :func:`ensure_dataset` asks for (``n`` samples of
+    ``seed`` made with ``options``); None when the file is missing and can be made there (the options,
+    the simulator and the folder checked, nothing made); else a DatasetError saying what the file holds,
+    or the SettingError that making it would end in, at once."""
+    path = Path(path)
+    if not path.exists():
+        _data_file(path, setting=None)
+        kw = {k: v for k, v in options.items() if k in ("backgrounds", "size", "pipeline", "scenario")}
+        check_generation(n, **kw)
+        return None
+    try:
+        ds = load_dataset(path)
+        differs = _differences(ds, n, seed, options)
+    except DatasetError as e:
+        differs = [str(e)]
+    if differs:
+        raise DatasetError(
+            f"{path} is not the data set asked for ({'; '.join(differs)}); move it away or use another data folder"
+        )
+    return ds
 
 
 def _differences(ds: Dataset, n: int, seed: int, options: dict) -> list[str]:

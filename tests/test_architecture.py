@@ -21,10 +21,10 @@ PACKAGE = Path(__file__).resolve().parents[1] / "bodyimage_lite"
 
 # Lowest first. A module may import its own layer and the layers below it.
 LAYERS = [
-    # settings and plain rules: numpy at most
-    ["config", "pixels", "masks", "pepper", "variance", "schedules", "losses"],
-    # the network, the scene, the backgrounds, files of a run
-    ["model", "scene", "backgrounds", "scenarios", "render_check", "runs", "hardware"],
+    # settings and plain rules: numpy at most (runfiles, datafile: reading a run folder, a data set)
+    ["config", "pixels", "masks", "pepper", "variance", "schedules", "losses", "runfiles", "datafile"],
+    # the network (numpy_net: its forward pass without torch), the scene, the backgrounds, files of a run
+    ["model", "numpy_net", "scene", "backgrounds", "scenarios", "render_check", "runs", "hardware"],
     # data sets; running a network; every figure (arrays in, a Figure out)
     ["dataset", "inference", "figures"],
     # the method's steps
