@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import torch
 
-from bodyimage_lite import runs
+from bodyimage_lite import runfiles, runs
 from bodyimage_lite.config import ARM, HEAD_ARM, PAPER_JOINTS, ModelConfig
 from bodyimage_lite.dataset import generate_arrays, load_dataset, save_dataset, synthesize
 from bodyimage_lite.explorer import app, draw, kinematics, truth
@@ -233,7 +233,8 @@ def test_the_app_serves_the_model_it_is_told_to(net6, tmp_path, monkeypatch):
     assert motors.shape == (7, 6) and np.array_equal(motors, truth.dataset_postures(1, 7, HEAD_JOINTS))
     assert ex.worst_test(0)[0] == 6
     monkeypatch.setenv(app.MODEL_ENV, str(tmp_path / "nowhere"))
-    with pytest.raises(runs.ModelFileError, match="no model at"):
+    # the app's kernel imports no torch, so no runs: its model files' errors come from runfiles
+    with pytest.raises(runfiles.ModelFileError, match="no model at"):
         app.chosen_model()
     monkeypatch.setenv(app.MODEL_ENV, "pretrained")
     assert app.chosen_model() is None  # the shipped model, as without the variable

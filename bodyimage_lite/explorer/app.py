@@ -23,7 +23,7 @@ import sys
 import time
 from pathlib import Path
 
-from bodyimage_lite import runs
+from bodyimage_lite import numpy_net, runfiles
 from bodyimage_lite.explorer.core import MotorExplorer
 from bodyimage_lite.explorer.truth import (
     pretrained_test_scores,
@@ -32,7 +32,7 @@ from bodyimage_lite.explorer.truth import (
     run_training_postures,
 )
 
-APP_NOTEBOOK = runs.REPO_ROOT / "notebooks" / "explorer" / "app.ipynb"
+APP_NOTEBOOK = runfiles.REPO_ROOT / "notebooks" / "explorer" / "app.ipynb"
 DEFAULT_PORT = 8866
 MODEL_ENV = "BODYIMAGE_EXPLORER_MODEL"  # the model the app serves (unset: the shipped one)
 # A kernel with no page connected is shut down after this many seconds (checked every CULL_INTERVAL s);
@@ -85,8 +85,8 @@ def chosen_model():
         return None
     path = Path(name)
     if not path.is_absolute() and not path.exists():
-        path = runs.REPO_ROOT / path  # Voila's kernel runs in notebooks/explorer/
-    return runs.model_path(path)
+        path = runfiles.REPO_ROOT / path  # Voila's kernel runs in notebooks/explorer/
+    return runfiles.model_path(path)
 
 
 def make_explorer(model_file=None):
@@ -98,9 +98,9 @@ def make_explorer(model_file=None):
     :func:`~bodyimage_lite.explorer.truth.run_test_scores`), when it has them."""
     if model_file is None:
         model_file = chosen_model()
-    path = runs.PRETRAINED / "model.pt" if model_file is None else runs.model_path(model_file)
-    model, _ = runs.load_model(path)
-    record = runs.load_threshold(path) or {}
+    path = runfiles.PRETRAINED / "model.pt" if model_file is None else runfiles.model_path(model_file)
+    model, _ = numpy_net.load(path)  # read without torch: the page's kernel never imports it
+    record = runfiles.load_threshold(path) or {}
     if record.get("threshold") is None:
         raise ValueError(f"{path} has no threshold.json beside it: run `bodyimage evaluate` on it first")
     if model_file is None:
@@ -178,6 +178,11 @@ def main(argv=None) -> int:
         help=f"pages served at once, one kernel (about 0.5 GB) each (default {MAX_PAGES}; $BODYIMAGE_MAX_PAGES)",
     )
     parser.add_argument(
+        "--notebook",
+        default=str(APP_NOTEBOOK),
+        help="the notebook to serve (default: the app's; benchmarks/bench_classroom.py serves its baseline)",
+    )
+    parser.add_argument(
         "--model",
         default=None,
         help=f"the model to explore: a run folder, a model.pt or 'pretrained' (default: ${MODEL_ENV}, "
@@ -190,10 +195,13 @@ def main(argv=None) -> int:
         os.environ[MODEL_ENV] = args.model  # Voila's kernels inherit the server's environment
     try:
         model = chosen_model()  # a missing model is said here, not in the page
-    except runs.ModelFileError as e:
+    except runfiles.ModelFileError as e:
         parser.error(str(e))
     if model is not None:  # absolute: Voila's kernel resolves it from notebooks/explorer/
         os.environ[MODEL_ENV] = str(Path(model).resolve())
+    # One BLAS thread a kernel: a page's forward pass gains nothing from two on a shared server, and
+    # a second thread would wait for a core the other pages use (Voila's kernels inherit this).
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from traitlets.config import Config  # lazy, with Voila: the server's own tools
     from voila.app import Voila
 
@@ -205,7 +213,8 @@ def main(argv=None) -> int:
     )
     config = Config()
     config.VoilaConfiguration.multi_kernel_manager_class = limited_kernel_manager(args.max_pages)
-    Voila.launch_instance(argv=voila_argv(args.port), tornado_settings=TORNADO_SETTINGS, config=config)
+    argv = voila_argv(args.port, Path(args.notebook).resolve())
+    Voila.launch_instance(argv=argv, tornado_settings=TORNADO_SETTINGS, config=config)
     return 0
 
 

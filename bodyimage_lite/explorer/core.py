@@ -7,7 +7,9 @@ masked image), the true render and mask (one render per change of posture, cache
 joints move its camera), the mask and appearance match, the agreement of the two masks (Fig. 6's
 colours), the distance to the nearest training posture, a two-joint map, a joint's sweep and the
 worst test postures. :meth:`MotorExplorer.widget` wraps it in ipywidgets
-(:mod:`bodyimage_lite.explorer.ui`); everything here is plain numpy, tested from Python.
+(:mod:`bodyimage_lite.explorer.ui`); everything here is plain numpy, tested from Python. The network
+runs in numpy too (:mod:`bodyimage_lite.numpy_net`): the explorer's modules import no torch, so a
+page's kernel holds none (docs/explorer.md, "Kernels on a shared machine").
 """
 
 from __future__ import annotations
@@ -18,8 +20,8 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import torch
 from PIL import Image
+from threadpoolctl import ThreadpoolController
 
 from bodyimage_lite.config import ARM, ArmConfig
 from bodyimage_lite.explorer import draw
@@ -40,22 +42,21 @@ from bodyimage_lite.explorer.views import (
     joint_index,
     sweep_values,
 )
-from bodyimage_lite.inference import model_arm, predict
 from bodyimage_lite.masks import body_mask, masked_on_white, pixel_agreement
 from bodyimage_lite.metrics import appearance_match, mask_match
+from bodyimage_lite.numpy_net import as_numpy_net, predict
+
+# numpy's BLAS (OpenBLAS), found once: finding it on every change would cost milliseconds.
+_THREADPOOLS = ThreadpoolController()
 
 
 @contextlib.contextmanager
 def single_thread():
-    """Run torch on one thread for the duration: one 60x80 forward pass gains nothing from more,
-    and on a busy machine (a training run beside the notebook) a thread pool waiting for free cores
-    turns ~10 ms into ~0.5 s."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
+    """Run numpy's matrix products (its BLAS) on one thread for the duration: one 60x80 forward pass
+    gains nothing from more, and on a busy machine (a training run beside the notebook, or the other
+    pages of a classroom) a thread pool waiting for free cores turns ~10 ms into ~0.5 s."""
+    with _THREADPOOLS.limit(limits=1, user_api="blas"):
         yield
-    finally:
-        torch.set_num_threads(n)
 
 
 @dataclass
@@ -122,10 +123,12 @@ class JointMap:
 class MotorExplorer:
     """A motor state (radians, in the model's joint order), the network's views of it and the truth.
 
-    ``model``: a trained BodyImageNet; its joints ``model.config.joints`` (``arm``: names and
-    ranges) are the explorer's: the paper's four (RShoulderPitch, RShoulderRoll, RElbowRoll,
-    RElbowYaw), or those and HeadYaw, HeadPitch for a ``head`` model, whose truth then renders
-    with the head (the camera) moved. ``threshold``: T for the mask (e_hat <= T is body);
+    ``model``: a trained BodyImageNet (torch; its weights are copied once, into ``net``) or a
+    :class:`~bodyimage_lite.numpy_net.NumpyNet` (the app's, read without torch): the explorer predicts
+    with ``net``, numpy's forward pass (the same ŝ, ê to within float32 rounding). Its joints
+    ``model.config.joints`` (``arm``: names and ranges) are the explorer's: the paper's four
+    (RShoulderPitch, RShoulderRoll, RElbowRoll, RElbowYaw), or those and HeadYaw, HeadPitch for a
+    ``head`` model, whose truth then renders with the head (the camera) moved. ``threshold``: T for the mask (e_hat <= T is body);
     ``motor``: the start posture (n_joints,) rad (default: the middle of every range, the paper's
     reference [0, 0, 0, 0] in normalised units, i.e. [0, -0.5, 0.5, 0] rad for the four arm joints).
 
@@ -159,7 +162,8 @@ class MotorExplorer:
         test_scores="auto",
     ):
         self.model = model
-        self.arm = model_arm(model)
+        self.net = as_numpy_net(model)
+        self.arm = self.net.arm
         self.threshold = float(threshold)
         self.error_vmax = float(error_vmax)
         self.scale = int(scale)
@@ -233,12 +237,17 @@ class MotorExplorer:
             self.ui.sync_threshold()
 
     # --- the network ----------------------------------------------------------------------------
+    def predict(self, motors) -> tuple[np.ndarray, np.ndarray]:
+        """The network's (s_hat, e_hat) at motor states (N, n_joints) rad, each (N, h, w, 3) float32
+        (s_hat in [0, 1], e_hat >= 0): numpy's forward pass, on one thread, a few postures at a time."""
+        with single_thread():
+            return predict(self.net, motors)
+
     def _predict(self):
         key = tuple(self.motor.tolist())
         if key != self._cache_key:
             t = time.perf_counter()
-            with single_thread():
-                s_hat, e_hat = predict(self.model, self.motor[None])
+            s_hat, e_hat = self.predict(self.motor[None])
             self._cache_key, self._cache = key, (s_hat[0], e_hat[0])
             self.timings["predict"] = time.perf_counter() - t
         return self._cache
@@ -336,7 +345,7 @@ class MotorExplorer:
     # --- the kit's data -------------------------------------------------------------------------
     def is_pretrained(self) -> bool:
         if self._pretrained is None:
-            self._pretrained = is_pretrained(self.model)
+            self._pretrained = is_pretrained(self.net)
         return self._pretrained
 
     @property
@@ -458,8 +467,7 @@ class MotorExplorer:
         motors[:, :, ix] = xs[None, :]
         motors[:, :, iy] = ys[:, None]
         flat = motors.reshape(-1, self.arm.n_joints)
-        with single_thread():
-            _, e_hat = predict(self.model, flat)
+        _, e_hat = self.predict(flat)
         true = None
         if quantity == "mask match":
             source = self.truth_source

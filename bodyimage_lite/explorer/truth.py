@@ -22,12 +22,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import torch
 
-from bodyimage_lite import pepper, runs
+from bodyimage_lite import pepper, runfiles
 from bodyimage_lite.config import ARM, PAPER_JOINTS, TEST_SEED, ArmConfig, arm_for
-from bodyimage_lite.dataset import Dataset, DatasetError, load_dataset, sample_rng
+from bodyimage_lite.datafile import Dataset, DatasetError, load_dataset, sample_rng
 from bodyimage_lite.masks import true_mask
+from bodyimage_lite.numpy_net import as_numpy_net, read_model_file
 from bodyimage_lite.pepper import PepperSetupError
 from bodyimage_lite.pixels import area_coverage, area_downsample
 from bodyimage_lite.scenarios import SCENARIOS, make_scenario
@@ -174,9 +174,9 @@ def test_set_paths(joints=PAPER_JOINTS) -> list[tuple[Path, str]]:
     for the paper's joints, ``data/scenarios/<scenario>_test.npz`` for a scenario that babbles others."""
     joints = tuple(joints)
     if joints == PAPER_JOINTS:
-        return [(runs.REPO_ROOT / "data" / "pepper_test.npz", "paper")]
+        return [(runfiles.REPO_ROOT / "data" / "pepper_test.npz", "paper")]
     return [
-        (runs.REPO_ROOT / "data" / "scenarios" / f"{name}_test.npz", name)
+        (runfiles.REPO_ROOT / "data" / "scenarios" / f"{name}_test.npz", name)
         for name in SCENARIOS
         if make_scenario(name).arm.joint_names == joints
     ]
@@ -189,7 +189,7 @@ def _generate_hint(joints) -> str:
         return f"the kit makes none of the joints {', '.join(joints)}"
     path, scenario = paths[0]
     flag = "" if scenario == "paper" else f" --scenario {scenario}"
-    return f"`bodyimage generate --n 2000 --seed 1{flag} --out {path.relative_to(runs.REPO_ROOT)}`"
+    return f"`bodyimage generate --n 2000 --seed 1{flag} --out {path.relative_to(runfiles.REPO_ROOT)}`"
 
 
 def load_test_set(joints=PAPER_JOINTS):
@@ -225,7 +225,7 @@ def _dataset_postures(seed: int, n: int, joints: tuple) -> np.ndarray:
 
 def pretrained_training_postures() -> np.ndarray:
     """The postures the shipped model was trained on (``data/pretrained/config.json`` names the set)."""
-    config = runs.read_json(runs.PRETRAINED / "config.json") or {}
+    config = runfiles.read_json(runfiles.PRETRAINED / "config.json") or {}
     data = config.get("data", {})
     return dataset_postures(int(data.get("seed", 0)), int(data.get("n", 8000)))
 
@@ -241,7 +241,7 @@ def _per_sample(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
 def pretrained_test_scores() -> tuple | None:
     """(test postures (2000, 4) rad, the shipped model's mask match on each, the arm's share of
     each test image or None), or None when ``data/pretrained/per_sample_metrics.npz`` is missing."""
-    path = runs.PRETRAINED / "per_sample_metrics.npz"
+    path = runfiles.PRETRAINED / "per_sample_metrics.npz"
     if not path.exists():
         return None
     mask_match, share = _per_sample(path)
@@ -251,7 +251,7 @@ def pretrained_test_scores() -> tuple | None:
 def run_training_postures(run, joints=PAPER_JOINTS) -> np.ndarray | None:
     """The postures (n, n_joints) rad a run folder's model was trained on, regenerated from the
     seed and size its ``config.json`` records; None when it records neither."""
-    data = (runs.read_json(Path(run) / "config.json") or {}).get("data") or {}
+    data = (runfiles.read_json(Path(run) / "config.json") or {}).get("data") or {}
     if data.get("seed") is None or data.get("n") is None:
         return None
     return dataset_postures(int(data["seed"]), int(data["n"]), joints)
@@ -267,8 +267,8 @@ def run_test_scores(run, joints=PAPER_JOINTS) -> tuple | None:
     if not path.exists():
         return None
     mask_match, share = _per_sample(path)
-    test = (runs.read_json(run / "metrics.json") or {}).get("test_set")
-    test_path = None if not test else Path(test) if Path(test).is_absolute() else runs.REPO_ROOT / test
+    test = (runfiles.read_json(run / "metrics.json") or {}).get("test_set")
+    test_path = None if not test else Path(test) if Path(test).is_absolute() else runfiles.REPO_ROOT / test
     if test_path is not None and test_path.exists():
         with np.load(test_path, allow_pickle=False) as z:
             motor = np.asarray(z["motor"], np.float64) if "motor" in z.files else None
@@ -281,21 +281,19 @@ _PRETRAINED_PARAMS: dict = {}
 
 
 def is_pretrained(model) -> bool:
-    """Does ``model`` hold exactly the weights of ``data/pretrained/model.pt``?"""
-    path = runs.PRETRAINED / "model.pt"
+    """Does ``model`` (a NumpyNet, or a torch BodyImageNet) hold exactly the weights of
+    ``data/pretrained/model.pt``?"""
+    path = runfiles.PRETRAINED / "model.pt"
     if not path.exists():
         return False
     if "params" not in _PRETRAINED_PARAMS:
-        net, _ = runs.load_model(path)
-        _PRETRAINED_PARAMS["params"] = {k: v.detach() for k, v in net.state_dict().items()}
+        _PRETRAINED_PARAMS["params"] = read_model_file(path)[1]
     ref = _PRETRAINED_PARAMS["params"]
     try:
-        mine = model.state_dict()
-    except AttributeError:
+        mine = as_numpy_net(model).weights
+    except (AttributeError, ValueError):  # not a network of the kit's architecture
         return False
-    return mine.keys() == ref.keys() and all(
-        mine[k].shape == ref[k].shape and torch.equal(mine[k].detach().cpu(), ref[k]) for k in ref
-    )
+    return mine.keys() == ref.keys() and all(np.array_equal(mine[k], ref[k]) for k in ref)
 
 
 class NearestPosture:
