@@ -220,10 +220,15 @@ def measure_speed(data, cfg: TrainConfig, seconds: float = 10.0) -> float:
 
 
 def prepare_model(model: BodyImageNet, device: torch.device) -> BodyImageNet:
-    """Move to ``device``; channels_last on CPU, where it speeds the convolutions up ~1.6x."""
+    """Move to ``device``; channels_last on CPU, where it speeds the convolutions up ~1.6x. On a GPU,
+    cuDNN picks its fastest convolution for the run's fixed shapes (``cudnn.benchmark``), and float32
+    matrix products may use TF32 where the GPU has it (Ampere and later; bf16 autocast covers the rest)."""
     model = model.to(device)
     if device.type == "cpu":
         model = model.to(memory_format=torch.channels_last)
+    else:
+        torch.backends.cudnn.benchmark = True
+        torch.backends.cuda.matmul.allow_tf32 = True
     return model
 
 
