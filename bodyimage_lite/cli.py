@@ -45,7 +45,7 @@ from bodyimage_lite.experiments.sample_efficiency import (
     SIZES,
     run_sample_efficiency,
 )
-from bodyimage_lite.experiments.sweep import ENGINES
+from bodyimage_lite.experiments.sweep import ENGINES, check_engine
 from bodyimage_lite.experiments.time_to_quality import SCHEDULES, run_time_to_quality
 from bodyimage_lite.figures import background_stats_figure, dataset_figure, save_figure
 from bodyimage_lite.inference import predict, predict_file
@@ -245,6 +245,7 @@ def _cmd_babbling(args) -> None:
 
 
 def _cmd_time_to_quality(args) -> None:
+    check_engine(args.engine, args.address)  # before the validation set is made
     if not Path(args.val).exists():
         print(f"{args.val} is missing: generating the validation set (500 samples, seed {VALIDATION_SEED})")
     ensure_dataset(args.val, 500, VALIDATION_SEED, workers=args.workers)

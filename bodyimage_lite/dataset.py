@@ -194,6 +194,22 @@ def _versions() -> dict:
     return out
 
 
+def check_generation(
+    n: int, backgrounds: str = "mixed", size=(60, 80), pipeline: str = "kit", scenario: str = "paper"
+) -> None:
+    """Refuse at once what :func:`generate_arrays` would refuse, making nothing: an unknown scenario,
+    no simulator here, fewer than one sample, an unknown pipeline, a bad size, a background folder
+    that is not there."""
+    make_scenario(scenario)
+    require_simulator("Generating a data set")
+    if int(n) < 1:
+        raise SettingError(f"the number of samples n must be at least 1; got {n}", "n")
+    if pipeline not in PIPELINES:
+        raise SettingError(f"pipeline must be one of {', '.join(PIPELINES)}; got {pipeline!r}", "pipeline")
+    parse_size(size)
+    make_backgrounds(backgrounds)  # in this process, on a bad folder
+
+
 def generate_arrays(
     n: int,
     seed: int = 0,
@@ -211,18 +227,12 @@ def generate_arrays(
     ``scenario``: ``paper`` (default) or one of ``bodyimage_lite.scenarios.SCENARIOS``; a
     scenario's objects get ``<name>_coverage`` arrays (N, h, w) float32 beside ``coverage``.
     """
-    kind = make_scenario(scenario)  # fails early on an unknown name
-    require_simulator("Generating a data set")  # before any worker starts
+    check_generation(n, backgrounds, size, pipeline, scenario)  # before any worker starts
+    kind = make_scenario(scenario)
     arm = kind.arm
     extra_names = _EXTRA_OBJECTS.get(scenario, [])
-    if int(n) < 1:
-        raise SettingError(f"the number of samples n must be at least 1; got {n}", "n")
-    if pipeline not in PIPELINES:
-        raise SettingError(f"pipeline must be one of {', '.join(PIPELINES)}; got {pipeline!r}", "pipeline")
     size = parse_size(size)
     workers = max(1, min(int(workers or os.cpu_count() or 1), n))
-
-    make_backgrounds(backgrounds)  # fail early, in this process, on a bad folder
     h, w = size
     out = {
         "motor": np.empty((n, arm.n_joints), np.float64),
@@ -323,10 +333,23 @@ def generate_dataset(out, n: int, seed: int = 0, **options) -> Path:
 
     ``options``: as :func:`generate_arrays` (backgrounds, size, workers, progress).
     """
+    out = _data_file(out)
+    return save_dataset(generate_arrays(n, seed, **options), out)
+
+
+def _data_file(out, setting: str | None = "out") -> Path:
+    """``out`` as a Path, refused (before minutes of generating) unless a data set can be written
+    there: a ``.npz`` file in a folder that exists or can be made, and that this user can write to."""
     out = Path(out)
     if out.suffix != ".npz":
-        raise SettingError(f"the output must be a .npz file, e.g. data/pepper_train.npz; got {out}", "out")
-    return save_dataset(generate_arrays(n, seed, **options), out)
+        raise SettingError(f"the output must be a .npz file, e.g. data/pepper_train.npz; got {out}", setting)
+    folder = next(p for p in (out.parent, *out.parent.parents) if p.exists())  # "." or "/" at the latest
+    if not folder.is_dir() or not os.access(folder, os.W_OK):
+        raise SettingError(
+            f"cannot write the data set {out}: {folder} is not a folder you can write to; choose another place",
+            setting,
+        )
+    return out
 
 
 def ensure_dataset(path, n: int, seed: int, remake_stale: bool = False, **options) -> Dataset:
@@ -337,22 +360,39 @@ def ensure_dataset(path, n: int, seed: int, remake_stale: bool = False, **option
     scenario, or a file that is not a data set) is an error saying what it holds, unless
     ``remake_stale``: then it is made again (the lessons' caches).
     """
-    path = Path(path)
-    if path.exists():
-        try:
-            ds = load_dataset(path)
-            differs = _differences(ds, n, seed, options)
-        except DatasetError as e:
-            differs = [str(e)]
-        if not differs:
-            return ds
+    try:
+        ds = check_dataset(path, n, seed, **options)
+    except DatasetError:
         if not remake_stale:
-            raise DatasetError(
-                f"{path} is not the data set asked for ({'; '.join(differs)}); "
-                "move it away or use another data folder"
-            )
+            raise
+        ds = None
+    if ds is not None:
+        return ds
     generate_dataset(path, n, seed, **options)
     return load_dataset(path)
+
+
+def check_dataset(path, n: int, seed: int, **options) -> Dataset | None:
+    """The data set at ``path`` when it is the one :func:`ensure_dataset` asks for (``n`` samples of
+    ``seed`` made with ``options``); None when the file is missing and can be made there (the options,
+    the simulator and the folder checked, nothing made); else a DatasetError saying what the file holds,
+    or the SettingError that making it would end in, at once."""
+    path = Path(path)
+    if not path.exists():
+        _data_file(path, setting=None)
+        kw = {k: v for k, v in options.items() if k in ("backgrounds", "size", "pipeline", "scenario")}
+        check_generation(n, **kw)
+        return None
+    try:
+        ds = load_dataset(path)
+        differs = _differences(ds, n, seed, options)
+    except DatasetError as e:
+        differs = [str(e)]
+    if differs:
+        raise DatasetError(
+            f"{path} is not the data set asked for ({'; '.join(differs)}); move it away or use another data folder"
+        )
+    return ds
 
 
 def _differences(ds: Dataset, n: int, seed: int, options: dict) -> list[str]:

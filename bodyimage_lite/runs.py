@@ -93,6 +93,34 @@ def _take(lock: Path, tmp: Path, record: dict) -> None:
             f.write(json.dumps(record))
 
 
+def _stale(holder: dict) -> bool:
+    """Was the lock ``holder`` left by a process that is gone (same host, no such pid)?"""
+    return holder.get("host") == socket.gethostname() and not _alive(int(holder.get("pid", -1)))
+
+
+def _locked(folder: Path, holder: dict) -> RunLockedError:
+    """The refusal of a run folder that ``holder`` (a lock's record) trains into."""
+    return RunLockedError(
+        f"{folder} is being trained into by process {holder.get('pid', '?')} on "
+        f"{holder.get('host', '?')} since {holder.get('started', '?')} "
+        f"({holder.get('command', '?')}); wait for it to finish, or train into another "
+        f"folder. If that process is gone, delete {folder / LOCK_NAME}.",
+        "out",
+    )
+
+
+def check_unlocked(folder) -> None:
+    """Raise the :class:`RunLockedError` that :func:`run_lock` would raise now, taking no lock: for a
+    sweep, which checks every run folder before it spends time. A stale lock passes (it is taken over)."""
+    folder = Path(folder)
+    try:
+        holder = read_json(folder / LOCK_NAME)
+    except ValueError:  # being written by its process just now: it is held
+        holder = {}
+    if holder is not None and not _stale(holder):
+        raise _locked(folder, holder)
+
+
 @contextlib.contextmanager
 def run_lock(folder):
     """Hold ``folder/.lock`` while training into ``folder``: a second process is refused with a
@@ -124,15 +152,8 @@ def run_lock(folder):
                     holder = read_json(lock) or {}
                 if holder is None:  # released between the two calls: try again
                     continue
-                stale = holder.get("host") == me["host"] and not _alive(int(holder.get("pid", -1)))
-                if not stale:
-                    raise RunLockedError(
-                        f"{folder} is being trained into by process {holder.get('pid', '?')} on "
-                        f"{holder.get('host', '?')} since {holder.get('started', '?')} "
-                        f"({holder.get('command', '?')}); wait for it to finish, or train into another "
-                        f"folder. If that process is gone, delete {lock}.",
-                        "out",
-                    ) from None
+                if not _stale(holder):
+                    raise _locked(folder, holder) from None
                 print(f"note: {lock} was left by process {holder.get('pid')}, which is gone; taking it over")
                 with contextlib.suppress(FileNotFoundError):
                     lock.unlink()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import json
 import os
 import secrets
@@ -16,8 +17,11 @@ from pathlib import Path
 import pytest
 import torch
 
+from bodyimage_lite import cli, dataset
 from bodyimage_lite.config import SettingError
+from bodyimage_lite.dataset import DatasetError
 from bodyimage_lite.experiments.sweep import DataSpec, RunSpec, run_sweep, seed_cell, seed_summary
+from bodyimage_lite.runs import RunLockedError, run_lock
 from bodyimage_lite.training import train
 
 TINY = {"profile": "ci", "iterations": 20, "checkpoint_every": 10}
@@ -195,8 +199,79 @@ def test_sweeps_refuse_what_they_cannot_do(data, tmp_path):
     run_sweep(specs(tmp_path, data, seeds=(0,)), workers=1, progress=False)
     other = specs(tmp_path, data, seeds=(0,), iterations=30)
     (tmp_path / "seed0" / "result.json").unlink()
-    results = run_sweep(other, workers=1, progress=False)
-    assert "holds a run with other settings (iterations)" in results[0]["error"]
+    with pytest.raises(SettingError, match=r"holds a run with other settings \(iterations\)"):
+        run_sweep(other, workers=1, progress=False)  # refused before anything runs
+
+
+class Generated(Exception):
+    """A data set was about to be generated: what a sweep must not start before its checks."""
+
+
+@pytest.fixture
+def no_generation(monkeypatch):
+    """Generating a data set raises :class:`Generated` at once (minutes saved, and the proof of order)."""
+
+    def generate(*args, **kw):
+        raise Generated(args)
+
+    monkeypatch.setattr(dataset, "generate_dataset", generate)
+
+
+def missing_data(tmp_path, **settings) -> list[RunSpec]:
+    """A run whose data sets are not made yet (a sweep would make them first)."""
+    data = (
+        DataSpec(str(tmp_path / "d" / "train.npz"), 24, 0),
+        DataSpec(str(tmp_path / "d" / "val.npz"), 12, 2),
+    )
+    return [RunSpec("tiny", 0, str(tmp_path / "run"), *data, {**TINY, **settings})]
+
+
+def test_a_cluster_that_is_not_there_is_refused_before_any_data_is_made(tmp_path, no_generation, capsys):
+    address = f"127.0.0.1:{_free_port()}"  # nothing listens there
+    with pytest.raises(SettingError, match=f"nothing answers at {address}") as e:
+        run_sweep(missing_data(tmp_path), engine="ray", address=address, progress=False)
+    assert e.value.setting == "address"
+    flags = ["--engine", "ray", "--address", address, "--workers", "1"]
+    ablate = ["ablate", "--out", str(tmp_path / "a"), "--data-dir", str(tmp_path / "ad"), "--only", "default"]
+    babbling = ["babbling", "--out", str(tmp_path / "b"), "--data-dir", str(tmp_path / "bd"), "--sizes", "10"]
+    ttq = ["time-to-quality", "--out", str(tmp_path / "t"), "--val", str(tmp_path / "val.npz")]
+    for argv in (ablate, babbling, ttq):
+        assert cli.main(argv + flags) == 2, argv[0]
+        err = capsys.readouterr().err
+        assert f"nothing answers at {address}" in err and "(command line: --address)" in err, argv[0]
+
+
+@pytest.mark.skipif(importlib.util.find_spec("ray") is not None, reason="Ray is installed here")
+def test_ray_not_installed_is_said_before_any_data_is_made(tmp_path, no_generation):
+    with socket.socket() as listening:  # something answers at the address; Ray is what is missing
+        listening.bind(("127.0.0.1", 0))
+        listening.listen()
+        address = f"127.0.0.1:{listening.getsockname()[1]}"
+        with pytest.raises(SettingError, match="needs Ray, which is not installed"):
+            run_sweep(missing_data(tmp_path), engine="ray", address=address, progress=False)
+
+
+def test_a_run_folder_being_trained_into_is_refused_before_any_data_is_made(tmp_path, no_generation):
+    spec = missing_data(tmp_path)
+    with run_lock(spec[0].folder), pytest.raises(RunLockedError, match=f"process {os.getpid()}"):
+        run_sweep(spec, workers=1, progress=False)
+
+
+def test_data_and_settings_are_checked_before_any_data_is_made(tmp_path, no_generation):
+    spec = missing_data(tmp_path)
+    Path(spec[0].score_on.path).parent.mkdir(parents=True)
+    Path(spec[0].score_on.path).write_bytes(b"not a data set")  # the second set: the first is to make
+    with pytest.raises(DatasetError, match=r"val\.npz is not the data set asked for"):
+        run_sweep(spec, workers=1, progress=False)
+    (tmp_path / "file").write_text("")
+    under_a_file = DataSpec(str(tmp_path / "file" / "train.npz"), 24, 0)
+    spec = [RunSpec("tiny", 0, str(tmp_path / "run"), under_a_file, under_a_file, TINY)]
+    with pytest.raises(SettingError, match="cannot write the data set"):
+        run_sweep(spec, workers=1, progress=False)
+    with pytest.raises(SettingError, match="iterations must be at least 1"):
+        run_sweep(missing_data(tmp_path / "zero", iterations=0), workers=1, progress=False)
+    with pytest.raises(Generated):  # with nothing wrong, generating is what comes next
+        run_sweep(missing_data(tmp_path / "fine"), workers=1, progress=False)
 
 
 def test_seed_summaries_say_how_many_seeds_are_in():

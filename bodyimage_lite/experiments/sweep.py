@@ -26,8 +26,10 @@ from __future__ import annotations
 import concurrent.futures
 import contextlib
 import dataclasses
+import importlib.util
 import multiprocessing
 import os
+import socket
 import threading
 import time
 import traceback
@@ -41,11 +43,11 @@ from tqdm.auto import tqdm
 
 from bodyimage_lite import hardware
 from bodyimage_lite.config import SettingError, profile
-from bodyimage_lite.dataset import ensure_dataset, load_dataset
+from bodyimage_lite.dataset import check_dataset, ensure_dataset, load_dataset
 from bodyimage_lite.evaluation import evaluate, score_model
 from bodyimage_lite.runs import has_checkpoint, load_checkpoint_model, read_json, write_json
 from bodyimage_lite.threshold import ThresholdError, threshold_for_model
-from bodyimage_lite.training import DeadErrorBranchError, train, train_or_resume
+from bodyimage_lite.training import DeadErrorBranchError, check_run, train, train_or_resume
 
 ENGINES = ("local", "ray")
 RESULT = "result.json"
@@ -54,6 +56,7 @@ RAY_SETUP = (
     "python kit.py setup --with-ray; then, for a cluster on this machine: .venv/bin/ray get-auth-token "
     "--generate, and .venv/bin/ray start --head --node-ip-address 127.0.0.1 --num-cpus 2 (docs/experiments.md)"
 )
+ADDRESS_TIMEOUT_S = 3.0  # a cluster's head answers a connection at once; Ray itself retries for minutes
 
 
 @dataclass(frozen=True)
@@ -69,6 +72,11 @@ class DataSpec:
     def ensure(self, workers=None):
         """The data set, generated first if the file is missing (``dataset.ensure_dataset``)."""
         return ensure_dataset(Path(self.path), self.n, self.seed, workers=workers, **self.options)
+
+    def check(self) -> None:
+        """Refuse now what :meth:`ensure` would refuse after minutes: a file there that is another data
+        set, or one that cannot be made (its options, the simulator, its folder); makes nothing."""
+        check_dataset(Path(self.path), self.n, self.seed, **self.options)
 
     @classmethod
     def of(cls, path) -> DataSpec:
@@ -326,13 +334,44 @@ def _run_local(todo, workers: int, threads: int, progress: _Progress) -> dict:
     return results
 
 
+def _no_ray() -> SettingError:
+    return SettingError(f"--engine ray needs Ray, which is not installed here: {RAY_SETUP}", "engine")
+
+
+def check_engine(engine: str, address=None, reach: bool = True) -> None:
+    """Refuse in seconds an engine a sweep cannot use: an unknown name, an address without Ray, and
+    (``reach``) for Ray an ``address`` HOST:PORT (``ray://`` too) where nothing answers, or no Ray
+    installed. ``auto`` and no address are left to Ray. Called before any data are made."""
+    if engine not in ENGINES:
+        raise SettingError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}", "engine")
+    if address and engine != "ray":
+        raise SettingError("--address names a Ray cluster: use it with --engine ray", "address")
+    if not reach or engine != "ray":
+        return
+    if address and address != "auto":
+        host, _, port = address.split("://", 1)[-1].rpartition(":")
+        if not host or not port.isdigit():
+            raise SettingError(
+                f"address must be auto or HOST:PORT, e.g. 127.0.0.1:6379; got {address!r}", "address"
+            )
+        try:
+            socket.create_connection((host.strip("[]"), int(port)), timeout=ADDRESS_TIMEOUT_S).close()
+        except OSError as e:
+            raise SettingError(
+                f"nothing answers at {address} ({e.strerror or e}): no Ray cluster runs there. Start one "
+                f"({RAY_SETUP}), give the address its head printed, or leave --address out to start Ray for "
+                "this sweep only",
+                "address",
+            ) from None
+    if importlib.util.find_spec("ray") is None:
+        raise _no_ray()
+
+
 def _ray_init(address, workers: int):
     try:
         import ray  # lazy: an optional extra (`kit.py setup --with-ray`), only this engine needs it
     except ImportError:
-        raise SettingError(
-            f"--engine ray needs Ray, which is not installed here: {RAY_SETUP}", "engine"
-        ) from None
+        raise _no_ray() from None
     if ray.is_initialized():
         return ray, False
     try:
@@ -393,11 +432,10 @@ def run_sweep(
     ``workers``: runs at a time (local engine; the CPUs of a Ray instance started for the sweep);
     default: this machine's cores over ``threads``, the torch threads (and CPUs a Ray task asks for) a run. ``address``: an existing Ray cluster (``auto``, ``HOST:PORT``).
     The data sets are made first, each once, so that parallel runs do not make the same file twice.
+    Before that, all that can be is checked (:func:`check_engine`, each run folder's settings and lock,
+    each data set's file or options), so that a sweep that cannot run says why within seconds.
     """
-    if engine not in ENGINES:
-        raise SettingError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}", "engine")
-    if address and engine != "ray":
-        raise SettingError("--address names a Ray cluster: use it with --engine ray", "address")
+    check_engine(engine, address, reach=False)
     specs = list(specs)
     folders = [s.folder for s in specs]
     if len(set(folders)) != len(folders):
@@ -407,7 +445,17 @@ def run_sweep(
     workers = int(workers or max(1, (os.cpu_count() or 1) // int(threads)))
     results = {s.folder: read_json(Path(s.folder) / RESULT) for s in specs}
     todo = [s for s in specs if results[s.folder] is None]
-    for data in {d.path: d for s in todo for d in (s.train, s.score_on)}.values():
+    datas = {d.path: d for s in todo for d in (s.train, s.score_on)}.values()
+    # everything that can be checked, checked before minutes go into data or training
+    if todo:
+        check_engine(engine, address)
+    for spec in todo:
+        cfg = spec.config()
+        _check_folder(spec, cfg)
+        check_run(spec.folder, cfg)  # its settings, a half-way run of others, a process training there
+    for data in datas:
+        data.check()
+    for data in datas:
         data.ensure(workers)
     bar = _Progress(len(specs), len(specs) - len(todo), progress)
     try:
