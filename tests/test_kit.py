@@ -1,6 +1,7 @@
 """kit.py, the set-up behind the two commands: which pins for which Python, and its refusals."""
 
 import importlib.util
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -134,3 +135,17 @@ def test_make_picks_the_newest_supported_python_on_path_or_says_what_to_install(
     none = _make_with(tmp_path / "c", "python3.10")
     assert none.returncode != 0 and "no supported Python on PATH" in none.stderr
     assert "brew install python@3.13" in none.stderr
+
+
+def test_environment_txt_pins_every_direct_dependency_as_the_pins_do():
+    spec = importlib.util.spec_from_file_location("pins", ROOT / "tools" / "pins.py")
+    pins = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(pins)
+    text = (ROOT / "environment.txt").read_text()
+    assert text == pins.environment_text(), "environment.txt is out of date: run  python tools/pins.py"
+    lines = [line for line in text.splitlines() if line and not line.startswith("#")]
+    assert lines and all(re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]*==[^\s=]+", line) for line in lines), lines
+    pinned = kit.pins_for((3, 11)).read_text()
+    for line in lines[:-1]:  # qibullet, the last, is pinned in requirements/no-deps.txt
+        assert re.search(rf"^{re.escape(line)}( |$)", pinned, flags=re.M), line
+    assert "torch==2.13.0" in lines and "pybullet==3.2.7" in lines and "qibullet==1.4.6" in lines

@@ -12,15 +12,24 @@ The files are used as *constraints* (``pip install -c requirements/py3.X.txt -e 
 need (torch's CUDA libraries, which the CPU build of torch does not use) is not installed where it is
 not needed. ``requirements/no-deps.txt`` holds what is installed without its dependencies (qibullet,
 whose declared ``pybullet`` would pull an sdist build where the fork is used).
+
+It also writes ``environment.txt`` at the top level: the kit's direct dependencies (pyproject.toml's, every
+extra, and qibullet) at their exact versions for the reference platform, CPython 3.11 on Linux x86-64,
+read from ``requirements/py3.11.txt``; ``--check`` compares it too.
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import shutil
 import subprocess
 import sys
+import tempfile
+import tomllib
 from pathlib import Path
+
+from packaging.requirements import Requirement
 
 ROOT = Path(__file__).resolve().parent.parent
 REQUIREMENTS = ROOT / "requirements"
@@ -35,6 +44,47 @@ NO_DEPS = (
     " or (python_version < '3.14' and sys_platform == 'darwin')"
     " or (python_version < '3.14' and sys_platform == 'win32' and platform_machine == 'AMD64')\n"
 )
+
+
+ENVIRONMENT = ROOT / "environment.txt"
+REFERENCE = {
+    "python_version": "3.11",
+    "python_full_version": "3.11.7",
+    "sys_platform": "linux",
+    "platform_machine": "x86_64",
+    "platform_system": "Linux",
+    "os_name": "posix",
+}
+
+
+def _norm(name: str) -> str:
+    return re.sub(r"[-_.]+", "-", name).lower()
+
+
+def environment_text(root: Path = ROOT) -> str:
+    """``environment.txt``: each direct dependency ``name==version`` as ``requirements/py3.11.txt`` pins it
+    for the reference platform, grouped as pyproject.toml groups them."""
+    project = tomllib.loads((root / "pyproject.toml").read_text())["project"]
+    versions = {}
+    for line in (root / "requirements" / f"py{PYTHONS[0]}.txt").read_text().splitlines():
+        m = re.match(r"([A-Za-z0-9][A-Za-z0-9._-]*)==([^\s;]+)", line)
+        if m:
+            versions[_norm(m[1])] = m[2]
+    groups = [("the kit (pyproject.toml: dependencies)", project["dependencies"])]
+    groups += [(f"extra [{e}]", project["optional-dependencies"][e]) for e in EXTRAS]
+    lines = [
+        "# The kit's direct dependencies at their exact versions on the reference platform: CPython 3.11 on",
+        "# Linux x86-64. Written by `python tools/pins.py` from pyproject.toml and requirements/py3.11.txt",
+        "# (CI: `python tools/pins.py --check`). Each platform installs requirements/py3.X.txt (README).",
+    ]
+    for title, reqs in groups:
+        lines.append(f"# {title}")
+        for r in map(Requirement, reqs):
+            if r.marker is None or r.marker.evaluate({**REFERENCE, "extra": ""}):
+                lines.append(f"{r.name}=={versions[_norm(r.name)]}")
+    qibullet = re.search(r"^(qibullet==[^\s;]+)", NO_DEPS, flags=re.M)[1]
+    lines += ["# installed without its dependencies (requirements/no-deps.txt)", qibullet]
+    return "\n".join(lines) + "\n"
 
 
 def find_uv() -> str:
@@ -83,14 +133,15 @@ def main(argv: list[str] | None = None) -> None:
         print("$", " ".join(cmd[1:]))
         subprocess.run(cmd, cwd=ROOT, check=True)
     (REQUIREMENTS / "no-deps.txt").write_text(NO_DEPS)
-    print(f"wrote {', '.join(f'requirements/py{v}.txt' for v in PYTHONS)} and requirements/no-deps.txt")
+    ENVIRONMENT.write_text(environment_text())
+    print(
+        f"wrote {', '.join(f'requirements/py{v}.txt' for v in PYTHONS)}, requirements/no-deps.txt and environment.txt"
+    )
 
 
 def check() -> int:
     """0 when every pin file is what this command writes from pyproject.toml (compiled into a temporary
     copy, the files' own versions as preferences); else 1, naming the files that differ."""
-    import tempfile
-
     with tempfile.TemporaryDirectory() as tmp:
         copy = Path(tmp)
         shutil.copy(ROOT / "pyproject.toml", copy / "pyproject.toml")
@@ -106,6 +157,9 @@ def check() -> int:
             for f in REQUIREMENTS.glob("*.txt")
             if f.read_text() != (copy / "requirements" / f.name).read_text()
         ]
+        have = ENVIRONMENT.read_text() if ENVIRONMENT.exists() else ""
+        if have != environment_text(copy):
+            differ.append(ENVIRONMENT.name)
     if differ:
         print(f"not what `python tools/pins.py` writes: {', '.join(differ)} (run it, then commit the files)")
         return 1
