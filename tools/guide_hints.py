@@ -4,6 +4,8 @@ Each exercise's section in docs/teaching.md holds a block between ``<!-- mistake
 ``<!-- /mistakes -->``: every mistake of ``tests/test_checks.py``'s WRONG list, what the check says
 the first time and what a second try adds. This script runs each mistake through its check and
 rewrites the blocks; ``tests/test_checks.py`` fails when the guide and the checks disagree.
+It also rewrites docs/checks.md's catalogue of mutants (``tests/test_check_mutants.py``): per
+exercise, the mutants of its reference solution made, equivalent and caught.
 
     python tools/guide_hints.py
 """
@@ -16,19 +18,26 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
+import test_check_mutants  # noqa: E402 (the tests hold the mutants' verdicts and reasons)
 import test_checks  # noqa: E402 (the tests hold the mistakes, next to the assertions on their hints)
 
 
-def main() -> None:
-    text = test_checks.GUIDE.read_text(encoding="utf-8")
-    new = test_checks.guide_with_tables(text)
+def _rewrite(path: Path, rewrite, what: str) -> None:
+    """Replace ``path``'s text by ``rewrite(text)`` (through a partial file), saying what it did."""
+    text = path.read_text(encoding="utf-8")
+    new = rewrite(text)
     if new == text:
-        print(f"{test_checks.GUIDE.relative_to(ROOT)} is up to date")
+        print(f"{path.relative_to(ROOT)} is up to date")
         return
-    tmp = test_checks.GUIDE.with_suffix(".md.partial")
+    tmp = path.with_suffix(".md.partial")
     tmp.write_text(new, encoding="utf-8")
-    tmp.replace(test_checks.GUIDE)
-    print(f"rewrote the tables of mistakes in {test_checks.GUIDE.relative_to(ROOT)}")
+    tmp.replace(path)
+    print(f"rewrote the {what} in {path.relative_to(ROOT)}")
+
+
+def main() -> None:
+    _rewrite(test_checks.GUIDE, test_checks.guide_with_tables, "tables of mistakes")
+    _rewrite(test_check_mutants.DOC, test_check_mutants.doc_with_catalogue, "catalogue of mutants")
 
 
 if __name__ == "__main__":

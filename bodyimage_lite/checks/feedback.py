@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import copy
 import inspect
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -437,7 +438,9 @@ class _Exercise:
             self.call(student, ())  # says: pass the function itself
         run = adapt(student) if adapt else student
         got = [self.call(run, c.args) for c in cases]
-        expected = [reference(*copy.deepcopy(c.args)) for c in cases]
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            expected = [reference(*copy.deepcopy(c.args)) for c in cases]
         for case, g, e, s in zip(cases, got, expected, specs, strict=True):
             said = self._said(s, g, e)
             if said is not None:
@@ -458,9 +461,11 @@ class _Exercise:
 
     @staticmethod
     def _mistake(fn, args):
-        """What a mistake returns on ``args`` (copies), or :class:`Raised`."""
+        """What a mistake returns on ``args`` (copies), or :class:`Raised`; its warnings (a mean of an
+        empty slice, ...) are the kit's business, not the student's."""
         try:
-            with np.errstate(all="ignore"):
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore")
                 return fn(*copy.deepcopy(args))
         except Exception as err:
             return Raised(_one_line(err))

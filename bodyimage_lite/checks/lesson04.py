@@ -25,6 +25,16 @@ def _scan_crossing(weights, means, stds, n: int = 200_001) -> float | None:
     return float(x[i, 0] - d[i] * (x[i + 1, 0] - x[i, 0]) / (d[i + 1] - d[i]))
 
 
+@functools.lru_cache(maxsize=64)
+def _crossing(weights: tuple, means: tuple, stds: tuple) -> float | None:
+    """:func:`_scan_crossing` of a case, computed once (the check runs again and again in a class)."""
+    return _scan_crossing(weights, means, stds)
+
+
+def _reference(weights, means, stds) -> float | None:
+    return _crossing(*(tuple(np.asarray(a, np.float64).ravel().tolist()) for a in (weights, means, stds)))
+
+
 def _quadratic_roots(weights, means, stds, normalised: bool = True) -> list[float]:
     """All real T where w1 N(T; m1, s1) = w2 N(T; m2, s2); ``normalised=False`` drops the 1/s factors."""
     (w1, w2), (m1, m2), (s1, s2) = (np.asarray(a, np.float64).ravel() for a in (weights, means, stds))
@@ -70,16 +80,18 @@ _WEIGHTS = Hint(
 )
 
 
-def equal_posterior_threshold(student) -> None:
-    """Check exercise 4.1: ``equal_posterior_threshold(weights, means, stds)``.
-
-    Two components (arrays of 2, any order) -> float T between the means where
-    w1 N(T; m1, s1) = w2 N(T; m2, s2). Compared with a brute-force scan between the means; a grid
-    search (within 1/500 of the distance between the means) passes with a note on its precision.
-    """
-    ex = _Exercise("4.1")
+@functools.lru_cache(maxsize=1)
+def _threshold_cases() -> list[Case]:
+    """The cases of exercise 4.1, made once: hand-checkable pairs first, then random ones."""
     rng = np.random.default_rng(41)
     rand = (np.r_[0.35, 0.65], rng.uniform(0.0, 1.0, 2) + np.r_[0.0, 0.6], rng.uniform(0.05, 0.2, 2))
+    # more pairs: means either side of 0 or both negative, stds from narrow to wide, either one wider
+    more = []
+    while len(more) < 6:
+        w = rng.uniform(0.15, 0.85)
+        m, s = rng.uniform(-1.0, 1.0, 2), rng.uniform(0.05, 0.6, 2)
+        if abs(m[0] - m[1]) > 0.3 and _scan_crossing([w, 1 - w], m, s) is not None:
+            more.append((np.r_[w, 1 - w], m, s))
     params = [
         ("weights (0.5, 0.5), means (0, 1), stds (0.2, 0.2)", ([0.5, 0.5], [0.0, 1.0], [0.2, 0.2])),
         ("weights (0.8, 0.2), means (0, 1), stds (0.25, 0.25)", ([0.8, 0.2], [0.0, 1.0], [0.25, 0.25])),
@@ -103,7 +115,27 @@ def equal_posterior_threshold(student) -> None:
             rand,
         ),
     ]
-    cases = [Case(text, tuple(np.asarray(a, np.float64) for a in p)) for text, p in params]
+    params += [
+        (
+            "another random pair: weights ({:.4g}, {:.4g}), means ({:.4g}, {:.4g}), stds ({:.4g}, {:.4g})".format(
+                *np.concatenate(p)
+            ),
+            p,
+        )
+        for p in more
+    ]
+    return [Case(text, tuple(np.asarray(a, np.float64) for a in p)) for text, p in params]
+
+
+def equal_posterior_threshold(student) -> None:
+    """Check exercise 4.1: ``equal_posterior_threshold(weights, means, stds)``.
+
+    Two components (arrays of 2, any order) -> float T between the means where
+    w1 N(T; m1, s1) = w2 N(T; m2, s2). Compared with a brute-force scan between the means; a grid
+    search (within 1/500 of the distance between the means) passes with a note on its precision.
+    """
+    ex = _Exercise("4.1")
+    cases = _threshold_cases()
     spans = [float(np.ptp(c.args[1])) for c in cases]
     mistakes = [
         (_nth_root(0), _OTHER_ROOT),
@@ -133,12 +165,12 @@ def equal_posterior_threshold(student) -> None:
     # A grid search (the authors' code scans 1000 points) is right to within its step: accepted,
     # and said so below, where the closed form would be exact.
     grid = [Result("T", rtol=0.0, atol=span / 500) for span in spans]
-    got = ex.check(student, cases, _scan_crossing, grid, mistakes)
+    got = ex.check(student, cases, _reference, grid, mistakes)
     imprecise = 0.0  # the largest deviation left, as a share of the means' distance
     for g, c, span in zip(got, cases, spans, strict=True):
         exact = Result("T", rtol=0.0, atol=1e-6 * span, cond=1e3)
         arr, _, eps = exact.read(g, 0.0)
-        expected = np.asarray(_scan_crossing(*c.args))
+        expected = np.asarray(_reference(*c.args))
         if not exact.close(arr, expected, eps):
             imprecise = max(imprecise, float(abs(arr - expected)) / span)
     if imprecise:

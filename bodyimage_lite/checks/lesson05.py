@@ -22,6 +22,8 @@ def _mask_cases(seed: int):
     rand_p[3], rand_t[3] = False, False
     # little body in much background, as in the lesson's images: the pixel accuracy is far from the IoU
     small_p, small_t = rng.random((3, 6, 4, 3)) < 0.1, rng.random((3, 6, 4)) < 0.1
+    one_p, one_t = np.zeros((1, 2, 2, 3), bool), np.zeros((1, 2, 2), bool)
+    one_p[0, 0, 1, 1] = True  # a union of one component: IoU 0
     return [
         (
             "one 2 x 2 image (true: the top row; predicted: the top row and the red channel of pixel (1, 0))",
@@ -31,6 +33,11 @@ def _mask_cases(seed: int):
         ("two 2 x 2 images, the first with no body and nothing predicted", empty_p, empty_t),
         ("a random batch of 4 images of 5 x 6 (the last one empty)", rand_p, rand_t),
         ("a random batch of 3 images of 6 x 4, each with a little body", small_p, small_t),
+        (
+            "one 2 x 2 image with no body and one predicted component (the green of pixel (0, 1))",
+            one_p,
+            one_t,
+        ),
     ]
 
 

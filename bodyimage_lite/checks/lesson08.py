@@ -186,6 +186,7 @@ def _reach_cases() -> list[Case]:
         Case("the same curve, target 0.9 (never reached)", (n4, up, 0.9)),
         Case("the same curve, target 0.1 (already reached at 1000)", (n4, up, 0.1)),
         Case("the same curve, target 0.2 (reached exactly at 1000)", (n4, up, 0.2)),
+        Case("the same curve, target 0.8 (reached exactly at the last point, 8000)", (n4, up, 0.8)),
         Case(
             "n = 1000, 2000, 4000, 8000 with mask matches 0.2, 0.6, 0.5, 0.8 (not monotone) and target 0.55",
             (n4, np.array([0.2, 0.6, 0.5, 0.8]), 0.55),
