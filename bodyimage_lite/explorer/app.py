@@ -25,6 +25,7 @@ from pathlib import Path
 
 from bodyimage_lite import numpy_net, runfiles
 from bodyimage_lite.explorer.core import MotorExplorer
+from bodyimage_lite.explorer.memory import release_memory
 from bodyimage_lite.explorer.truth import (
     pretrained_test_scores,
     pretrained_training_postures,
@@ -121,6 +122,7 @@ def build(model_file=None):
     explorer = make_explorer(model_file)
     widget = explorer.widget()
     widget.explorer = explorer
+    release_memory()  # what building the widgets freed (about 25 MiB), for the other pages
     # for the teacher, in the server's log (the kernel's own stderr), not on the students' page
     print(
         f"explorer built in {time.perf_counter() - t:.1f} s{_since_start()}", file=sys.__stderr__, flush=True

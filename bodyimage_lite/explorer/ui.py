@@ -22,6 +22,7 @@ import ipywidgets as W
 import numpy as np
 
 from bodyimage_lite.explorer import draw
+from bodyimage_lite.explorer.memory import release_memory
 from bodyimage_lite.explorer.views import (
     MAP_QUANTITIES,
     MIN_ARM_SHARE,
@@ -443,6 +444,7 @@ class ExplorerUI:
             f"data-kernel-end='{1000 * time.time():.1f}'>update {self.count}</span>: "
             f"{1000 * compute:.0f} ms in the kernel" + (f" ({', '.join(parts)})" if parts else "")
         )
+        release_memory()  # after the status line: the page does not wait for it
 
     def _readout_texts(self, tr, sc) -> dict:
         ex = self.ex
@@ -509,6 +511,7 @@ class ExplorerUI:
             return
         self._map_seconds = time.perf_counter() - t
         self.draw_map()
+        release_memory()  # a map's arrays: 30 MiB freed but kept otherwise
 
     def draw_map(self) -> None:
         jm = self.ex.joint_map
