@@ -1,23 +1,36 @@
-"""How many students one server serves: the explorer app with many pages open at once.
+"""How many students one server serves: the explorer app with many pages open at once, before and
+after the explorer's kernel lost torch (bodyimage_lite.numpy_net), measured in one run.
 
-Run:  .venv/bin/python benchmarks/bench_classroom.py [--pages 30] [--changes 10] [--busy 5]
+Run:  .venv/bin/python benchmarks/bench_classroom.py [--pages 10] [--changes 10] [--busy 5]
+                                                     [--setup torch numpy]
 
-Starts the Voila app of ``make explorer`` (``--max-pages`` one above ``--pages``), opens ``--pages``
+For each kernel setup (``--setup``; both by default, the baseline first):
+
+- ``torch``, the baseline: the kernel as it was before, kept runnable here without git: a notebook
+  written to build/browser/ imports what the kernel used to import (torch, ``runs``, ``inference``,
+  ``dataset`` with its background libraries), makes the explorer predict with torch
+  (``inference.predict``: one thread, all of a map's postures in one batch) and builds the app;
+- ``numpy``, the app as shipped (``notebooks/explorer/app.ipynb``): no torch in the kernel, the
+  network in numpy, a few postures at a time.
+
+it starts the Voila app of ``make explorer`` (``--max-pages`` one above ``--pages``), opens ``--pages``
 pages one after another in headless Chromium (Debian's, driven by Playwright, as the browser tests
-do), and after each records the time the page took to show the explorer, the number of kernels,
-their memory together and the machine's memory in use. Then, with every page open, it times
-``--changes`` changes on the first page (from the Enter key to the new images on screen, as
-bench_explorer.py), first with the other pages idle, then with ``--busy`` other pages changing a joint
-just before each measured change (their kernels computing at the same time). The baseline, measured
-in the same run, is the first page alone before the others open.
+do), and records the time each page took to show the explorer. It times ``--changes`` changes on the
+first page alone (from the Enter key to the new images on screen, as bench_explorer.py), then, with
+every page open, again with the other pages idle, then with ``--busy`` other pages changing a joint
+just before each measured change (their kernels computing at the same time). Last, each kernel's
+memory: resident (RSS), unique (USS: freed when it ends) and proportional (PSS: its own pages plus
+its share of those it shares, e.g. libraries; the sum over processes is what they take of the
+machine). Pages per GiB = pages / (the kernels' PSS together).
 
-Prints the figures and writes them to build/browser/bench_classroom.json (docs/teaching.md, "A
-shared server for the explorer", cites them).
+Prints the figures and writes them to build/browser/bench_classroom.json (docs/explorer.md, "Kernels
+on a shared machine", and docs/teaching.md, "A shared server for the explorer", cite them).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import statistics
@@ -25,18 +38,56 @@ import sys
 import time
 from pathlib import Path
 
+import nbformat
 import psutil
 
-from bodyimage_lite import hardware, runs
+from bodyimage_lite import hardware, runfiles
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import browser_harness as B
 
-OUT = runs.REPO_ROOT / "build" / "browser"
+OUT = runfiles.REPO_ROOT / "build" / "browser"
 VIEWPORT = {"width": 1280, "height": 1500}
+SETUPS = ("torch", "numpy")
+
+# The baseline kernel: the explorer as it ran before bodyimage_lite.numpy_net (the same app, the
+# network run by torch, and what the kernel imported then).
+TORCH_KERNEL = """\
+# The explorer's kernel before numpy_net (benchmarks/bench_classroom.py --setup torch): torch and the
+# data set's modules imported, the network run by torch on one thread, a map's postures in one batch.
+import torch
+
+from bodyimage_lite import dataset, inference, runs  # noqa: F401 (what the kernel imported then)
+from bodyimage_lite.explorer import app
+from bodyimage_lite.explorer.core import MotorExplorer
+
+_MODEL = runs.load_model(runs.PRETRAINED / "model.pt")[0]
 
 
-def _trips(page, n: int, others=(), value_of=lambda k: 0.3) -> float:
+def _torch_predict(self, motors):
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        return inference.predict(_MODEL, motors)
+    finally:
+        torch.set_num_threads(n)
+
+
+MotorExplorer.predict = _torch_predict
+app.build()
+"""
+
+
+def torch_notebook(path: Path) -> Path:
+    """Write the baseline's one-cell notebook to ``path``."""
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(TORCH_KERNEL)])
+    nb.metadata["kernelspec"] = {"display_name": "Python 3", "language": "python", "name": "python3"}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    nbformat.write(nb, str(path))
+    return path
+
+
+def _trips(page, n: int, others=()) -> float:
     """The median round trip (s) of ``n`` changes on ``page``; before each, every page in ``others``
     gets a change too, not waited for (its kernel computes while the measured one does)."""
     trips = []
@@ -48,15 +99,29 @@ def _trips(page, n: int, others=(), value_of=lambda k: 0.3) -> float:
     return statistics.median(trips)
 
 
-def run(pages: int, changes: int, busy: int) -> dict:
+def _memory(procs) -> list[dict]:
+    """RSS, USS and PSS (bytes) of each process (one that has exited is left out)."""
+    out = []
+    for p in procs:
+        with contextlib.suppress(psutil.Error):
+            m = p.memory_full_info()
+            out.append({"pid": p.pid, "rss": m.rss, "uss": m.uss, "pss": m.pss})
+    return out
+
+
+def run(setup: str, pages: int, changes: int, busy: int) -> dict:
+    """One setup's figures (module docstring)."""
     from playwright.sync_api import sync_playwright
 
     chromium = B.find_chromium()
     port = B.free_port()
     env = {**os.environ, "BODYIMAGE_KERNEL_IDLE_TIMEOUT": "3600"}
-    cmd = B.voila_command(port, "--max-pages", str(pages + 1))
-    record = {"pages": [], "cpu": hardware.cpu().model, "cores": os.cpu_count()}
-    with B.serve(cmd, port, OUT / "bench_classroom.log", env=env, timeout=120) as server:
+    extra = ["--max-pages", str(pages + 1)]
+    if setup == "torch":
+        extra += ["--notebook", str(torch_notebook(OUT / "bench_classroom_torch.ipynb"))]
+    cmd = B.voila_command(port, *extra)
+    record = {"setup": setup, "pages": [], "cpu": hardware.cpu().model, "cores": os.cpu_count()}
+    with B.serve(cmd, port, OUT / f"bench_classroom_{setup}.log", env=env, timeout=120) as server:
         with sync_playwright() as p:
             browser = B.launch(p, chromium)
             opened = []
@@ -66,55 +131,99 @@ def run(pages: int, changes: int, busy: int) -> dict:
                 page.goto(f"http://127.0.0.1:{port}/", timeout=300_000)
                 B.wait_for_app(page, timeout=300)
                 kernels = B.kernels(server)
-                row = {
-                    "page": i + 1,
-                    "load_s": time.monotonic() - t,
-                    "kernels": len(kernels),
-                    "kernel_bytes": B.kernels_memory(kernels),
-                    "machine_used_bytes": psutil.virtual_memory().used,
-                }
+                row = {"page": i + 1, "load_s": time.monotonic() - t, "kernels": len(kernels)}
+                row["kernel_rss_bytes"] = B.kernels_memory(kernels)
                 record["pages"].append(row)
                 print(
-                    f"page {i + 1:2d}: on screen in {row['load_s']:.1f} s; {row['kernels']} kernels, "
-                    f"{row['kernel_bytes'] / 2**30:.2f} GiB together; machine {row['machine_used_bytes'] / 2**30:.1f} GiB used",
+                    f"[{setup}] page {i + 1:2d}: on screen in {row['load_s']:.1f} s; {row['kernels']} kernels, "
+                    f"{row['kernel_rss_bytes'] / 2**30:.2f} GiB resident together",
                     flush=True,
                 )
                 opened.append(page)
                 if i == 0:
                     record["alone_median_s"] = _trips(page, changes)
                     print(
-                        f"one page alone: median round trip {1000 * record['alone_median_s']:.0f} ms",
+                        f"[{setup}] one page alone: median round trip {1000 * record['alone_median_s']:.0f} ms",
                         flush=True,
                     )
             record["idle_median_s"] = _trips(opened[0], changes)
             record["busy"] = min(busy, pages - 1)
             record["busy_median_s"] = _trips(opened[0], changes, opened[1 : 1 + record["busy"]])
+            kernels = B.kernels(server)
+            record["kernels"] = _memory(kernels)
+            record["server"] = _memory([psutil.Process(server.pid)])
             browser.close()
-    last = record["pages"][-1]
+    mem = record["kernels"]
+    for key in ("rss", "uss", "pss"):
+        record[f"kernel_{key}_mib"] = statistics.mean(k[key] for k in mem) / 2**20
+    record["pages_per_gib"] = len(mem) / (sum(k["pss"] for k in mem) / 2**30)
+    record["pages_per_gib_rss"] = len(mem) / (sum(k["rss"] for k in mem) / 2**30)
+    loads = [r["load_s"] for r in record["pages"]]
     print(
-        f"\n{pages} pages open: {last['kernels']} kernels, {last['kernel_bytes'] / 2**30:.1f} GiB together "
-        f"({last['kernel_bytes'] / max(last['kernels'], 1) / 2**20:.0f} MiB each); "
-        f"page load {min(r['load_s'] for r in record['pages']):.1f}-{max(r['load_s'] for r in record['pages']):.1f} s"
+        f"[{setup}] {pages} pages open: {len(mem)} kernels of {record['kernel_rss_mib']:.0f} MiB resident, "
+        f"{record['kernel_uss_mib']:.0f} MiB unique, {record['kernel_pss_mib']:.0f} MiB proportional each "
+        f"(mean); {record['pages_per_gib']:.2f} pages per GiB; page load {min(loads):.1f}-{max(loads):.1f} s"
     )
     print(
-        f"round trip, median of {changes}: {1000 * record['alone_median_s']:.0f} ms alone (baseline), "
+        f"[{setup}] round trip, median of {changes}: {1000 * record['alone_median_s']:.0f} ms alone, "
         f"{1000 * record['idle_median_s']:.0f} ms with {pages - 1} idle pages beside it "
         f"({record['idle_median_s'] / record['alone_median_s']:.2f}x), "
         f"{1000 * record['busy_median_s']:.0f} ms with {record['busy']} pages changing at the same time "
-        f"({record['busy_median_s'] / record['alone_median_s']:.2f}x)"
+        f"({record['busy_median_s'] / record['alone_median_s']:.2f}x)",
+        flush=True,
     )
     return record
 
 
+def summary(records: dict) -> dict:
+    """Before (torch) against after (numpy), where both ran: the ratios, and the pages that 24 GiB
+    would hold at each kernel's PSS."""
+    out = {}
+    for setup, r in records.items():
+        out[setup] = {
+            "pages_per_gib": r["pages_per_gib"],
+            "pages_in_24_gib": int(24 * r["pages_per_gib"]),
+            "kernel_pss_mib": r["kernel_pss_mib"],
+            "alone_ms": 1000 * r["alone_median_s"],
+            "idle_ms": 1000 * r["idle_median_s"],
+        }
+    if len(records) == 2:
+        before, after = records["torch"], records["numpy"]
+        out["pages_per_gib_ratio"] = after["pages_per_gib"] / before["pages_per_gib"]
+        out["pages_per_gib_rss_ratio"] = after["pages_per_gib_rss"] / before["pages_per_gib_rss"]
+        out["alone_ratio"] = after["alone_median_s"] / before["alone_median_s"]
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--pages", type=int, default=30, help="pages opened at once (default 30)")
+    ap.add_argument("--pages", type=int, default=10, help="pages opened at once, each setup (default 10)")
     ap.add_argument("--changes", type=int, default=10, help="measured changes each time (default 10)")
     ap.add_argument("--busy", type=int, default=5, help="pages changing beside the measured one (default 5)")
+    ap.add_argument(
+        "--setup",
+        nargs="+",
+        choices=SETUPS,
+        default=list(SETUPS),
+        help="the kernels to measure: torch (the baseline, before numpy_net), numpy (the app); default both",
+    )
     args = ap.parse_args()
-    record = run(args.pages, args.changes, args.busy)
+    records = {s: run(s, args.pages, args.changes, args.busy) for s in SETUPS if s in args.setup}
+    result = {"setups": records, "summary": summary(records)}
+    s = result["summary"]
+    for setup in records:
+        print(
+            f"{setup:5s}: {s[setup]['pages_per_gib']:.2f} pages per GiB (kernel PSS {s[setup]['kernel_pss_mib']:.0f} MiB; "
+            f"24 GiB would hold {s[setup]['pages_in_24_gib']}); one page alone {s[setup]['alone_ms']:.0f} ms, "
+            f"with the others idle {s[setup]['idle_ms']:.0f} ms"
+        )
+    if "pages_per_gib_ratio" in s:
+        print(
+            f"pages per GiB: {s['pages_per_gib_ratio']:.2f}x the baseline's ({s['pages_per_gib_rss_ratio']:.2f}x by "
+            f"resident memory); one page alone: {s['alone_ratio']:.2f}x the baseline's round trip"
+        )
     OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / "bench_classroom.json").write_text(json.dumps(record, indent=1))
+    (OUT / "bench_classroom.json").write_text(json.dumps(result, indent=1))
     print(f"wrote {OUT / 'bench_classroom.json'}")
 
 
