@@ -21,7 +21,8 @@ def _sweep(joint: int, n: int) -> np.ndarray:
 
 _ENDS = Hint(
     "the sweep includes both ends of the joint's range, in as many evenly spaced values as there are steps.",
-    "the function that makes the values: numpy's evenly spaced values with both ends included.",
+    "the spacing of the values: the last one must land on the range's upper end, so there is one step "
+    "fewer than values.",
 )
 _COLUMN = Hint(
     "the sweep goes in the column of the joint you were given, counted from 0; the other columns hold "
@@ -74,7 +75,7 @@ def sweep_postures(student) -> None:
         ),
         (lambda b, j, n: _posture(b, j, arange(b, j, n)), _ENDS),
         (lambda b, j, n: _posture(b, j, arange(b, j, n))[: n - 1], _ENDS),
-        (lambda b, j, n: _posture(b, j, np.linspace(*ARM.joint_ranges[j], n, endpoint=False)), _ENDS),
+        # (linspace without its end point gives the same values as the arange: one hint fits both)
         (lambda b, j, n: _posture(b, j, _sweep(j, n), column=(j + 1) % 4), _COLUMN),
         (lambda b, j, n: _posture(b, j, _sweep(j, n), column=(j - 1) % 4), _COLUMN),
         (
