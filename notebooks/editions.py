@@ -102,6 +102,7 @@ COLAB_BADGE = "https://colab.research.google.com/assets/colab-badge.svg"
 COLAB_LINK_RE = re.compile(r"\[!\[Open In Colab\]\([^)]*\)\]\((?P<url>[^)]*)\)")
 README_LINKS = ("<!-- colab-links: written by notebooks/editions.py -->", "<!-- colab-links end -->")
 REPO_RE = re.compile(r"^[A-Za-z0-9_.-]+/[A-Za-z0-9_.-]+$")
+README_CLONE_RE = re.compile(r"git clone --depth 1 https://github\.com/[A-Za-z0-9_.-]+/[A-Za-z0-9_.-]+")
 
 
 def course(path: Path | str = COURSE_FILE) -> dict:
@@ -142,10 +143,12 @@ def readme_links(sources, setting: dict | None = None) -> str:
 
 
 def write_readme_links(sources, readme: Path = README, log=print) -> bool:
-    """Put :func:`readme_links` between the README's markers; True if it changed."""
+    """Put :func:`readme_links` between the README's markers, and the course's repository in its clone
+    command; True if it changed."""
     text = readme.read_text(encoding="utf-8")
     start, end = text.index(README_LINKS[0]), text.index(README_LINKS[1]) + len(README_LINKS[1])
     new = text[:start] + readme_links(sources) + text[end:]
+    new = README_CLONE_RE.sub(f"git clone --depth 1 https://github.com/{course()['repo']}", new)
     if new == text:
         log(f"{readme.name}'s Colab links are up to date")
         return False

@@ -500,6 +500,8 @@ def test_the_readme_lists_every_lesson_in_both_editions():
     assert editions.readme_links(SOURCES) in text, (
         "README's Colab links are out of date: run `make notebooks`"
     )
+    clones = editions.README_CLONE_RE.findall(text)
+    assert clones == [f"git clone --depth 1 https://github.com/{editions.course()['repo']}"], clones
 
 
 def test_one_setting_moves_every_link_and_the_cell(tmp_path):
