@@ -310,8 +310,8 @@ for name, v in (("kNN mean |s - median|", knn_dev), ("network's e_hat", e6)):
 
 # %% [markdown]
 # On the world the two agree (with the kit's 8000 training samples: about 0.175 both): both measure how much the
-# background varies, which no posture explains. On the body they do not: the kNN estimate (about 0.12) is three times
-# the network's (about 0.04), because the 5 nearest samples are 5 *different* postures, and the arm moves between
+# background varies, which no posture explains. On the body they do not: the kNN estimate (about 0.12) is five times
+# the network's (about 0.02), because the 5 nearest samples are 5 *different* postures, and the arm moves between
 # them. The network interpolates smoothly between postures, so its error on the body is far lower; that is what makes
 # the body stand out in the histogram, and why a network needs fewer samples than a kNN estimate (lesson 1, the curse
 # of dimensionality).
