@@ -93,16 +93,23 @@ def _threshold_cases() -> list[Case]:
         if abs(m[0] - m[1]) > 0.3 and _scan_crossing([w, 1 - w], m, s) is not None:
             more.append((np.r_[w, 1 - w], m, s))
     params = [
-        ("weights (0.5, 0.5), means (0, 1), stds (0.2, 0.2)", ([0.5, 0.5], [0.0, 1.0], [0.2, 0.2])),
-        ("weights (0.8, 0.2), means (0, 1), stds (0.25, 0.25)", ([0.8, 0.2], [0.0, 1.0], [0.25, 0.25])),
-        (
-            "weights (0.7, 0.3), means (0.2, 0.03), stds (0.06, 0.01): the high component first",
-            ([0.7, 0.3], [0.2, 0.03], [0.06, 0.01]),
-        ),
         (
             # the larger root is then outside the means: "take the larger root" is caught here
             "weights (0.5, 0.5), means (0, 1), stds (0.5, 0.1): the narrow component has the higher mean",
             ([0.5, 0.5], [0.0, 1.0], [0.5, 0.1]),
+        ),
+        (
+            "weights (0.7, 0.3), means (0.2, 0.03), stds (0.06, 0.01): the high component first",
+            ([0.7, 0.3], [0.2, 0.03], [0.06, 0.01]),
+        ),
+        # equal stds after the general case: the T^2 terms cancel and the equation is linear (a = 0)
+        (
+            "weights (0.5, 0.5), means (0, 1), stds (0.2, 0.2): equal stds, so the equation is linear in T",
+            ([0.5, 0.5], [0.0, 1.0], [0.2, 0.2]),
+        ),
+        (
+            "weights (0.8, 0.2), means (0, 1), stds (0.25, 0.25): equal stds, so the equation is linear in T",
+            ([0.8, 0.2], [0.0, 1.0], [0.25, 0.25]),
         ),
         (
             "weights (0.3, 0.7), means (1, 0), stds (0.3, 0.3): equal stds, the high component first",
