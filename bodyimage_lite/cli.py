@@ -38,6 +38,7 @@ from bodyimage_lite.experiments.ablation import run_ablation
 from bodyimage_lite.experiments.ceiling import run_ceiling
 from bodyimage_lite.experiments.comparison import comparison_table, run_comparison
 from bodyimage_lite.experiments.decomposition import run_decomposition
+from bodyimage_lite.experiments.error_branch import watch_error_branch
 from bodyimage_lite.experiments.sample_efficiency import (
     ITERATIONS,
     SCENARIO_OF_DIMENSION,
@@ -152,9 +153,23 @@ def _cmd_figure_backgrounds(args) -> None:
 def _cmd_train(args) -> None:
     overrides = {f.name: getattr(args, f.name) for f in dataclasses.fields(TrainConfig)}
     ds = load_dataset(args.data)
-    ds = ds.subset(args.samples) if args.samples else ds
+    ds = ds.subset(args.samples) if args.samples is not None else ds  # --samples 0 is refused, not "all"
     result = run_training(ds, args.out, profile(args.profile, **overrides), resume=args.resume)
     print(f"wrote {result.model_file}")
+
+
+def _cmd_error_branch(args) -> None:
+    if args.every < 1 or args.until < args.every:
+        raise SettingError(f"--every must be at least 1 and at most --until; got {args.every}, {args.until}")
+    overrides = {f.name: getattr(args, f.name) for f in dataclasses.fields(TrainConfig)}
+    record = watch_error_branch(
+        load_dataset(args.data), args.out, profile(args.profile, **overrides), args.until, args.every
+    )
+    dead = [i for i, p in zip(record["iteration"], record["positive"]) if p == 0.0]
+    state = f"dead from iteration {dead[0]:,}" if dead else "alive"
+    print(
+        f"error branch {state} (probed {len(record['iteration'])} times); wrote {Path(args.out) / 'error_branch.json'}"
+    )
 
 
 def _cmd_evaluate(args) -> None:
@@ -399,6 +414,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_train_overrides(p)
     p.set_defaults(func=_cmd_train)
+
+    p = sub.add_parser(
+        "error-branch", help="train a run, probing the error branch on the way (why it dies at a high LR)"
+    )
+    p.add_argument(
+        "--data", default="data/pepper_train.npz", help="training set (default data/pepper_train.npz)"
+    )
+    p.add_argument("--out", default="runs/error_branch", help="run folder (default runs/error_branch)")
+    p.add_argument("--profile", default="quick", choices=sorted(PROFILES), help="the run's profile (quick)")
+    p.add_argument("--until", type=int, default=1500, help="stop after this iteration (default 1500)")
+    p.add_argument("--every", type=int, default=50, help="probe every this many iterations (default 50)")
+    _add_train_overrides(p)
+    p.set_defaults(func=_cmd_error_branch)
 
     p = sub.add_parser("evaluate", help="threshold from training data, metrics and figures on a test set")
     p.add_argument("--run", default="pretrained", help="run folder, model.pt, or `pretrained` (default)")

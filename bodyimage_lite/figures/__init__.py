@@ -39,6 +39,7 @@ from bodyimage_lite.figures.errors import (
 )
 from bodyimage_lite.figures.experiments import (
     comparison_figure,
+    error_branch_figure,
     sample_efficiency_figure,
     time_to_quality_figure,
 )
@@ -82,6 +83,7 @@ __all__ = [
     "components_figure",
     "dataset_figure",
     "dispersion_figure",
+    "error_branch_figure",
     "error_histograms_figure",
     "error_vs_ceiling_figure",
     "evaluation_figure",

@@ -1,0 +1,32 @@
+"""The error branch watched along a run (experiments.error_branch): what the probe reads, and a dead branch
+seen as dead."""
+
+import torch
+
+from bodyimage_lite.config import ModelConfig, profile
+from bodyimage_lite.experiments.error_branch import error_branch_layers, probe, watch_error_branch
+from bodyimage_lite.model import BodyImageNet
+
+
+def test_the_probe_reads_the_final_relus_input_and_sees_a_dead_branch():
+    torch.manual_seed(0)
+    model = BodyImageNet(ModelConfig(filters=8))
+    motor = torch.rand(16, 4) * 2 - 1
+    alive = probe(model, motor)
+    assert 0 < alive["positive"] < 1 and len(alive["bias"]) == 3
+    assert list(alive["layers"]) == [n for n, _ in error_branch_layers(model)]
+    _, e_hat = model(motor)
+    assert abs(alive["positive"] - float((e_hat > 0).float().mean())) < 1e-6  # what the ReLU lets through
+    with torch.no_grad():
+        error_branch_layers(model)[-1][1].bias.fill_(-1e3)  # every output below 0: the ReLU passes nothing
+    assert probe(model, motor)["positive"] == 0.0
+
+
+def test_a_watched_run_is_probed_every_few_iterations_and_continues(small_dataset, tmp_path):
+    cfg = profile("ci")
+    record = watch_error_branch(small_dataset, tmp_path / "w", cfg, until=20, every=10, n_probe=8)
+    assert record["iteration"] == [10, 20] and record["died"] is None
+    assert len(record["updates"]) == 2 and all(v > 0 for v in record["updates"][-1].values())
+    again = watch_error_branch(small_dataset, tmp_path / "w", cfg, until=30, every=10, n_probe=8)
+    assert again["iteration"] == [10, 20, 30]  # continued, the first two kept
+    assert (tmp_path / "w" / "error_branch.png").stat().st_size > 10_000
