@@ -26,6 +26,7 @@ from bodyimage_lite.checks import (
     lesson08,
 )
 from bodyimage_lite.checks.feedback import Hint
+from bodyimage_lite.config import ARM
 
 SOLUTIONS = solutions()
 NUMBERS = list(checks.EXERCISES)
@@ -200,7 +201,7 @@ def test_coincidences_earn_no_hint():
 
 def _sweep_no_end(solution, base, joint, n):
     out = solution(base, joint, n)
-    lo, hi = checks.lesson06.ARM.joint_ranges[joint]
+    lo, hi = ARM.joint_ranges[joint]
     out[:, joint] = np.linspace(lo, hi, n, endpoint=False)
     return out
 

@@ -15,9 +15,11 @@ Conventions
   each exercise number to that name and a one-line description; :data:`SIGNATURES` holds a stub
   of each function (signature, docstring, ``raise NotImplementedError``) for the notebooks.
   Exercise 3.2 has two functions and one check: ``checks.schedules(lr_schedule, alpha_schedule)``.
-- A check runs the student's function on two to nine small cases whose answers can be worked out
-  by hand (the simplest first) and a random case, each against the kit's own code (the reference).
-  The random cases are seeded: a check gives the same verdict every time.
+- A check runs the student's function on all its cases, small ones whose answers can be worked out
+  by hand (the simplest first, then the boundaries its docstring states) and random ones, each against
+  the kit's own code (the reference). The random cases are seeded: a check gives the same verdict
+  every time. ``tests/test_check_mutants.py`` shows that the cases catch every mutant of the
+  reference solution that computes something else (docs/checks.md).
 - On success it prints one line starting with "Correct:" and returns None.
 - On failure it raises :class:`ExerciseFailed`. Its message starts with "Exercise <number>
   (<function>)" and says in one or two sentences which input failed first, what was expected and what
