@@ -64,7 +64,10 @@ train_ds, test_ds = lessons.lesson_data()
 # ## 2. A toy world
 #
 # *About 1 min; about 4 of 38 min by the end of this section.*
-# Two joints, three body components (a smooth function of $\mathbf m$) and three world components (uniform random in [0, 1]).
+# Two joints, three body components and three world components (uniform random in [0, 1]). Body component $j$ is a
+# smooth function of $\mathbf m$: $s_j = 0.5 + 0.5 \sin(3\, \mathbf u_j \cdot \mathbf m + \varphi_j)$, with a fixed random
+# unit direction $\mathbf u_j$ and phase $\varphi_j$ (`variance.body_function`): as $\mathbf m$ moves over $[-1, 1]^2$
+# it sweeps most of [0, 1], more than once.
 
 # %%
 toy = variance.toy_world(n=2000, n_motor=2, n_body=3, n_world=3, seed=0)
