@@ -64,6 +64,8 @@ def drawn_backgrounds(ds, n: int) -> np.ndarray:
     """The backgrounds the first ``n`` samples of ``ds`` were made with, (n, h, w, 3) uint8: drawn
     again from each sample's own random stream (:func:`sample_rng`) and area-averaged, so they are
     the very ones used when the data set was made (Fig. 3's second row)."""
+    if not 1 <= int(n) <= len(ds):
+        raise SettingError(f"samples must be between 1 and the data set's {len(ds)}; got {n}", "samples")
     source = make_backgrounds(ds.meta["backgrounds"])
     out = []
     for i in range(n):
