@@ -25,6 +25,7 @@ import sklearn.datasets
 from PIL import Image, ImageFilter
 
 from bodyimage_lite import pixels
+from bodyimage_lite.config import SettingError
 from bodyimage_lite.pixels import area_downsample
 
 H, W = 240, 320  # the camera's frame, where compositing happens
@@ -359,6 +360,8 @@ def background_samples(spec: str = "mixed", n: int = 2000, size=(60, 80), seed: 
 
     Their per-component standard deviation (``.std(0)``) is what the method needs to be high.
     """
+    if int(n) < 1:
+        raise SettingError(f"n must be at least 1 background; got {n}", "n")
     source = make_backgrounds(spec)
     rng = np.random.default_rng(seed)
     return np.stack([area_downsample(source(rng), size) for _ in range(n)]).astype(np.float32) / 255.0

@@ -163,5 +163,10 @@ def load_dataset(path, arm: ArmConfig | None = None) -> Dataset:
         raise DatasetError(f"{path}: metadata says {meta.get('n')} samples but it holds {n}")
     if list(meta.get("joint_names", [])) != list(arm.joint_names):
         raise DatasetError(f"{path}: joints {meta.get('joint_names')} are not {list(arm.joint_names)}")
-    arm.check_motor(arrays["motor"]) if n else None
+    if not n:  # the kit never writes one (generate asks for at least one sample), and nothing can use it
+        raise DatasetError(f"{path} holds no samples; {hint}")
+    try:
+        arm.check_motor(arrays["motor"])
+    except ValueError as e:  # a NaN, an angle outside its range: not what the kit wrote
+        raise DatasetError(f"{path}: {e}; the file is damaged or was not made by the kit: {hint}") from None
     return Dataset(arrays["motor"], arrays["images"], arrays["clean"], arrays["coverage"], meta, path, extra)

@@ -19,13 +19,17 @@ def predict(
     (``model.config.joints``; the paper's four arm joints for the shipped model), checked against the ranges.
 
     Returns ``s_hat``, ``e_hat``: (N, h, w, 3) float32, e_hat >= 0 (final ReLU); s_hat clipped
-    to [0, 1] unless ``clip=False`` (the authors' evaluation uses it unclipped).
+    to [0, 1] unless ``clip=False`` (the authors' evaluation uses it unclipped). No motor states (0, n_joints)
+    give arrays of no images, (0, h, w, 3).
     """
+    if int(batch_size) < 1:
+        raise SettingError(f"batch_size must be at least 1 image; got {batch_size}", "batch_size")
     arm = arm_for(model.config.joints)
     m = arm.check_motor(motor_rad)
     unit = torch.from_numpy(arm.normalise(m))
     model.eval()
-    s_out, e_out = [], []
+    h, w = model.config.height, model.config.width
+    s_out, e_out = [np.empty((0, h, w, 3), np.float32)], [np.empty((0, h, w, 3), np.float32)]
     with torch.inference_mode():
         for i in range(0, len(unit), batch_size):
             s, e = model(unit[i : i + batch_size].to(device))
@@ -86,7 +90,18 @@ def predict_file(model_name, motor_file, out, batch_size: int = 500) -> dict:
             f"({', '.join(joints)}); {motor_file} holds {motor.dtype} of shape {motor.shape}",
             "motor",
         )
-    s_hat, e_hat = predict(model, motor, batch_size=batch_size)
+    if not len(motor):
+        raise SettingError(
+            f"{motor_file} holds no postures (shape {motor.shape}): give at least one row of {len(joints)} "
+            "joint angles in radians",
+            "motor",
+        )
+    try:
+        s_hat, e_hat = predict(model, motor, batch_size=batch_size)
+    except SettingError:
+        raise
+    except ValueError as e:  # a NaN, or an angle outside its joint's range (ArmConfig.check_motor)
+        raise SettingError(f"{motor_file}: {e}", "motor") from None
     t = (load_threshold(mfile) or {}).get("threshold")
     arrays = {"motor": motor.astype(np.float64), "s_hat": s_hat, "e_hat": e_hat}
     arrays["threshold"] = np.float64(np.nan if t is None else t)

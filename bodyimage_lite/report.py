@@ -13,7 +13,7 @@ from pathlib import Path
 import torch
 
 from bodyimage_lite import hardware
-from bodyimage_lite.config import PAPER_RESULTS, TEST_SEED, TRAIN_SEED, TrainConfig, profile
+from bodyimage_lite.config import PAPER_RESULTS, TEST_SEED, TRAIN_SEED, SettingError, TrainConfig, profile
 from bodyimage_lite.dataset import ensure_dataset
 from bodyimage_lite.evaluation import evaluate
 from bodyimage_lite.runs import read_json, write_text
@@ -121,6 +121,9 @@ def reproduce(
     Data sets are ``data_dir/pepper_{train,test}.npz`` (seeds 0 and 1); the run is
     ``runs_dir/<profile_name>``, resumed when a checkpoint is there. Returns the report's path.
     """
+    for setting, n in (("n_train", n_train), ("n_test", n_test)):
+        if int(n) < 1:
+            raise SettingError(f"{setting} must be at least 1 sample; got {n}", setting)
     t0 = time.perf_counter()
     sets = {}
     for name, n, seed in (("train", n_train, TRAIN_SEED), ("test", n_test, TEST_SEED)):

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from sklearn.mixture import GaussianMixture
 
-from bodyimage_lite.config import ThresholdConfig
+from bodyimage_lite.config import SettingError, ThresholdConfig
 from bodyimage_lite.inference import predict
 
 METHODS = ("auto", "gmm", "gmm-log")
@@ -214,6 +214,9 @@ def component_fits(errors, ks=(2, 3, 4), cfg: ThresholdConfig = ThresholdConfig(
     "stds" (lists, by increasing mean), "bic", "lowest_crossing": where the two lowest components'
     weighted densities are equal (:func:`gmm_crossing`), or None}. Not a threshold rule: T stays
     :func:`fit_threshold`'s."""
+    bad = [k for k in ks if int(k) < 1]
+    if bad:
+        raise SettingError(f"k must be numbers of mixture components of at least 1; got {bad[0]}", "k")
     x = _subsample(np.asarray(errors, np.float64).ravel(), cfg)
     out = []
     for k in ks:

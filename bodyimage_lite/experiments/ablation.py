@@ -71,6 +71,9 @@ def ablation_sweep(
         raise SettingError(f"unknown variant(s) {unknown}; the variants are: {', '.join(names)}", "only")
     if seeds < 1:
         raise SettingError(f"seeds must be at least 1; got {seeds}", "seeds")
+    for setting, n in (("n_train", n_train), ("n_val", n_val)):
+        if int(n) < 1:
+            raise SettingError(f"{setting} must be at least 1 sample; got {n}", setting)
     out = Path(out).resolve()
     specs = []
     for v in VARIANTS:

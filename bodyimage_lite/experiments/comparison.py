@@ -119,6 +119,11 @@ def compare(baseline, candidates) -> dict:
     if not candidates:
         raise SettingError("give at least one candidate evaluation after the baseline")
     base = load_evaluation(baseline)
+    if base.n < 2:  # a standard error needs two samples
+        raise SettingError(
+            f"{base.folder} was scored on {base.n} sample: comparing sample by sample needs at least 2; "
+            "evaluate on a larger set, e.g. --test data/pepper_val.npz"
+        )
     rows = []
     for folder in candidates:
         ev = load_evaluation(folder)

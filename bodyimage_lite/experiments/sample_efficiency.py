@@ -168,6 +168,12 @@ def run_sample_efficiency(
     60x80; the network adapts to it). Writes and returns the results (see the module docstring).
     """
     sizes = sorted(int(n) for n in sizes)
+    if k < 2:  # a kNN variance needs two neighbours (variance.knn)
+        raise SettingError(f"k must be at least 2 neighbours; got {k}", "k")
+    if seeds < 1:
+        raise SettingError(f"seeds must be at least 1; got {seeds}", "seeds")
+    if n_test < 1:
+        raise SettingError(f"n_test must be at least 1 sample; got {n_test}", "n_test")
     if not sizes or sizes[0] < k:
         raise SettingError(f"sizes must be numbers of samples of at least k = {k}; got {sizes}", "sizes")
     unknown = sorted(set(dims) - set(SCENARIO_OF_DIMENSION))

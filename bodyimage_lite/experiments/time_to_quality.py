@@ -85,6 +85,12 @@ def run_time_to_quality(
     for s in schedules:
         batch = s.train.get("batch_size", profile("quick").batch_size)
         iterations = images // batch
+        if iterations < points:  # each point needs an iteration of its own
+            raise SettingError(
+                f"images must be at least {points} batches of {batch} ({points * batch}) for {points} "
+                f"points of schedule {s.name!r}; got {images}",
+                "images",
+            )
         # checkpoints only at the stops (train writes one whenever it stops)
         settings = {"profile": "quick", **s.train, "iterations": iterations, "checkpoint_every": 10**9}
         if device:
