@@ -46,7 +46,7 @@ except ImportError:  # pragma: no cover - a bare venv has pip's copy only
 
 ROOT = Path(__file__).resolve().parent
 SUPPORTED = ((3, 11), (3, 12), (3, 13))
-# torch's CPU-only builds (Linux x86-64): PyPI's Linux torch is the CUDA build, about 3 GB more.
+# torch's CPU-only builds (Linux x86-64): PyPI's Linux torch is the CUDA build, a venv about 3.7 GB larger (docs/platforms.md).
 TORCH_CPU_INDEX = "https://download.pytorch.org/whl/cpu"
 TORCH_CHOICES = ("auto", "cpu", "pypi")
 
@@ -152,7 +152,7 @@ def has_nvidia_gpu() -> bool:
 
 def wants_cpu_torch(system: str | None = None, machine: str | None = None, gpu: bool | None = None) -> bool:
     """True on Linux x86-64 without an NVIDIA GPU: there PyPI's torch is the CUDA build, whose libraries
-    (about 3 GB) such a machine never uses. macOS, Windows and Linux aarch64 get a CPU build from PyPI."""
+    (a venv 3.7 GB larger) such a machine never uses. macOS, Windows and Linux aarch64 get a CPU build from PyPI."""
     system = system or platform.system()
     machine = (machine or platform.machine()).lower()
     return (
@@ -189,7 +189,7 @@ def install_cpu_torch(
         raise KitError(f"torch's CPU build could not be installed from {index}: {reason}")
     print(
         f"note: torch's CPU build could not be had from {index} ({reason}); installing PyPI's build "
-        "(with CUDA libraries, about 3 GB more)",
+        "(with CUDA libraries, a venv about 3.7 GB larger)",
         flush=True,
     )
     return False
