@@ -100,7 +100,7 @@ def test_two_damaged_checkpoints_give_one_message_and_change_nothing(
     damage(run / CHECKPOINT, how)
     damage(run / PREVIOUS_CHECKPOINT, "truncated")
     before = {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()}
-    with pytest.raises(CheckpointError, match="no checkpoint of .* can be used") as e:
+    with pytest.raises(CheckpointError, match=r"no checkpoint of .* can be used") as e:
         train(small_dataset, run, CFG, resume=True, progress=False)
     assert str(run / CHECKPOINT) in str(e.value) and str(run / PREVIOUS_CHECKPOINT) in str(e.value)
     assert "copy it again" in str(e.value) and "afresh" in str(e.value)
@@ -110,6 +110,23 @@ def test_two_damaged_checkpoints_give_one_message_and_change_nothing(
     err = capsys.readouterr().err
     assert err.startswith("error: no checkpoint of") and "(command line: --resume)" in err
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_without_hard_links_the_previous_is_still_kept(small_dataset, tmp_path, whole, monkeypatch, capsys):
+    """Some network drives have no hard links: the newest is renamed to the previous instead, and a
+    save cut off between the two renames (only the previous there) still resumes, exactly."""
+
+    def no_links(*args):
+        raise OSError("hard links are not supported here")
+
+    monkeypatch.setattr(os, "link", no_links)
+    run = stopped(small_dataset, tmp_path / "run")
+    assert torch.load(run / PREVIOUS_CHECKPOINT, weights_only=True)["iteration"] == 10
+    (run / CHECKPOINT).unlink()  # as a save cut off after the first rename leaves the folder
+    capsys.readouterr()
+    result = train(small_dataset, run, CFG, resume=True, progress=False)
+    assert f"{CHECKPOINT} is missing; using {PREVIOUS_CHECKPOINT}" in capsys.readouterr().out
+    assert_same(weights(result.model_file), whole)
 
 
 def test_a_single_checkpoint_of_an_older_run_resumes_as_before(small_dataset, tmp_path, whole, capsys):
@@ -139,7 +156,9 @@ def test_every_reader_of_checkpoints_follows_the_same_rule(small_dataset, tmp_pa
     assert iteration == 5
     assert_same({k: v for k, v in model.state_dict().items()}, previous)
     assert_same(latest_model(run).state_dict(), previous)
-    metrics = evaluate(run, small_dataset, small_dataset, out=tmp_path / "half", figures=False, progress=False)
+    metrics = evaluate(
+        run, small_dataset, small_dataset, out=tmp_path / "half", figures=False, progress=False
+    )
     assert metrics["training"] == {"checkpoint_iteration": 5}
     assert metrics["model"].endswith(PREVIOUS_CHECKPOINT)
     assert (run / CHECKPOINT).read_bytes() == before  # readers set nothing aside
