@@ -3,10 +3,12 @@
 import dataclasses
 import itertools
 import json
+import time
 
 import pytest
 
 from bodyimage_lite.config import SettingError, profile
+from bodyimage_lite.experiments import sweep
 from bodyimage_lite.experiments import time_to_quality as ttq
 from bodyimage_lite.schedules import lr_at
 
@@ -64,3 +66,28 @@ def test_each_seed_is_its_own_curve_and_folder(small_dataset_path, tmp_path):
     assert seeds == {0, 3}
     with pytest.raises(SettingError, match="seeds"):
         ttq.run_time_to_quality(small_dataset_path, small_dataset_path, seeds=(), **kw)
+
+
+def test_a_curve_interrupted_between_points_keeps_its_minutes(small_dataset, tmp_path, monkeypatch):
+    spec = sweep.RunSpec("plain", 0, str(tmp_path / "r"), None, None, {"profile": "ci"}, stops=(10, 20))
+    cfg = spec.config()
+    real_train, calls = sweep.train, []
+
+    def interrupted_once(*args, **kw):
+        calls.append(kw["until"])
+        if len(calls) == 1:  # the first sitting: some training, then Ctrl-C (a checkpoint is written)
+            real_train(*args, **{**kw, "until": 5})
+            end = time.process_time() + 0.3
+            while time.process_time() < end:
+                pass
+            raise KeyboardInterrupt
+        return real_train(*args, **kw)
+
+    monkeypatch.setattr(sweep, "train", interrupted_once)
+    with pytest.raises(KeyboardInterrupt):
+        sweep._curve(spec, cfg, small_dataset, small_dataset)
+    carried = json.loads((tmp_path / "r" / "curve.json").read_text())["carried_minutes"]
+    assert carried >= 0.3 / 60
+    curve = sweep._curve(spec, cfg, small_dataset, small_dataset)  # the next sitting resumes from iteration 5
+    assert curve["iteration"] == [10, 20] and curve["minutes"][0] >= carried
+    assert "carried_minutes" not in curve

@@ -206,7 +206,9 @@ def _curve(spec: RunSpec, cfg, train_ds, scored_ds) -> dict:
     procedure) and the checkpoint's scores on ``score_on``. Minutes: this process's CPU time in
     training, the stops excluded. The points so far are kept in ``curve.json``, so a run stopped
     half-way continues from its last point. A point with no body mode yet has scores None; an error
-    branch that died ends the curve (``died``)."""
+    branch that died ends the curve (``died``). A run interrupted between two points (Ctrl-C, which
+    writes a checkpoint) keeps the minutes it trained under ``carried_minutes``, and the next point
+    counts them."""
     folder = Path(spec.folder)
     curve = read_json(folder / "curve.json") or {**{k: [] for k in CURVE_FIELDS}, "died": None}
     for stop in spec.stops[len(curve["iteration"]) :]:
@@ -216,7 +218,14 @@ def _curve(spec: RunSpec, cfg, train_ds, scored_ds) -> dict:
         except DeadErrorBranchError as e:
             curve["died"] = str(e)
             break
-        minutes = (time.process_time() - t0) / 60 + (curve["minutes"][-1] if curve["minutes"] else 0.0)
+        except KeyboardInterrupt:  # the checkpoint is written; the minutes since the last point are kept
+            curve["carried_minutes"] = curve.get("carried_minutes", 0.0) + (time.process_time() - t0) / 60
+            write_json(folder / "curve.json", curve)
+            raise
+        carried = curve.pop("carried_minutes", 0.0)
+        minutes = (
+            (time.process_time() - t0) / 60 + carried + (curve["minutes"][-1] if curve["minutes"] else 0.0)
+        )
         model, _ = load_checkpoint_model(folder)
         try:
             choice, _ = threshold_for_model(model, train_ds.motor)
