@@ -386,9 +386,10 @@ class Checkpoint:
         return int(self.state["iteration"])
 
     def model(self) -> BodyImageNet:
-        """The network as the checkpoint holds it, in eval mode on the CPU."""
+        """The network as the checkpoint holds it, in eval mode on the CPU: the run's weight average
+        where it keeps one (``ema_decay``, as its model.pt will be), else its weights."""
         model = BodyImageNet(self.model_config)
-        model.load_state_dict(self.state["model"])
+        model.load_state_dict(self.state.get("ema") or self.state["model"])
         return model.eval()
 
 

@@ -19,6 +19,7 @@ from bodyimage_lite import runfiles, runs
 from bodyimage_lite.config import ARM, HEAD_ARM, PAPER_JOINTS, ModelConfig
 from bodyimage_lite.dataset import generate_arrays, load_dataset, save_dataset, synthesize
 from bodyimage_lite.explorer import app, draw, kinematics, truth
+from bodyimage_lite.explorer.ui import PLAYING
 from bodyimage_lite.inference import predict
 from bodyimage_lite.model import BodyImageNet
 from bodyimage_lite.scenarios import make_scenario
@@ -125,7 +126,7 @@ def test_map_play_worst_and_nearest_are_in_the_models_joints(head_explorer, net6
     ex.go_to_cell(2, 0)
     assert ex.joints["HeadYaw"] == pytest.approx(-0.85) and ex.joints["HeadPitch"] == pytest.approx(-0.15)
     ui.play_joint.value = "HeadPitch"
-    ui.play.playing = True  # starts at the step nearest the current HeadPitch, the range's end
+    setattr(ui.play, PLAYING, True)  # starts at the step nearest the current HeadPitch, the range's end
     assert ui.play.value == ui.sweep_steps - 1
     ui.play.value = ui.sweep_steps - 1
     assert ex.joints["HeadPitch"] == pytest.approx(-0.15) and ui.play.value == ui.sweep_steps - 1

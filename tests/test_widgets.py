@@ -20,7 +20,7 @@ from bodyimage_lite.analysis import sweep_against_truth
 from bodyimage_lite.config import ARM, ModelConfig
 from bodyimage_lite.dataset import generate_arrays, synthesize
 from bodyimage_lite.explorer import app, draw, kinematics, truth
-from bodyimage_lite.explorer.ui import PANELS
+from bodyimage_lite.explorer.ui import PANELS, PLAYING
 from bodyimage_lite.explorer.views import MIN_ARM_SHARE
 from bodyimage_lite.masks import pixel_agreement
 from bodyimage_lite.metrics import appearance_match, mask_match
@@ -362,13 +362,13 @@ def test_play_sweeps_the_chosen_joint(with_truth):
     ui = with_truth.ui
     ui.play_joint.value = "RElbowRoll"
     with_truth.set_joint("RElbowRoll", 0.42)
-    ui.play.playing = True  # Play pressed: the sweep starts at the step nearest the current angle
+    setattr(ui.play, PLAYING, True)  # Play pressed: the sweep starts at the step nearest the current angle
     assert ui.play.value == round(0.42 * (ui.sweep_steps - 1))
     assert with_truth.joints["RElbowRoll"] == pytest.approx(0.42)  # starting does not jump
     for k in (ui.play.value + 1, ui.play.value + 3, ui.sweep_steps - 1):
         ui.play.value = k
         assert with_truth.joints["RElbowRoll"] == pytest.approx(k / (ui.sweep_steps - 1))
-    ui.play.playing = False  # stop: the player goes back to its first step, the posture stays
+    setattr(ui.play, PLAYING, False)  # stop: the player goes back to its first step, the posture stays
     ui.play.value = 0
     assert with_truth.joints["RElbowRoll"] == pytest.approx(1.0)
     ui.play_joint.value = "RShoulderPitch"

@@ -33,6 +33,10 @@ from bodyimage_lite.explorer.views import (
 )
 from bodyimage_lite.masks import AGREEMENT
 
+# The sweep player's state: ipywidgets 8 names the synced trait ``playing``, ipywidgets 7 (Colab's
+# runtime) ``_playing``; the explorer reads and sets whichever this ipywidgets has.
+PLAYING = "playing" if "playing" in W.Play.class_trait_names() else "_playing"
+
 # name: title. The network's panels, then the truth's, then the posture.
 PANELS = {
     "image": VIEW_TITLES["image"],
@@ -238,7 +242,7 @@ class ExplorerUI:
         )
         self.play.add_class("bi-play")
         self.play.observe(self._on_play, names="value")
-        self.play.observe(self._on_playing, names="playing")
+        self.play.observe(self._on_playing, names=PLAYING)
         self.play_joint.observe(self._on_play_joint, names="value")
         self.worst_button = W.Button(description="worst test sample", layout=W.Layout(width="180px"))
         self.worst_button.add_class("bi-worst")
@@ -679,7 +683,7 @@ class ExplorerUI:
 
     def _on_play(self, change) -> None:
         # Only while playing: the stop button's return to the first step must not move the arm.
-        if self._quiet or not self.play.playing:
+        if self._quiet or not getattr(self.play, PLAYING):
             return
         joint = self.play_joint.value
         self.ex.set_joint(joint, float(sweep_values(joint, self.sweep_steps, self.arm)[change["new"]]))
@@ -687,7 +691,7 @@ class ExplorerUI:
     def _on_play_joint(self, change) -> None:
         self._quiet = True
         try:
-            self.play.playing = False
+            setattr(self.play, PLAYING, False)
             self.play.value = 0
         finally:
             self._quiet = False
