@@ -7,6 +7,7 @@
 - :mod:`.truth`: the truth sources (the simulator, or the nearest test sample) and the kit's postures;
 - :mod:`.draw`, :mod:`.kinematics`: the pictures and the stick figure's forward kinematics;
 - :mod:`.app`: the standalone web app (``make explorer``, Voila);
+- :mod:`.renderer`: one simulator for every page of the app (a render server beside Voila);
 - :mod:`.memory`: handing a kernel's freed memory back to the system (a server of many pages).
 
 None of them imports torch: the network runs in numpy (:mod:`bodyimage_lite.numpy_net`).

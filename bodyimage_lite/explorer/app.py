@@ -12,7 +12,10 @@ joints, and its run folder's ``config.json`` and ``per_sample_metrics.npz`` give
 postures and the worst test samples.
 
 ``python -m bodyimage_lite.explorer.app [--port 8866] [--model RUN]`` runs Voila on it (what
-``make explorer`` does); ``--model`` sets ``BODYIMAGE_EXPLORER_MODEL`` for Voila's kernel.
+``make explorer`` does); ``--model`` sets ``BODYIMAGE_EXPLORER_MODEL`` for Voila's kernel. Beside Voila
+it starts one render server that every page's true render comes from (:mod:`.renderer`;
+``--own-simulators``: a scene in each page's kernel instead). A page's kernel imports no torch: it
+reads the model with :mod:`bodyimage_lite.numpy_net` (docs/explorer.md, "Kernels on a shared machine").
 """
 
 from __future__ import annotations
@@ -23,7 +26,8 @@ import sys
 import time
 from pathlib import Path
 
-from bodyimage_lite import numpy_net, runfiles
+from bodyimage_lite import numpy_net, pepper, runfiles
+from bodyimage_lite.explorer import renderer
 from bodyimage_lite.explorer.core import MotorExplorer
 from bodyimage_lite.explorer.memory import release_memory
 from bodyimage_lite.explorer.truth import (
@@ -40,9 +44,11 @@ MODEL_ENV = "BODYIMAGE_EXPLORER_MODEL"  # the model the app serves (unset: the s
 # the environment variable sets another (the browser test uses a short one).
 KERNEL_IDLE_TIMEOUT = int(os.environ.get("BODYIMAGE_KERNEL_IDLE_TIMEOUT", "300"))
 CULL_INTERVAL = max(1, min(30, KERNEL_IDLE_TIMEOUT // 4))
-# Pages (one kernel each, about 0.5 GB) the server serves at once; one more gets a page saying the
-# explorer is full (``--max-pages``; the teacher's guide gives what one server measured).
-MAX_PAGES = int(os.environ.get("BODYIMAGE_MAX_PAGES", "30"))
+# Pages (one kernel each, about 95 MiB of the machine, and one render server for all of about 120 MiB:
+# docs/explorer.md) the server serves at once; one more gets a page saying the explorer is full
+# (``--max-pages``; the teacher's guide gives what one server measured). 60: a lecture's class, about
+# 6 GiB.
+MAX_PAGES = int(os.environ.get("BODYIMAGE_MAX_PAGES", "60"))
 
 
 def full_message(max_pages: int) -> str:
@@ -177,7 +183,12 @@ def main(argv=None) -> int:
         "--max-pages",
         type=int,
         default=MAX_PAGES,
-        help=f"pages served at once, one kernel (about 0.5 GB) each (default {MAX_PAGES}; $BODYIMAGE_MAX_PAGES)",
+        help=f"pages served at once, one kernel (about 95 MiB) each (default {MAX_PAGES}; $BODYIMAGE_MAX_PAGES)",
+    )
+    parser.add_argument(
+        "--own-simulators",
+        action="store_true",
+        help="each page its own simulated scene (about 45 MiB a page) instead of one render server for all",
     )
     parser.add_argument(
         "--notebook",
@@ -215,8 +226,15 @@ def main(argv=None) -> int:
     )
     config = Config()
     config.VoilaConfiguration.multi_kernel_manager_class = limited_kernel_manager(args.max_pages)
+    # One simulator for every page (explorer/renderer.py), where there is a simulator to share.
+    shared = None if args.own_simulators or not pepper.meshes_installed() else renderer.start()
+    if shared is not None:
+        print(f"one simulator for every page: the render server, process {shared.pid}", flush=True)
     argv = voila_argv(args.port, Path(args.notebook).resolve())
-    Voila.launch_instance(argv=argv, tornado_settings=TORNADO_SETTINGS, config=config)
+    try:
+        Voila.launch_instance(argv=argv, tornado_settings=TORNADO_SETTINGS, config=config)
+    finally:
+        renderer.stop(shared)
     return 0
 
 

@@ -26,6 +26,7 @@ import numpy as np
 from bodyimage_lite import pepper, runfiles
 from bodyimage_lite.config import ARM, PAPER_JOINTS, TEST_SEED, ArmConfig, arm_for
 from bodyimage_lite.datafile import Dataset, DatasetError, load_dataset, sample_rng
+from bodyimage_lite.explorer import renderer
 from bodyimage_lite.masks import true_mask
 from bodyimage_lite.numpy_net import as_numpy_net, read_model_file
 from bodyimage_lite.pepper import PepperSetupError
@@ -56,9 +57,10 @@ class Truth:
 class SceneTruth:
     """The simulator's truth: one render per posture.
 
-    ``scene``: a PepperScene that sets the joints of ``arm`` (None: a new one; with the head joints
-    babbled its camera moves with them, as in the ``head`` data set); ``size``: (h, w) of the
-    ground truth.
+    ``scene``: a PepperScene that sets the joints of ``arm`` (None: the app's render server when it
+    runs one, :mod:`bodyimage_lite.explorer.renderer`, shared by every page; else a new PepperScene;
+    with the head joints babbled its camera moves with them, as in the ``head`` data set); ``size``:
+    (h, w) of the ground truth.
     """
 
     available = True
@@ -67,7 +69,7 @@ class SceneTruth:
 
     def __init__(self, scene=None, size=(60, 80), arm: ArmConfig = ARM):
         if scene is None:
-            scene = PepperScene(arm=arm)
+            scene = renderer.connect(arm) or PepperScene(arm=arm)
         # A scene of other joints would refuse (or misread) every posture: say so once, here.
         theirs = getattr(getattr(scene, "arm", None), "joint_names", None)
         if theirs is not None and tuple(theirs) != arm.joint_names:
