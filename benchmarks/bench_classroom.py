@@ -10,8 +10,10 @@ For each kernel setup (``--setup``; both by default, the baseline first):
   written to build/browser/ imports what the kernel used to import (torch, ``runs``, ``inference``,
   ``dataset`` with its background libraries), makes the explorer predict with torch
   (``inference.predict``: one thread, all of a map's postures in one batch) and builds the app;
+  each page its own simulated scene (the app's ``--own-simulators``);
 - ``numpy``, the app as shipped (``notebooks/explorer/app.ipynb``): no torch in the kernel, the
-  network in numpy, a few postures at a time.
+  network in numpy, a few postures at a time, one render server for every page's true render
+  (``bodyimage_lite/explorer/renderer.py``).
 
 it starts the Voila app of ``make explorer`` (``--max-pages`` one above ``--pages``), opens ``--pages``
 pages one after another in headless Chromium (Debian's, driven by Playwright, as the browser tests
@@ -21,7 +23,7 @@ every page open, again with the other pages idle, then with ``--busy`` other pag
 just before each measured change (their kernels computing at the same time). Last, each kernel's
 memory: resident (RSS), unique (USS: freed when it ends) and proportional (PSS: its own pages plus
 its share of those it shares, e.g. libraries; the sum over processes is what they take of the
-machine). Pages per GiB = pages / (the kernels' PSS together).
+machine). Pages per GiB = pages / (the PSS of the kernels and of the render server together).
 
 Prints the figures and writes them to build/browser/bench_classroom.json (docs/explorer.md, "Kernels
 on a shared machine", and docs/teaching.md, "A shared server for the explorer", cite them).
@@ -109,6 +111,16 @@ def _memory(procs) -> list[dict]:
     return out
 
 
+def _render_servers(server) -> list:
+    """The render server processes (explorer/renderer.py) a Voila server (a Popen) has started."""
+    out = []
+    for c in psutil.Process(server.pid).children(recursive=True):
+        with contextlib.suppress(psutil.Error):
+            if "explorer import renderer" in " ".join(c.cmdline()):
+                out.append(c)
+    return out
+
+
 def run(setup: str, pages: int, changes: int, busy: int) -> dict:
     """One setup's figures (module docstring)."""
     from playwright.sync_api import sync_playwright
@@ -118,7 +130,7 @@ def run(setup: str, pages: int, changes: int, busy: int) -> dict:
     env = {**os.environ, "BODYIMAGE_KERNEL_IDLE_TIMEOUT": "3600"}
     extra = ["--max-pages", str(pages + 1)]
     if setup == "torch":
-        extra += ["--notebook", str(torch_notebook(OUT / "bench_classroom_torch.ipynb"))]
+        extra += ["--own-simulators", "--notebook", str(torch_notebook(OUT / "bench_classroom_torch.ipynb"))]
     cmd = B.voila_command(port, *extra)
     record = {"setup": setup, "pages": [], "cpu": hardware.cpu().model, "cores": os.cpu_count()}
     with B.serve(cmd, port, OUT / f"bench_classroom_{setup}.log", env=env, timeout=120) as server:
@@ -152,17 +164,21 @@ def run(setup: str, pages: int, changes: int, busy: int) -> dict:
             kernels = B.kernels(server)
             record["kernels"] = _memory(kernels)
             record["server"] = _memory([psutil.Process(server.pid)])
+            record["shared"] = _memory(_render_servers(server))
             browser.close()
     mem = record["kernels"]
     for key in ("rss", "uss", "pss"):
         record[f"kernel_{key}_mib"] = statistics.mean(k[key] for k in mem) / 2**20
-    record["pages_per_gib"] = len(mem) / (sum(k["pss"] for k in mem) / 2**30)
-    record["pages_per_gib_rss"] = len(mem) / (sum(k["rss"] for k in mem) / 2**30)
+    shared = record["shared"]
+    record["shared_pss_mib"] = sum(k["pss"] for k in shared) / 2**20
+    record["pages_per_gib"] = len(mem) / (sum(k["pss"] for k in mem + shared) / 2**30)
+    record["pages_per_gib_rss"] = len(mem) / (sum(k["rss"] for k in mem + shared) / 2**30)
     loads = [r["load_s"] for r in record["pages"]]
     print(
         f"[{setup}] {pages} pages open: {len(mem)} kernels of {record['kernel_rss_mib']:.0f} MiB resident, "
         f"{record['kernel_uss_mib']:.0f} MiB unique, {record['kernel_pss_mib']:.0f} MiB proportional each "
-        f"(mean); {record['pages_per_gib']:.2f} pages per GiB; page load {min(loads):.1f}-{max(loads):.1f} s"
+        f"(mean); render server {record['shared_pss_mib']:.0f} MiB proportional; "
+        f"{record['pages_per_gib']:.2f} pages per GiB; page load {min(loads):.1f}-{max(loads):.1f} s"
     )
     print(
         f"[{setup}] round trip, median of {changes}: {1000 * record['alone_median_s']:.0f} ms alone, "
@@ -175,14 +191,63 @@ def run(setup: str, pages: int, changes: int, busy: int) -> dict:
     return record
 
 
+# The round trips side by side: each setup's server with one page, the changes taken in turn (a
+# change on each page, then the next), so that the machine's other work weighs on all alike.
+SIDE_BY_SIDE = {
+    "torch": ("--own-simulators", "--notebook", "TORCH"),
+    "numpy, own simulators": ("--own-simulators",),
+    "numpy": (),
+}
+
+
+def side_by_side(changes: int) -> dict:
+    """The median round trip (s) of ``changes`` changes of one page alone, for each of
+    :data:`SIDE_BY_SIDE` (the baseline, the app with a scene in its kernel, the app as shipped),
+    measured in turn."""
+    from playwright.sync_api import sync_playwright
+
+    chromium = B.find_chromium()
+    env = {**os.environ, "BODYIMAGE_KERNEL_IDLE_TIMEOUT": "3600"}
+    notebook = str(torch_notebook(OUT / "bench_classroom_torch.ipynb"))
+    trips = {name: [] for name in SIDE_BY_SIDE}
+    with contextlib.ExitStack() as stack, sync_playwright() as p:
+        browser = B.launch(p, chromium)
+        pages = {}
+        for i, (name, flags) in enumerate(SIDE_BY_SIDE.items()):
+            port = B.free_port()
+            cmd = B.voila_command(port, "--max-pages", "2", *(notebook if f == "TORCH" else f for f in flags))
+            stack.enter_context(
+                B.serve(cmd, port, OUT / f"bench_classroom_side_{i}.log", env=env, timeout=120)
+            )
+            page = browser.new_page(viewport=VIEWPORT)
+            page.goto(f"http://127.0.0.1:{port}/", timeout=300_000)
+            B.wait_for_app(page, timeout=300)
+            pages[name] = page
+        for value in B.round_trip_values(changes):
+            for name, page in pages.items():
+                trips[name].append(
+                    B.measure_round_trip(page, "RShoulderPitch", value, timeout=60)["round_trip"]
+                )
+                time.sleep(0.2)
+        browser.close()
+    out = {name: statistics.median(t) for name, t in trips.items()}
+    for name, t in out.items():
+        print(
+            f"side by side, one page alone, median of {changes}: {name}: {1000 * t:.0f} ms "
+            f"({t / out['torch']:.2f}x the baseline's)",
+            flush=True,
+        )
+    return out
+
+
 def summary(records: dict) -> dict:
     """Before (torch) against after (numpy), where both ran: the ratios, and the pages that 24 GiB
-    would hold at each kernel's PSS."""
+    would hold at each kernel's PSS, the render server's once (the system and Voila's server aside)."""
     out = {}
     for setup, r in records.items():
         out[setup] = {
             "pages_per_gib": r["pages_per_gib"],
-            "pages_in_24_gib": int(24 * r["pages_per_gib"]),
+            "pages_in_24_gib": int((24 * 1024 - r["shared_pss_mib"]) / r["kernel_pss_mib"]),
             "kernel_pss_mib": r["kernel_pss_mib"],
             "alone_ms": 1000 * r["alone_median_s"],
             "idle_ms": 1000 * r["idle_median_s"],
@@ -207,9 +272,18 @@ def main() -> None:
         default=list(SETUPS),
         help="the kernels to measure: torch (the baseline, before numpy_net), numpy (the app); default both",
     )
+    ap.add_argument(
+        "--side-by-side",
+        type=int,
+        default=0,
+        metavar="N",
+        help="then N changes of one page alone on each setup's server, in turn (default 0: not done)",
+    )
     args = ap.parse_args()
     records = {s: run(s, args.pages, args.changes, args.busy) for s in SETUPS if s in args.setup}
     result = {"setups": records, "summary": summary(records)}
+    if args.side_by_side:
+        result["side_by_side_s"] = side_by_side(args.side_by_side)
     s = result["summary"]
     for setup in records:
         print(
