@@ -84,6 +84,13 @@ def _run(cmd: list, **kw) -> None:
         raise KitError(f"this step failed (exit {done.returncode}); its output is above.")
 
 
+def _version_in(python: Path, package: str) -> str | None:
+    """The version of ``package`` installed in ``python``'s environment, or None."""
+    code = f"import importlib.metadata as m\ntry: print(m.version({package!r}))\nexcept m.PackageNotFoundError: pass"
+    out = subprocess.run([str(python), "-c", code], capture_output=True, text=True)
+    return out.stdout.strip() or None
+
+
 def _venv_version(python: Path) -> tuple[int, int] | None:
     out = subprocess.run(
         [str(python), "-c", "import sys; print(*sys.version_info[:2])"], capture_output=True, text=True
@@ -125,7 +132,11 @@ def setup(venv_dir: Path, simulator: bool = True, ray: bool = False, torch: str 
     if have == digest.hexdigest() and wanted <= set(installed):
         stamp.touch()  # make compares its date with the pins'
         return python
-    if torch == "cpu" or (torch == "auto" and wants_cpu_torch()):
+    has_torch = _version_in(python, "torch")
+    pinned = pinned_version(pins, "torch")
+    if (torch == "cpu" or (torch == "auto" and wants_cpu_torch())) and (has_torch or "").split("+")[
+        0
+    ] != pinned:
         install_cpu_torch(python, pins, required=torch == "cpu")
     _install(python, pins, ["dev", *(["sim"] if simulator else []), *sorted(wanted)])
     stamp.write_text("\n".join([digest.hexdigest(), *sorted(wanted)]))
