@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from bodyimage_lite import dataset
 from bodyimage_lite.checks import reset_hints
 from bodyimage_lite.dataset import generate_dataset, load_dataset
 
@@ -39,3 +40,19 @@ def rng():
 def _first_hints():
     """Each test sees the checks' first hints: what a hint showed before is per session."""
     reset_hints()
+
+
+class Generated(Exception):
+    """A data set was about to be generated: what a sweep or a command must not start before its checks."""
+
+
+@pytest.fixture
+def no_generation(monkeypatch):
+    """Generating a data set raises :class:`Generated` at once (minutes saved, and the proof of order);
+    returns the exception, for ``pytest.raises``."""
+
+    def generate(*args, **kw):
+        raise Generated(args)
+
+    monkeypatch.setattr(dataset, "generate_dataset", generate)
+    return Generated

@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from bodyimage_lite import cli, dataset, pepper
+from bodyimage_lite import cli, pepper
 from bodyimage_lite.dataset import load_dataset, save_dataset
 
 
@@ -207,18 +207,6 @@ def test_reproduce(bodyimage, tmp_path):
     refused(bodyimage("reproduce", *where, "--n-train", 0), "(command line: --n-train)")
     refused(bodyimage("reproduce", *where, "--n-test", 0), "(command line: --n-test)")
     assert not (tmp_path / "data").exists()
-
-
-class Generated(Exception):
-    """Generating a data set was attempted: these refusals must come first."""
-
-
-@pytest.fixture
-def no_generation(monkeypatch):
-    def generate(*args, **kw):
-        raise Generated(args)
-
-    monkeypatch.setattr(dataset, "generate_dataset", generate)
 
 
 def test_ablate(bodyimage, tmp_path, no_generation):

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from bodyimage_lite import cli, dataset
+from bodyimage_lite import cli
 from bodyimage_lite.config import SettingError
 from bodyimage_lite.dataset import DatasetError
 from bodyimage_lite.experiments.sweep import DataSpec, RunSpec, run_sweep, seed_cell, seed_summary
@@ -203,20 +203,6 @@ def test_sweeps_refuse_what_they_cannot_do(data, tmp_path):
         run_sweep(other, workers=1, progress=False)  # refused before anything runs
 
 
-class Generated(Exception):
-    """A data set was about to be generated: what a sweep must not start before its checks."""
-
-
-@pytest.fixture
-def no_generation(monkeypatch):
-    """Generating a data set raises :class:`Generated` at once (minutes saved, and the proof of order)."""
-
-    def generate(*args, **kw):
-        raise Generated(args)
-
-    monkeypatch.setattr(dataset, "generate_dataset", generate)
-
-
 def missing_data(tmp_path, **settings) -> list[RunSpec]:
     """A run whose data sets are not made yet (a sweep would make them first)."""
     data = (
@@ -270,7 +256,7 @@ def test_data_and_settings_are_checked_before_any_data_is_made(tmp_path, no_gene
         run_sweep(spec, workers=1, progress=False)
     with pytest.raises(SettingError, match="iterations must be at least 1"):
         run_sweep(missing_data(tmp_path / "zero", iterations=0), workers=1, progress=False)
-    with pytest.raises(Generated):  # with nothing wrong, generating is what comes next
+    with pytest.raises(no_generation):  # with nothing wrong, generating is what comes next
         run_sweep(missing_data(tmp_path / "fine"), workers=1, progress=False)
 
 
