@@ -35,19 +35,24 @@ import torch
 from bodyimage_lite.config import ModelConfig, SettingError, TrainConfig
 from bodyimage_lite.model import BodyImageNet
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-PRETRAINED = REPO_ROOT / "data" / "pretrained"
-MODEL_FORMAT = "bodyimage_lite.model/1"
+# A run folder's plain files have their torch-free home (the explorer's kernels import no torch); the
+# names are runs' too, for the modules that open models with torch.
+from bodyimage_lite.runfiles import (  # noqa: F401
+    MODEL_FORMAT,
+    PRETRAINED,
+    REPO_ROOT,
+    ModelFileError,
+    load_threshold,
+    model_path,
+    read_json,
+)
+
 CHECKPOINT_FORMAT = "bodyimage_lite.checkpoint/1"
 CHECKPOINT = "checkpoint.pt"
 PREVIOUS_CHECKPOINT = "checkpoint.previous.pt"
 # a damaged newest checkpoint, set aside when a run resumes from the previous one
 DAMAGED_CHECKPOINT = "checkpoint.damaged.pt"
 LOSS_FIELDS = ("iteration", "loss", "l_rec", "l_err", "lr", "alpha")
-
-
-class ModelFileError(ValueError):
-    """A model file is missing, foreign, or made for another architecture or resolution."""
 
 
 class CheckpointError(SettingError, ModelFileError):
@@ -199,12 +204,6 @@ def write_json(path, obj) -> Path:
     return write_text(path, json.dumps(obj, indent=2, sort_keys=True))
 
 
-def read_json(path) -> dict | None:
-    """The JSON object in ``path``, or None when the file does not exist."""
-    path = Path(path)
-    return json.loads(path.read_text()) if path.exists() else None
-
-
 def write_csv(path, header, rows) -> Path:
     """Write a CSV file (one header row, then ``rows``) atomically; return the path."""
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
@@ -245,31 +244,6 @@ def recorded_path(path) -> str:
     p = Path(path)
     here = Path.cwd()
     return str(p.relative_to(here)) if p.is_absolute() and p.is_relative_to(here) else str(p)
-
-
-def model_path(name) -> Path:
-    """``"pretrained"`` | a run folder | a ``model.pt`` file -> the model file's path.
-
-    Raises ModelFileError naming what was looked for when there is no model there.
-    """
-    if str(name) == "pretrained":
-        p = PRETRAINED / "model.pt"
-        if not p.exists():
-            raise ModelFileError(f"the pretrained model is missing ({p}); restore data/pretrained/ from git")
-        return p
-    p = Path(name)
-    if p.is_dir():
-        p = p / "model.pt"
-    if not p.exists():
-        raise ModelFileError(
-            f"no model at {p}: give a run folder made by training, a model.pt file, or 'pretrained'"
-        )
-    return p
-
-
-def load_threshold(model_file) -> dict | None:
-    """The threshold record (``threshold.json``) beside a model file, or None."""
-    return read_json(Path(model_file).parent / "threshold.json")
 
 
 def save_model(model, path, extra: dict | None = None) -> Path:

@@ -129,18 +129,9 @@ def test_the_explorers_kernel_imports_no_torch():
     assert r.stdout.strip() == "[]"
 
 
-def test_the_torch_free_homes_agree_with_runs_and_dataset(tmp_path):
-    for name in ("REPO_ROOT", "PRETRAINED", "MODEL_FORMAT"):
-        assert getattr(runfiles, name) == getattr(runs, name), name
-    for name in ("pretrained", tmp_path / "nowhere", tmp_path):
-        try:
-            expected = runs.model_path(name)
-        except runs.ModelFileError as e:
-            with pytest.raises(runfiles.ModelFileError, match="no model at") as got:
-                runfiles.model_path(name)
-            assert str(got.value) == str(e)
-        else:
-            assert runfiles.model_path(name) == expected
-    assert runfiles.load_threshold(SHIPPED) == runs.load_threshold(SHIPPED)
+def test_the_torch_free_homes_are_the_ones_runs_and_dataset_use(tmp_path):
+    for name in ("REPO_ROOT", "PRETRAINED", "MODEL_FORMAT", "ModelFileError", "read_json", "model_path"):
+        assert getattr(runfiles, name) is getattr(runs, name), name
+    assert runfiles.load_threshold is runs.load_threshold
     for name in ("Dataset", "DatasetError", "load_dataset", "sample_rng", "FORMAT", "KEYS"):
         assert getattr(dataset, name) is getattr(datafile, name), name
