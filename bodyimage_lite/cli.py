@@ -165,8 +165,8 @@ def _cmd_error_branch(args) -> None:
     record = watch_error_branch(
         load_dataset(args.data), args.out, profile(args.profile, **overrides), args.until, args.every
     )
-    dead = [i for i, p in zip(record["iteration"], record["positive"]) if p == 0.0]
-    state = f"dead from iteration {dead[0]:,}" if dead else "alive"
+    dead = record["dead_from"]
+    state = f"dead from iteration {dead:,} (at most 0.1 % of its outputs above 0)" if dead else "alive"
     print(
         f"error branch {state} (probed {len(record['iteration'])} times); wrote {Path(args.out) / 'error_branch.json'}"
     )

@@ -4,7 +4,7 @@ seen as dead."""
 import torch
 
 from bodyimage_lite.config import ModelConfig, profile
-from bodyimage_lite.experiments.error_branch import error_branch_layers, probe, watch_error_branch
+from bodyimage_lite.experiments.error_branch import dead_from, error_branch_layers, probe, watch_error_branch
 from bodyimage_lite.model import BodyImageNet
 
 
@@ -25,8 +25,14 @@ def test_the_probe_reads_the_final_relus_input_and_sees_a_dead_branch():
 def test_a_watched_run_is_probed_every_few_iterations_and_continues(small_dataset, tmp_path):
     cfg = profile("ci")
     record = watch_error_branch(small_dataset, tmp_path / "w", cfg, until=20, every=10, n_probe=8)
-    assert record["iteration"] == [10, 20] and record["died"] is None
+    assert record["iteration"] == [10, 20] and record["died"] is None and record["dead_from"] is None
     assert len(record["updates"]) == 2 and all(v > 0 for v in record["updates"][-1].values())
     again = watch_error_branch(small_dataset, tmp_path / "w", cfg, until=30, every=10, n_probe=8)
     assert again["iteration"] == [10, 20, 30]  # continued, the first two kept
     assert (tmp_path / "w" / "error_branch.png").stat().st_size > 10_000
+
+
+def test_dead_from_is_the_first_probe_with_almost_no_output_above_zero():
+    record = {"iteration": [10, 20, 30, 40], "positive": [1.0, 0.4, 3e-4, 0.0]}
+    assert dead_from(record) == 30
+    assert dead_from({"iteration": [10], "positive": [0.002]}) is None

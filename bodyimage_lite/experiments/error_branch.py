@@ -29,6 +29,15 @@ from bodyimage_lite.runs import has_checkpoint, load_checkpoint, read_json, writ
 from bodyimage_lite.schedules import lr_at
 from bodyimage_lite.training import DeadErrorBranchError, train
 
+# The branch counts as dead from the first probe where fewer than this share of its final outputs are
+# above 0: what the ReLU lets through, and so the share of components that still get a gradient.
+DEAD_SHARE = 1e-3
+
+
+def dead_from(record: dict) -> int | None:
+    """The first probed iteration at which the branch is dead (:data:`DEAD_SHARE`), or None."""
+    return next((i for i, p in zip(record["iteration"], record["positive"]) if p < DEAD_SHARE), None)
+
 
 def error_branch_layers(model) -> list[tuple[str, torch.nn.Module]]:
     """The error branch's convolutions, in order: (name, module)."""
@@ -80,7 +89,8 @@ def watch_error_branch(data, out, cfg, until: int, every: int = 50, n_probe: int
     """Train ``cfg`` on ``data`` into run folder ``out`` up to iteration ``until``, probing the error
     branch every ``every`` iterations (:func:`probe`, :func:`update_sizes`). Continues where a previous
     call stopped. Returns and writes ``out/error_branch.json``: {"iteration", "positive", "bias",
-    "layers", "updates"} lists, and "died": None or the loop's message; plus ``error_branch.png``."""
+    "layers", "updates"} lists, "dead_from" (:func:`dead_from`) and "died": None or the loop's message
+    (it stops a run dead for 300 iterations); plus ``error_branch.png``."""
     out = Path(out)
     record = read_json(out / "error_branch.json") or {
         "iteration": [],
@@ -108,6 +118,7 @@ def watch_error_branch(data, out, cfg, until: int, every: int = 50, n_probe: int
         record["layers"].append(p["layers"])
         record["updates"].append(update_sizes(ck.state, model, lr_at(cfg, ck.iteration - 1)))
         write_json(out / "error_branch.json", record)
+    record["dead_from"] = dead_from(record)
     write_json(out / "error_branch.json", record)
     save_figure(error_branch_figure(record), out / "error_branch.png")
     return record

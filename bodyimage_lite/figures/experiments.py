@@ -143,26 +143,29 @@ def comparison_figure(result: dict):
 
 def error_branch_figure(record: dict):
     """The error branch along a run (:func:`bodyimage_lite.experiments.error_branch.watch_error_branch`):
-    left, the share of the final convolution's outputs above 0 (0: the ReLU passes nothing, the branch is
-    dead) and that convolution's bias per colour channel; right, each error-branch layer's mean Adam
+    left, the share of the final convolution's outputs above 0 (near 0: the ReLU passes nothing, the
+    branch is dead from ``record["dead_from"]``) and that convolution's bias per colour channel; middle, the standard deviation of each
+    error-branch layer's output (log scale: a blow-up shows as a jump); right, each layer's mean Adam
     update size (log scale). Returns the Figure."""
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10.0, 3.8))
+    fig, (ax, cx, bx) = plt.subplots(1, 3, figsize=(13.5, 3.8))
     its = record["iteration"]
     ax.plot(its, [100 * p for p in record["positive"]], "-", color="k", label="outputs > 0 (%)")
     ax.set(xlabel="iteration", ylabel="final conv outputs > 0 (%)", ylim=(-2, 102))
     twin = ax.twinx()
     for c, colour in enumerate(("tab:red", "tab:green", "tab:blue")):
         twin.plot(its, [b[c] for b in record["bias"]], ":", color=colour, label=f"bias {'RGB'[c]}")
-    twin.set_ylabel("final conv bias")
-    title = "error branch died" if record.get("died") else "error branch alive"
-    ax.set_title(title)
-    names = list(record["updates"][0]) if record["updates"] else []
+    twin.set_ylabel("final conv bias (dotted, R G B)")
+    dead = record.get("dead_from")
+    ax.set_title(f"error branch dead from iteration {dead:,}" if dead else "error branch alive")
+    names = sorted(record["layers"][0], key=lambda n: (not n.startswith("deconv"), n)) if its else []
     for name in names:
+        cx.plot(its, [layer[name][1] for layer in record["layers"]], "-", label=name)
         bx.plot(its, [u.get(name, np.nan) for u in record["updates"]], "-", label=name)
+    cx.set(xlabel="iteration", ylabel="std of the layer's output", yscale="log", title="activations by layer")
     bx.set(xlabel="iteration", ylabel="mean |Adam update|", yscale="log", title="update size by layer")
-    for axis in (ax, bx):
+    for axis in (ax, bx, cx):
         axis.grid(alpha=0.3)
     if names:
-        bx.legend(fontsize=7, loc="upper right")
+        bx.legend(fontsize=7, loc="lower left")
     fig.tight_layout()
     return legible(fig)
