@@ -272,6 +272,13 @@ def _installed() -> dict:
     }
 
 
+def replaced_while_imported(imported, changed, modules: dict) -> list[str]:
+    """The changed distributions (normalised names) that provide a module the kernel had imported:
+    those for which the runtime must restart. ``modules``: {top-level module: [distribution names]},
+    as ``importlib.metadata.packages_distributions()`` gives it."""
+    return sorted({_norm(d) for m in imported for d in modules.get(m, ())} & set(changed))
+
+
 def install_here(simulator: bool = True, imported: tuple = ()) -> dict:
     """Install the kit into the running Python, no venv (a Colab runtime, a conda env, a JupyterHub),
     keeping each package already there within the kit's range (:func:`plan_runtime`). The lessons'
@@ -292,8 +299,7 @@ def install_here(simulator: bool = True, imported: tuple = ()) -> dict:
     print(f"installed ({len(added)}): {', '.join(f'{n}=={after[n]}' for n in added) or 'none'}")
     if changed:
         print(f"replaced ({len(changed)}): {', '.join(f'{n} {before[n]} -> {after[n]}' for n in changed)}")
-    modules = metadata.packages_distributions()
-    stale = sorted({_norm(d) for m in imported for d in modules.get(m, ())} & set(changed))
+    stale = replaced_while_imported(imported, changed, metadata.packages_distributions())
     if stale:
         print(
             f"restart the runtime (Colab: Runtime > Restart session), then run this cell again: "

@@ -149,3 +149,11 @@ def test_environment_txt_pins_every_direct_dependency_as_the_pins_do():
     for line in lines[:-1]:  # qibullet, the last, is pinned in requirements/no-deps.txt
         assert re.search(rf"^{re.escape(line)}( |$)", pinned, flags=re.M), line
     assert "torch==2.13.0" in lines and "pybullet==3.2.7" in lines and "qibullet==1.4.6" in lines
+
+
+def test_a_restart_is_asked_for_only_when_an_imported_package_was_replaced():
+    modules = {"numpy": ["numpy"], "sklearn": ["scikit-learn"], "uv": ["uv"]}
+    assert kit.replaced_while_imported(["numpy", "sys"], ["numpy"], modules) == ["numpy"]
+    assert kit.replaced_while_imported(["sklearn"], ["scikit-learn"], modules) == ["scikit-learn"]
+    assert kit.replaced_while_imported(["numpy"], [], modules) == []  # kept: no restart
+    assert kit.replaced_while_imported(["sys"], ["numpy"], modules) == []  # replaced, never imported
