@@ -216,10 +216,10 @@ def read_source(path: Path | str):
     path = Path(path)
     nb = jupytext.read(path, fmt=SOURCE_FORMAT)
     setting = course()
-    title = nb.cells[0]
-    title.source = (
-        f"{title.source}\n\n[![Open In Colab]({COLAB_BADGE})]({colab_url(f'{path.stem}.ipynb', setting)})"
-    )
+    title = nb.cells[0] if nb.cells else None
+    if title is not None and title.cell_type == "markdown":  # a lesson's title cell gets the link
+        link = f"[![Open In Colab]({COLAB_BADGE})]({colab_url(f'{path.stem}.ipynb', setting)})"
+        title.source = f"{title.source}\n\n{link}"
     cell = nbformat.v4.new_code_cell(colab_cell_source(setting))
     _set_tags(cell, [COLAB_TAG])
     nb.cells.insert(1, cell)
