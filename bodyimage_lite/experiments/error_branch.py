@@ -67,10 +67,13 @@ def probe(model, motor_unit: torch.Tensor) -> dict:
 
 
 def update_sizes(state: dict, model, lr: float) -> dict:
-    """Each error-branch layer's mean Adam update size, |lr m_hat / (sqrt(v_hat) + eps)|, from a
-    checkpoint's optimiser ``state`` (parameters in ``model.parameters()`` order)."""
+    """Each error-branch layer's mean Adam update size, |lr m_hat / (sqrt(v_hat) + eps)| with ``lr`` times
+    its parameter group's ``lr_scale``, from a checkpoint's optimiser ``state`` (parameters in
+    ``model.parameters()`` order)."""
     index = {id(p): i for i, p in enumerate(model.parameters())}
     opt_state = state["optimizer"]["state"]
+    # a parameter group's lr_scale (error_lr_scale: the error branch's own LR) applies to its parameters
+    scale = {i: g.get("lr_scale", 1.0) for g in state["optimizer"]["param_groups"] for i in g["params"]}
     eps = state["optimizer"]["param_groups"][0].get("eps", 1e-8)
     betas = state["optimizer"]["param_groups"][0].get("betas", (0.9, 0.999))
     sizes = {}
@@ -81,7 +84,8 @@ def update_sizes(state: dict, model, lr: float) -> dict:
         step = float(s["step"])
         m_hat = s["exp_avg"] / (1 - betas[0] ** step)
         v_hat = s["exp_avg_sq"] / (1 - betas[1] ** step)
-        sizes[name] = float((lr * m_hat / (v_hat.sqrt() + eps)).abs().mean())
+        step_lr = lr * scale.get(index[id(module.weight)], 1.0)
+        sizes[name] = float((step_lr * m_hat / (v_hat.sqrt() + eps)).abs().mean())
     return sizes
 
 
