@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from bodyimage_lite.config import ARM, ArmConfig, ModelConfig, arm_for
-from bodyimage_lite.runfiles import MODEL_FORMAT, ModelFileError
+from bodyimage_lite.runfiles import ModelFileError, model_config_of, unreadable_model
 
 # torch.nn.SELU's constants (Klambauer et al. 2017), as torch rounds them to float32.
 SELU_ALPHA = np.float32(1.6732632423543772848170429916717)
@@ -118,16 +118,8 @@ def read_model_file(path) -> tuple[ModelConfig, dict[str, np.ndarray], dict]:
     except ModelFileError:
         raise
     except Exception:  # a truncated file, not a zip, a broken pickle: never retried another way
-        raise ModelFileError(
-            f"{path} is not a bodyimage_lite model file (or it is truncated); it was not loaded. "
-            "A model file is the model.pt that training writes."
-        ) from None
-    if not isinstance(payload, dict) or payload.get("format") != MODEL_FORMAT:
-        raise ModelFileError(f"{path} is not a bodyimage_lite model file (format {MODEL_FORMAT!r} expected)")
-    try:
-        config = ModelConfig(**payload["model_config"])
-    except TypeError as e:
-        raise ModelFileError(f"{path}: unknown model settings: {e}") from None
+        raise unreadable_model(path) from None
+    config = model_config_of(path, payload)
     weights = {k: np.asarray(v) for k, v in payload["state_dict"].items()}
     own = weight_shapes(config)
     bad = [k for k in own if k not in weights or weights[k].shape != own[k]]

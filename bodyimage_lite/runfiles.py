@@ -11,6 +11,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from bodyimage_lite.config import ModelConfig
+
 REPO_ROOT = Path(__file__).resolve().parent.parent
 PRETRAINED = REPO_ROOT / "data" / "pretrained"
 MODEL_FORMAT = "bodyimage_lite.model/1"  # the "format" entry of every model.pt (runs.save_model)
@@ -49,3 +51,22 @@ def model_path(name) -> Path:
 def load_threshold(model_file) -> dict | None:
     """The threshold record (``threshold.json``) beside a model file, or None."""
     return read_json(Path(model_file).parent / "threshold.json")
+
+
+def unreadable_model(path) -> ModelFileError:
+    """The error for a file that does not load as a model file (truncated, not a zip, a broken pickle)."""
+    return ModelFileError(
+        f"{path} is not a bodyimage_lite model file (or it is truncated); it was not loaded. "
+        "A model file is the model.pt that training writes."
+    )
+
+
+def model_config_of(path, payload) -> ModelConfig:
+    """The network settings a loaded model file's ``payload`` records, after checking that it is a
+    bodyimage_lite model file (:data:`MODEL_FORMAT`); a ModelFileError naming ``path`` otherwise."""
+    if not isinstance(payload, dict) or payload.get("format") != MODEL_FORMAT:
+        raise ModelFileError(f"{path} is not a bodyimage_lite model file (format {MODEL_FORMAT!r} expected)")
+    try:
+        return ModelConfig(**payload["model_config"])
+    except TypeError as e:
+        raise ModelFileError(f"{path}: unknown model settings: {e}") from None

@@ -43,8 +43,10 @@ from bodyimage_lite.runfiles import (  # noqa: F401
     REPO_ROOT,
     ModelFileError,
     load_threshold,
+    model_config_of,
     model_path,
     read_json,
+    unreadable_model,
 )
 
 CHECKPOINT_FORMAT = "bodyimage_lite.checkpoint/1"
@@ -270,16 +272,8 @@ def load_model(path, expect: ModelConfig | None = None, device="cpu"):
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception:  # pickle errors, truncation, a file that is not torch's: never retry unsafely
-        raise ModelFileError(
-            f"{path} is not a bodyimage_lite model file (or it is truncated); it was not loaded. "
-            "A model file is the model.pt that training writes."
-        ) from None
-    if not isinstance(payload, dict) or payload.get("format") != MODEL_FORMAT:
-        raise ModelFileError(f"{path} is not a bodyimage_lite model file (format {MODEL_FORMAT!r} expected)")
-    try:
-        config = ModelConfig(**payload["model_config"])
-    except TypeError as e:
-        raise ModelFileError(f"{path}: unknown model settings: {e}") from None
+        raise unreadable_model(path) from None
+    config = model_config_of(path, payload)
     if expect is not None and (expect.height, expect.width) != (config.height, config.width):
         raise ModelFileError(
             f"{path} predicts {config.height}x{config.width} images but the data are "
