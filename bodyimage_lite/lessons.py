@@ -49,20 +49,18 @@ def _show(path: Path) -> str:
     return str(p.relative_to(root)) if p.is_relative_to(root) else str(p)
 
 
-def use_projector_style() -> bool:
+def use_projector_style() -> None:
     """The lessons' figure style (``figures/lesson.mplstyle``: 120 dpi, 12 pt), and, in a notebook,
     every figure shown through :func:`figures.projector_png` (texts a figure sets smaller raised to
-    12 pt). Returns whether the notebook hook is in place (False outside IPython)."""
+    12 pt). Returns nothing, so that a setup cell ending with it shows no bare value."""
     plt.style.use(LESSON_STYLE)
     try:
         from IPython import get_ipython  # lazy: a notebook's front-end, absent in a plain script
     except ImportError:
-        return False
+        return
     shell = get_ipython()
-    if shell is None or not hasattr(shell, "display_formatter"):
-        return False
-    shell.display_formatter.formatters["image/png"].for_type(Figure, projector_png)
-    return True
+    if shell is not None and hasattr(shell, "display_formatter"):
+        shell.display_formatter.formatters["image/png"].for_type(Figure, projector_png)
 
 
 def is_fast() -> bool:

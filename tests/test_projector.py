@@ -10,6 +10,7 @@ import matplotlib
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
+from matplotlib.figure import Figure
 from matplotlib.text import Text
 from PIL import Image
 
@@ -54,7 +55,8 @@ def test_in_a_notebook_every_figure_is_shown_through_the_projector_hook():
     shell = InteractiveShell.instance()
     before = dict(plt.rcParams)
     try:
-        assert lessons.use_projector_style()
+        assert lessons.use_projector_style() is None  # a setup cell ending with it shows no bare value
+        assert shell.display_formatter.formatters["image/png"].lookup_by_type(Figure) is figures.projector_png
         assert plt.rcParams["figure.dpi"] == 120 and plt.rcParams["font.size"] == 12
         fig = _small_figure()
         data, _ = shell.display_formatter.format(fig)
