@@ -296,16 +296,14 @@ class Result:
         return bool(self.close(a, b, eps_a).all())
 
 
-class Pair:
-    """A pair of results, e.g. (index, motor row); ``what`` names it for the messages."""
+class Results:
+    """Several results in order, each a :class:`Result` in ``parts``; :meth:`_split` reads a return
+    value into them (raising :class:`Unreadable` for one that is not such a sequence)."""
 
-    def __init__(self, what: str, first: Result, second: Result):
-        self.what, self.parts = what, (first, second)
+    parts: tuple = ()
 
     def _split(self, got):
-        if isinstance(got, (tuple, list)) and len(got) == 2:
-            return got
-        raise Unreadable(f"it returned {_kind(got)}, but it should return the pair {self.what}")
+        return got
 
     def differs(self, got, expected) -> str | None:
         got = self._split(got)
@@ -318,6 +316,18 @@ class Pair:
     def same(self, got, alt) -> bool:
         got, alt = self._split(got), self._split(alt)
         return all(p.same(g, a) for p, g, a in zip(self.parts, got, alt, strict=True))
+
+
+class Pair(Results):
+    """A pair of results, e.g. (index, motor row); ``what`` names it for the messages."""
+
+    def __init__(self, what: str, first: Result, second: Result):
+        self.what, self.parts = what, (first, second)
+
+    def _split(self, got):
+        if isinstance(got, (tuple, list)) and len(got) == 2:
+            return got
+        raise Unreadable(f"it returned {_kind(got)}, but it should return the pair {self.what}")
 
 
 class Maybe:

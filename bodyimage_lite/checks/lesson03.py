@@ -6,7 +6,17 @@ from dataclasses import dataclass
 
 import torch
 
-from bodyimage_lite.checks.feedback import Case, Hint, Result, Unreadable, _correct, _Exercise, _fmt, _kind
+from bodyimage_lite.checks.feedback import (
+    Case,
+    Hint,
+    Result,
+    Results,
+    Unreadable,
+    _correct,
+    _Exercise,
+    _fmt,
+    _kind,
+)
 from bodyimage_lite.config import TrainConfig
 from bodyimage_lite.schedules import alpha_at, lr_at
 
@@ -55,7 +65,7 @@ def _with_gradients(fn):
     return run
 
 
-class _Losses:
+class _Losses(Results):
     """The spec of 3.1's result: L_rec, L_err and the two gradients, each a :class:`Result`."""
 
     parts = (
@@ -65,17 +75,10 @@ class _Losses:
         Result("the gradient of L_rec + L_err with respect to e_hat", rtol=1e-6, atol=1e-9),
     )
 
-    def differs(self, got, expected) -> str | None:
+    def _split(self, got):
         if isinstance(got, _Odd):
             raise Unreadable(got.text)
-        for part, g, e in zip(self.parts, got, expected, strict=True):
-            text = part.differs(g, e)
-            if text:
-                return text
-        return None
-
-    def same(self, got, alt) -> bool:
-        return all(p.same(g, a) for p, g, a in zip(self.parts, got, alt, strict=True))
+        return got
 
 
 def _reference(s_hat, e_hat, s):
