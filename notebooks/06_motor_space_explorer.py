@@ -38,8 +38,9 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-from bodyimage_lite import analysis, checks, figures, inference, lessons, metrics, widgets
+from bodyimage_lite import analysis, checks, figures, inference, lessons, metrics
 from bodyimage_lite.config import ARM
+from bodyimage_lite.explorer import MotorExplorer
 from bodyimage_lite.pixels import area_downsample
 from bodyimage_lite.scene import PepperScene
 
@@ -58,7 +59,7 @@ N_STEPS = 5 if lessons.is_fast() else 15  # postures per joint when scoring agai
 # moves T itself.
 
 # %% tags=["nbval-ignore-output"]
-explorer = widgets.MotorExplorer(net, T)
+explorer = MotorExplorer(net, T)
 explorer.widget()
 
 # %% [markdown]

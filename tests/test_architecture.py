@@ -33,7 +33,7 @@ LAYERS = [
     # questions asked of the method
     ["experiments"],
     # teaching and the explorer
-    ["lessons", "checks", "explorer", "widgets"],
+    ["lessons", "checks", "explorer"],
     # the command line
     ["cli"],
 ]

@@ -18,12 +18,11 @@ import torch
 from bodyimage_lite import runfiles, runs
 from bodyimage_lite.config import ARM, HEAD_ARM, PAPER_JOINTS, ModelConfig
 from bodyimage_lite.dataset import generate_arrays, load_dataset, save_dataset, synthesize
-from bodyimage_lite.explorer import app, draw, kinematics, truth
+from bodyimage_lite.explorer import MotorExplorer, app, draw, kinematics, truth
 from bodyimage_lite.explorer.ui import PLAYING
-from bodyimage_lite.inference import predict
+from bodyimage_lite.inference import predict, sweep_views
 from bodyimage_lite.model import BodyImageNet
 from bodyimage_lite.scenarios import make_scenario
-from bodyimage_lite.widgets import MotorExplorer, sweep_views
 
 HEAD_JOINTS = HEAD_ARM.joint_names
 REFERENCE_6 = [0.0, -0.5, 0.5, 0.0, -0.7, -0.25]  # the middle of every range (rad)

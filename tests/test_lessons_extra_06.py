@@ -13,9 +13,9 @@ from bodyimage_lite import figures
 from bodyimage_lite.analysis import sweep_against_truth
 from bodyimage_lite.config import ARM, ModelConfig
 from bodyimage_lite.dataset import synthesize
+from bodyimage_lite.explorer import MotorExplorer
 from bodyimage_lite.metrics import mask_match
 from bodyimage_lite.model import BodyImageNet
-from bodyimage_lite.widgets import MotorExplorer
 
 
 @pytest.fixture(scope="module")

@@ -15,10 +15,9 @@ import torch
 
 from bodyimage_lite import datafile, dataset, numpy_net, runfiles, runs
 from bodyimage_lite.config import ModelConfig
-from bodyimage_lite.explorer import app
+from bodyimage_lite.explorer import MotorExplorer, app
 from bodyimage_lite.inference import predict
 from bodyimage_lite.model import BodyImageNet, count_parameters
-from bodyimage_lite.widgets import MotorExplorer
 
 SHIPPED = runs.PRETRAINED / "model.pt"
 HEAD = runs.PRETRAINED / "scenarios" / "head" / "model.pt"

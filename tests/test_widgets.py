@@ -1,4 +1,4 @@
-"""The motor-space explorer (bodyimage_lite.explorer, re-exported by bodyimage_lite.widgets), from Python.
+"""The motor-space explorer (bodyimage_lite.explorer), from Python.
 
 What a student sees changes when a slider moves; bad values are refused; the truth panels are the
 simulator's render made into ground truth as the data set makes it (or, without Pepper's meshes,
@@ -19,13 +19,13 @@ from bodyimage_lite import runs
 from bodyimage_lite.analysis import sweep_against_truth
 from bodyimage_lite.config import ARM, ModelConfig
 from bodyimage_lite.dataset import generate_arrays, synthesize
-from bodyimage_lite.explorer import app, draw, kinematics, truth
+from bodyimage_lite.explorer import MotorExplorer, app, draw, kinematics, truth
 from bodyimage_lite.explorer.ui import PANELS, PLAYING
 from bodyimage_lite.explorer.views import MIN_ARM_SHARE
+from bodyimage_lite.inference import sweep_views
 from bodyimage_lite.masks import pixel_agreement
 from bodyimage_lite.metrics import appearance_match, mask_match
 from bodyimage_lite.model import BodyImageNet
-from bodyimage_lite.widgets import MotorExplorer, sweep_views
 
 REFERENCE = [0.0, -0.5, 0.5, 0.0]
 

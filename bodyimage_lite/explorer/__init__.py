@@ -13,7 +13,8 @@
 None of them imports torch: the network runs in numpy (:mod:`bodyimage_lite.numpy_net`).
 - :mod:`.browser`: driving the app and JupyterLab in headless Chromium (tests and benchmark).
 
-``bodyimage_lite.widgets`` re-exports :class:`MotorExplorer` and :func:`sweep_views`.
+The lessons import :class:`MotorExplorer` from here; a joint's sweep is
+:func:`bodyimage_lite.inference.sweep_views`.
 """
 
 from bodyimage_lite.explorer.core import *  # noqa: F403 (the names core.__all__ lists)
