@@ -33,6 +33,7 @@ from bodyimage_lite.runs import (
     save_npz,
     write_json,
 )
+from bodyimage_lite.subsets import random_subset
 from bodyimage_lite.threshold import threshold_for_model
 
 
@@ -158,11 +159,11 @@ def _object_metrics(head, test_ds) -> dict:
 
 def _evaluation_figures(model, train_ds, test_ds, errors, fit, head, folder: Path) -> None:
     rng = np.random.default_rng(0)
-    idx = rng.choice(len(train_ds), min(11, len(train_ds)), replace=False)  # fewer for a smaller set
+    idx = random_subset(len(train_ds), 11, rng)  # fewer for a smaller set
     s_tr, e_tr = predict(model, train_ds.motor[idx])
     save_figure(results_figure(train_ds.images[idx], s_tr, e_tr, fit.threshold), folder / "fig4_results.png")
     save_figure(histogram_figure(errors, fit), folder / "fig5_histogram.png")
-    t_idx = rng.choice(len(test_ds), min(6, len(test_ds)), replace=False)
+    t_idx = random_subset(len(test_ds), 6, rng)
     fig6 = evaluation_figure(
         test_ds.clean[t_idx],
         head.true_mask[t_idx],

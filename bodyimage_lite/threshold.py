@@ -21,6 +21,7 @@ from sklearn.mixture import GaussianMixture
 
 from bodyimage_lite.config import SettingError, ThresholdConfig
 from bodyimage_lite.inference import predict
+from bodyimage_lite.subsets import random_subset
 
 METHODS = ("auto", "gmm", "gmm-log")
 FITTED = ("gmm", "gmm-log")
@@ -172,7 +173,7 @@ class ThresholdChoice:
 def _subsample(e: np.ndarray, cfg: ThresholdConfig) -> np.ndarray:
     """At most ``cfg.max_values`` of the flat errors ``e``, a seeded draw (the GMMs' input)."""
     if e.size > cfg.max_values:
-        e = np.random.default_rng(cfg.seed).choice(e, cfg.max_values, replace=False)
+        e = e[random_subset(e.size, cfg.max_values, cfg.seed)]
     return e
 
 
@@ -279,9 +280,7 @@ _ADVICE = (
 
 def threshold_states(train_motor: np.ndarray, n_states: int = 100, seed: int = 0) -> np.ndarray:
     """The ``n_states`` random training motor states (N, n_joints) rad whose errors the GMM is fitted to."""
-    rng = np.random.default_rng(seed)
-    n = min(n_states, len(train_motor))
-    return train_motor[rng.choice(len(train_motor), n, replace=False)]
+    return train_motor[random_subset(len(train_motor), n_states, seed)]
 
 
 def threshold_for_model(model, train_motor, cfg: ThresholdConfig = ThresholdConfig(), method=None):

@@ -27,6 +27,7 @@ import torch
 from bodyimage_lite.figures import error_branch_figure, save_figure
 from bodyimage_lite.runs import has_checkpoint, load_checkpoint, read_json, write_json
 from bodyimage_lite.schedules import lr_at
+from bodyimage_lite.subsets import random_subset
 from bodyimage_lite.training import DeadErrorBranchError, train
 
 # The branch counts as dead from the first probe where fewer than this share of its final outputs are
@@ -105,7 +106,7 @@ def watch_error_branch(data, out, cfg, until: int, every: int = 50, n_probe: int
         "died": None,
     }
     rng = np.random.default_rng(0)
-    motor = torch.from_numpy(data.arm.normalise(data.motor[rng.choice(len(data), n_probe, replace=False)]))
+    motor = torch.from_numpy(data.arm.normalise(data.motor[random_subset(len(data), n_probe, rng)]))
     done = record["iteration"][-1] if record["iteration"] else 0
     for stop in range(done + every, min(until, cfg.iterations) + 1, every):
         try:

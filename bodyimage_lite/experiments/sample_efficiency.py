@@ -27,6 +27,7 @@ from bodyimage_lite.experiments.sweep import DataSpec, RunSpec, run_sweep, seed_
 from bodyimage_lite.figures import sample_efficiency_figure, save_figure
 from bodyimage_lite.metrics import mask_match, summarise
 from bodyimage_lite.runs import PRETRAINED, read_json, write_json, write_text
+from bodyimage_lite.subsets import random_subset
 from bodyimage_lite.threshold import ThresholdError, fit_threshold, threshold_states
 from bodyimage_lite.variance import knn_conditional_variance
 
@@ -78,8 +79,7 @@ def knn_scores_truth_t(train_ds, test_ds, k: int = 10, n_fit: int = 300, seed: i
     match there. The test set is only scored. Returns {"threshold", "mask_match": {mean, std, n}}.
     """
     ranges = train_ds.arm.joint_ranges
-    rng = np.random.default_rng(seed)
-    fit = rng.choice(len(train_ds), min(n_fit, len(train_ds)), replace=False)
+    fit = random_subset(len(train_ds), n_fit, seed)
     var = knn_conditional_variance(train_ds.motor, train_ds.images, k, query=fit, ranges=ranges)
     truth = train_ds.body_mask()[fit]
     grid = np.geomspace(1e-4, 0.1, 25)

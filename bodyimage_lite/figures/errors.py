@@ -10,6 +10,7 @@ from matplotlib.gridspec import GridSpec
 
 from bodyimage_lite.config import PAPER_THRESHOLD
 from bodyimage_lite.figures.common import legible
+from bodyimage_lite.subsets import random_subset
 
 
 def histogram_figure(errors: np.ndarray, result, paper_threshold: float = PAPER_THRESHOLD, bins: int = 200):
@@ -161,7 +162,7 @@ def dispersion_figure(
     x, y = np.asarray(knn_dev).ravel(), np.asarray(e_hat).ravel()
     for sel, colour, name in ((~body, "tab:orange", "world"), (body, "tab:blue", "body")):
         pick = np.flatnonzero(sel)
-        pick = rng.choice(pick, min(n_points, pick.size), replace=False) if pick.size else pick
+        pick = pick[random_subset(pick.size, n_points, rng)] if pick.size else pick
         ax.scatter(
             x[pick], y[pick], s=3, alpha=0.3, color=colour, label=f"{name} components", rasterized=True
         )
