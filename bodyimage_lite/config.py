@@ -26,6 +26,16 @@ JOINT_RANGES = {
 PAPER_JOINTS = ("RShoulderPitch", "RShoulderRoll", "RElbowRoll", "RElbowYaw")
 
 
+def to_unit_range(motor, low, high) -> np.ndarray:
+    """Motor states (..., d) mapped dimension by dimension from [low, high] (d,) to [-1, 1], float64;
+    a dimension whose range is empty (low == high) maps to 0. The one motor normalisation: the
+    network's input (:meth:`ArmConfig.normalise`) and lesson 01's nearest neighbours use it."""
+    m = np.asarray(motor, np.float64)
+    lo, hi = np.asarray(low, np.float64), np.asarray(high, np.float64)
+    span = np.where(hi > lo, hi - lo, 1.0)
+    return np.where(hi > lo, 2.0 * (m - lo) / span - 1.0, 0.0)
+
+
 @dataclass(frozen=True)
 class ArmConfig:
     """The babbled joints: names (the paper's order) and sampling ranges (rad)."""
@@ -74,9 +84,8 @@ class ArmConfig:
         return rng.uniform(self.low, self.high, size=size)
 
     def normalise(self, motor) -> np.ndarray:
-        """Map radians from each joint's sampling range to [-1, 1] (float32, same shape)."""
-        m = np.asarray(motor, dtype=np.float64)
-        return (2.0 * (m - self.low) / (self.high - self.low) - 1.0).astype(np.float32)
+        """Map radians from each joint's sampling range to [-1, 1] (float32, same shape): the network's input."""
+        return to_unit_range(motor, self.low, self.high).astype(np.float32)
 
     def denormalise(self, motor_unit) -> np.ndarray:
         """Inverse of :meth:`normalise`: [-1, 1] back to radians (float64)."""

@@ -27,6 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 from sklearn.neighbors import NearestNeighbors
 
+from bodyimage_lite.config import to_unit_range
+
 # The variance of a uniform [0, 1] value: what a "world" component of the toy world has.
 UNIFORM_VARIANCE = 1.0 / 12.0
 
@@ -125,12 +127,8 @@ def normalise_motor(motor: np.ndarray, ranges=None) -> np.ndarray:
     motor (N, d) -> (N, d) float64. A dimension that never changes maps to 0.
     """
     m = np.asarray(motor, np.float64)
-    if ranges is not None:
-        lo, hi = np.asarray(ranges, np.float64).T
-    else:
-        lo, hi = m.min(0), m.max(0)
-    span = np.where(hi > lo, hi - lo, 1.0)
-    return np.where(hi > lo, 2.0 * (m - lo) / span - 1.0, 0.0)
+    lo, hi = np.asarray(ranges, np.float64).T if ranges is not None else (m.min(0), m.max(0))
+    return to_unit_range(m, lo, hi)
 
 
 def knn_indices(motor: np.ndarray, k: int, query=None, ranges=None, at=None) -> tuple[np.ndarray, np.ndarray]:
