@@ -27,6 +27,7 @@ from tqdm.auto import tqdm
 from bodyimage_lite import hardware
 from bodyimage_lite.config import ModelConfig, SettingError, ThresholdConfig, TrainConfig
 from bodyimage_lite.figures import loss_figure, progress_figure, save_figure
+from bodyimage_lite.inference import predict
 from bodyimage_lite.losses import paper_losses
 from bodyimage_lite.model import BodyImageNet
 from bodyimage_lite.runs import (
@@ -601,10 +602,7 @@ def check_run(out, cfg: TrainConfig) -> None:
 
 def _progress_figure(model, data, index: int, path: Path, it: int, device) -> None:
     was_training = model.training
-    model.eval()
-    with torch.no_grad():
-        m = torch.from_numpy(data.arm.normalise(data.motor[index : index + 1])).to(device)
-        s_hat, e_hat = (t.float().cpu().numpy()[0].transpose(1, 2, 0) for t in model(m))
-    model.train(was_training)
+    s_hat, e_hat = (a[0] for a in predict(model, data.motor[index : index + 1], device=device, clip=False))
+    model.train(was_training)  # predict leaves the model in eval mode
     with contextlib.redirect_stdout(io.StringIO()):
         save_figure(progress_figure(data.images[index] / 255.0, s_hat, e_hat, it), path)
