@@ -16,14 +16,14 @@ from bodyimage_lite import hardware
 from bodyimage_lite.config import PAPER_RESULTS, TEST_SEED, TRAIN_SEED, SettingError, TrainConfig, profile
 from bodyimage_lite.dataset import ensure_dataset
 from bodyimage_lite.evaluation import evaluate
-from bodyimage_lite.runs import read_json, write_text
+from bodyimage_lite.runs import read_json, read_losses, write_text
 from bodyimage_lite.training import measure_speed, train_or_resume
 
 
 def _iterations_done(run: Path) -> int:
     """Iterations a stopped run (its losses.csv) has done; 0 for a new one."""
-    rows = (run / "losses.csv").read_text().splitlines()[1:] if (run / "losses.csv").exists() else []
-    return int(float(rows[-1].split(",")[0])) if rows else 0
+    rows = read_losses(run)
+    return int(rows[-1, 0]) if len(rows) else 0
 
 
 def _duration(seconds: float) -> str:

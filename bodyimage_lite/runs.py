@@ -234,6 +234,19 @@ def write_losses(run, history: list) -> Path:
     return write_csv(Path(run) / "losses.csv", LOSS_FIELDS, history)
 
 
+def read_losses(run) -> np.ndarray:
+    """The rows :func:`write_losses` wrote: (n, 6) float64, columns :data:`LOSS_FIELDS` (iteration first);
+    (0, 6) for a run that has logged none yet (no ``losses.csv``, or its header alone)."""
+    path = Path(run) / "losses.csv"
+    lines = path.read_text().splitlines() if path.exists() else []
+    if lines and tuple(lines[0].split(",")) != LOSS_FIELDS:
+        raise ValueError(
+            f"{path} has the columns {lines[0]}, not {','.join(LOSS_FIELDS)}: not a kit run's losses"
+        )
+    rows = [[float(v) for v in line.split(",")] for line in lines[1:] if line]
+    return np.array(rows, np.float64).reshape(-1, len(LOSS_FIELDS))
+
+
 # --- finding and loading models -----------------------------------------------------------------
 
 

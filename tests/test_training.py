@@ -7,6 +7,7 @@ import torch
 from bodyimage_lite.config import SettingError, profile
 from bodyimage_lite.losses import paper_losses
 from bodyimage_lite.model import BodyImageNet, ModelConfig
+from bodyimage_lite.runs import read_losses
 from bodyimage_lite.schedules import alpha_at, lr_at, schedule_curves
 from bodyimage_lite.training import measure_speed, prepare_model, resolve_micro_batch, train, training_step
 
@@ -87,7 +88,7 @@ def test_ci_profile_trains_and_writes_a_complete_run(small_dataset, tmp_path):
     assert env["device"] == "cpu" and env["precision"] in ("bf16", "fp32")
     assert env["micro_batch"] == (cfg.batch_size if env["precision"] == "bf16" else 8)  # 8 images: one chunk
     assert env["cpu"]["model"] and isinstance(env["cpu"]["features"], list)  # which CPU a speed came from
-    rows = np.loadtxt(run / "losses.csv", delimiter=",", skiprows=1)
+    rows = read_losses(run)
     assert rows[-1, 0] == cfg.iterations and np.isfinite(rows).all()
     with pytest.raises(ValueError, match="already holds a run"):
         train(small_dataset, run, cfg, progress=False)

@@ -45,7 +45,14 @@ from bodyimage_lite import hardware
 from bodyimage_lite.config import SettingError, profile
 from bodyimage_lite.dataset import check_dataset, ensure_dataset, load_dataset
 from bodyimage_lite.evaluation import evaluate, score_model
-from bodyimage_lite.runs import has_checkpoint, load_checkpoint_model, read_json, write_json
+from bodyimage_lite.runs import (
+    LOSS_FIELDS,
+    has_checkpoint,
+    load_checkpoint_model,
+    read_json,
+    read_losses,
+    write_json,
+)
 from bodyimage_lite.threshold import ThresholdError, threshold_for_model
 from bodyimage_lite.training import DeadErrorBranchError, check_run, train, train_or_resume
 
@@ -170,14 +177,13 @@ def execute_run(spec: RunSpec, workers=1) -> dict:
         train_or_resume(train_ds, folder, cfg, progress=False)
     record = read_json(folder / "config.json") or {}
     env = read_json(folder / "environment.json") or {}
-    losses = (folder / "losses.csv").read_text().splitlines() if (folder / "losses.csv").exists() else [""]
-    header, last = losses[0].split(","), losses[-1].split(",")
+    losses = read_losses(folder)
     result = {
         "name": spec.name,
         "seed": spec.seed,
         "folder": str(folder),
         "iterations": cfg.iterations,
-        "last_losses": {k: float(v) for k, v in zip(header, last) if v},
+        "last_losses": dict(zip(LOSS_FIELDS, map(float, losses[-1]))) if len(losses) else {},
         "minutes": record.get("timing", {}).get("seconds_this_session", 0) / 60,  # the last sitting
         "scored_on": {"path": spec.score_on.path, "n": spec.score_on.n, "seed": spec.score_on.seed},
         # what the run really used (precision "auto" is bf16 only where the CPU has it)

@@ -215,7 +215,7 @@ def losses_figure(history, title: str = "", window: int = 25):
     """L_rec and L_err of a run, each logged value (light) and its running mean over ``window`` rows (dark).
 
     history: (n, 6) rows of a run's ``losses.csv`` (iteration, loss, l_rec, l_err, lr, alpha),
-    e.g. ``np.loadtxt(run / "losses.csv", delimiter=",", skiprows=1, ndmin=2)``; the iterations
+    e.g. ``runs.read_losses(run)``; the iterations
     where alpha is still below 1 are shaded. Returns the Figure.
     """
     h = np.asarray(history, np.float64).reshape(-1, 6)
