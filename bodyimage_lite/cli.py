@@ -50,12 +50,13 @@ from bodyimage_lite.experiments.sweep import ENGINES, check_engine
 from bodyimage_lite.experiments.time_to_quality import SCHEDULES, run_time_to_quality
 from bodyimage_lite.figures import background_stats_figure, dataset_figure, save_figure
 from bodyimage_lite.inference import predict, predict_file
+from bodyimage_lite.meshes import setup_pepper
 from bodyimage_lite.metrics import PROTOCOLS
-from bodyimage_lite.pepper import PepperSetupError, setup_pepper
 from bodyimage_lite.render_check import check_renders, summary
 from bodyimage_lite.report import reproduce, results_table
 from bodyimage_lite.runs import ModelFileError, load_model, load_threshold, model_path
 from bodyimage_lite.scenarios import SCENARIOS
+from bodyimage_lite.simulator import PepperSetupError
 from bodyimage_lite.threshold import METHODS, ThresholdError, component_fits, threshold_states
 from bodyimage_lite.training import run_training
 

@@ -40,10 +40,10 @@ from bodyimage_lite.datafile import (  # their home: datafile, which needs no to
     load_dataset,
     sample_rng,
 )
-from bodyimage_lite.pepper import require_simulator
 from bodyimage_lite.runs import atomic_path
 from bodyimage_lite.scenarios import make_scenario
 from bodyimage_lite.scene import PepperScene
+from bodyimage_lite.simulator import require_simulator
 
 
 def parse_size(size) -> tuple[int, int]:

@@ -27,7 +27,7 @@ from bodyimage_lite import runs
 from bodyimage_lite.config import TEST_SEED, TRAIN_SEED, ThresholdConfig, TrainConfig, profile
 from bodyimage_lite.dataset import DatasetError, ensure_dataset, load_dataset
 from bodyimage_lite.figures import LESSON_STYLE, projector_png
-from bodyimage_lite.pepper import require_simulator, simulator_missing
+from bodyimage_lite.simulator import require_simulator, simulator_missing
 from bodyimage_lite.threshold import threshold_for_model
 from bodyimage_lite.training import json_roundtrip, run_training
 

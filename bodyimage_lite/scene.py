@@ -13,9 +13,9 @@ import pkgutil
 
 import numpy as np
 
-from bodyimage_lite import pepper
+from bodyimage_lite import meshes
 from bodyimage_lite.config import ARM, SCENE, ArmConfig, SceneConfig
-from bodyimage_lite.pepper import PepperSetupError, quiet_stdout_fd, require_simulator
+from bodyimage_lite.simulator import PepperSetupError, quiet_stdout_fd, require_simulator
 
 
 class PepperScene:
@@ -30,7 +30,7 @@ class PepperScene:
             import pybullet as pb
             from qibullet import PepperVirtual
 
-        if not pepper.meshes_installed():
+        if not meshes.meshes_installed():
             raise PepperSetupError(
                 "Pepper's meshes are not installed. Run `bodyimage setup-pepper` "
                 "(it shows SoftBank's licence and asks you to accept it)."

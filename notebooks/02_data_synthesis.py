@@ -40,8 +40,8 @@ import numpy as np
 
 from bodyimage_lite import analysis, backgrounds, checks, dataset, figures, lessons
 from bodyimage_lite.config import ARM, SCENE
-from bodyimage_lite.pepper import require_simulator
 from bodyimage_lite.scene import PepperScene
+from bodyimage_lite.simulator import require_simulator
 
 require_simulator("Lesson 02 (it renders Pepper)")  # where pybullet has no wheel: says what to do instead
 

@@ -21,6 +21,6 @@ if importlib.util.find_spec("bodyimage_lite") is None:
     if subprocess.run([sys.executable, str(kit / "kit.py"), "install-here", "--imported", loaded]).returncode:
         raise SystemExit("The kit could not be installed: the reason is above.")
     sys.path.insert(0, str(kit))
-from bodyimage_lite.pepper import offer_meshes
+from bodyimage_lite.meshes import offer_meshes
 
 offer_meshes(input)  # while the meshes are missing: SoftBank's licence in full, then y/N (asked again)

@@ -22,7 +22,18 @@ PACKAGE = Path(__file__).resolve().parents[1] / "bodyimage_lite"
 # Lowest first. A module may import its own layer and the layers below it.
 LAYERS = [
     # settings and plain rules: numpy at most (runfiles, datafile: reading a run folder, a data set)
-    ["config", "pixels", "masks", "pepper", "variance", "schedules", "losses", "runfiles", "datafile"]
+    [
+        "config",
+        "pixels",
+        "masks",
+        "simulator",
+        "meshes",
+        "variance",
+        "schedules",
+        "losses",
+        "runfiles",
+        "datafile",
+    ]
     + ["subsets"],  # a random n of N
     # the network (numpy_net: its forward pass without torch), the scene, the backgrounds, files of a run
     ["model", "numpy_net", "scene", "backgrounds", "scenarios", "render_check", "runs", "hardware"],

@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from bodyimage_lite import cli, pepper
+from bodyimage_lite import cli, meshes
 from bodyimage_lite.dataset import load_dataset, save_dataset
 
 
@@ -78,8 +78,8 @@ def refused(result, *words):
 def test_setup_pepper(bodyimage, monkeypatch):
     code, out, _ = bodyimage("setup-pepper")
     assert code == 0 and "already installed" in out
-    monkeypatch.setattr(pepper, "meshes_installed", lambda: False)
-    monkeypatch.delenv(pepper.ACCEPT_ENV, raising=False)
+    monkeypatch.setattr(meshes, "meshes_installed", lambda: False)
+    monkeypatch.delenv(meshes.ACCEPT_ENV, raising=False)
     monkeypatch.setattr(sys, "stdin", io.StringIO(""))  # no terminal, no answer
     refused(bodyimage("setup-pepper"), "(command line: --accept-license)")
 

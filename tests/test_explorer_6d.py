@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import torch
 
-from bodyimage_lite import runfiles, runs
+from bodyimage_lite import meshes, runfiles, runs
 from bodyimage_lite.config import ARM, HEAD_ARM, PAPER_JOINTS, ModelConfig
 from bodyimage_lite.dataset import generate_arrays, load_dataset, save_dataset, synthesize
 from bodyimage_lite.explorer import MotorExplorer, app, draw, kinematics, truth
@@ -191,7 +191,6 @@ def test_a_four_joint_model_takes_the_papers_path_unchanged(net4):
 
 
 def test_a_head_test_set_stands_in_for_the_truth_without_meshes(net6, net4, tmp_path, monkeypatch):
-    import bodyimage_lite.pepper as pepper
 
     ds = load_dataset(
         save_dataset(
@@ -200,7 +199,7 @@ def test_a_head_test_set_stands_in_for_the_truth_without_meshes(net6, net4, tmp_
     )
     # sample i's motor state is drawn first, whatever the scenario: regenerated without the file
     assert np.array_equal(truth.dataset_postures(4, 6, HEAD_JOINTS), ds.motor)
-    monkeypatch.setattr(pepper, "meshes_installed", lambda: False)
+    monkeypatch.setattr(meshes, "meshes_installed", lambda: False)
     ex = MotorExplorer(net6, 0.1, test_set=ds)
     ex.set_motor(ds.motor[2])
     assert ex.truth_source.kind == "nearest sample" and np.array_equal(ex.truth().clean, ds.clean[2])

@@ -9,12 +9,12 @@ import os
 import numpy as np
 import pytest
 
-from bodyimage_lite import pepper
+from bodyimage_lite import meshes
 from bodyimage_lite.config import ARM, HEAD_ARM
 from bodyimage_lite.explorer import renderer, truth
 from bodyimage_lite.scene import PepperScene
 
-pytestmark = pytest.mark.skipif(not pepper.meshes_installed(), reason="Pepper's meshes are not installed")
+pytestmark = pytest.mark.skipif(not meshes.meshes_installed(), reason="Pepper's meshes are not installed")
 
 
 @pytest.fixture

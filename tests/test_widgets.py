@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import torch
 
-from bodyimage_lite import runs
+from bodyimage_lite import meshes, runs
 from bodyimage_lite.analysis import sweep_against_truth
 from bodyimage_lite.config import ARM, ModelConfig
 from bodyimage_lite.dataset import generate_arrays, synthesize
@@ -230,9 +230,8 @@ def test_the_sweep_against_truth_of_lesson_06_agrees_with_the_explorer(with_trut
 
 
 def test_without_meshes_the_truth_is_the_nearest_test_sample_and_says_so(net, small_dataset, monkeypatch):
-    import bodyimage_lite.pepper as pepper
 
-    monkeypatch.setattr(pepper, "meshes_installed", lambda: False)
+    monkeypatch.setattr(meshes, "meshes_installed", lambda: False)
     ex = MotorExplorer(net, 0.1, test_set=small_dataset)
     ex.widget()
     assert ex.truth_source.kind == "nearest sample"
@@ -249,9 +248,8 @@ def test_without_meshes_the_truth_is_the_nearest_test_sample_and_says_so(net, sm
 
 
 def test_without_meshes_or_test_set_there_are_no_truth_panels_and_it_says_how_to_get_them(net, monkeypatch):
-    import bodyimage_lite.pepper as pepper
 
-    monkeypatch.setattr(pepper, "meshes_installed", lambda: False)
+    monkeypatch.setattr(meshes, "meshes_installed", lambda: False)
     ex = MotorExplorer(net, 0.1, test_set=None)
     ex.widget()
     assert ex.truth() is None and ex.scores() is None and ex.agreement() is None

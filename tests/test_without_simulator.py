@@ -17,7 +17,8 @@ def _run(code: str, *args: str):
 def test_the_package_imports_and_knows_the_simulator_is_missing():
     r = _run(
         "import bodyimage_lite.cli, bodyimage_lite.lessons, bodyimage_lite.explorer.app\n"
-        "from bodyimage_lite.pepper import simulator_missing, meshes_installed\n"
+        "from bodyimage_lite.meshes import meshes_installed\n"
+        "from bodyimage_lite.simulator import simulator_missing\n"
         "print(simulator_missing(), meshes_installed())"
     )
     assert r.returncode == 0, r.stderr
@@ -36,7 +37,7 @@ def test_generate_and_setup_pepper_say_what_to_do(tmp_path):
 
 def test_a_notebook_shows_the_message_not_a_traceback():
     r = _run(
-        "from bodyimage_lite.pepper import SimulatorMissingError, require_simulator\n"
+        "from bodyimage_lite.simulator import SimulatorMissingError, require_simulator\n"
         "try:\n    require_simulator('Lesson 02')\nexcept SimulatorMissingError as e:\n"
         "    print(e._render_traceback_())"
     )

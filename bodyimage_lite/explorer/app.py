@@ -26,7 +26,7 @@ import sys
 import time
 from pathlib import Path
 
-from bodyimage_lite import numpy_net, pepper, runfiles
+from bodyimage_lite import meshes, numpy_net, runfiles
 from bodyimage_lite.explorer import renderer
 from bodyimage_lite.explorer.core import MotorExplorer
 from bodyimage_lite.explorer.memory import release_memory
@@ -227,7 +227,7 @@ def main(argv=None) -> int:
     config = Config()
     config.VoilaConfiguration.multi_kernel_manager_class = limited_kernel_manager(args.max_pages)
     # One simulator for every page (explorer/renderer.py), where there is a simulator to share.
-    shared = None if args.own_simulators or not pepper.meshes_installed() else renderer.start()
+    shared = None if args.own_simulators or not meshes.meshes_installed() else renderer.start()
     if shared is not None:
         print(f"one simulator for every page: the render server, process {shared.pid}", flush=True)
     argv = voila_argv(args.port, Path(args.notebook).resolve())

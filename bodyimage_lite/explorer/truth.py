@@ -23,16 +23,16 @@ from pathlib import Path
 
 import numpy as np
 
-from bodyimage_lite import pepper, runfiles
+from bodyimage_lite import meshes, runfiles, simulator
 from bodyimage_lite.config import ARM, PAPER_JOINTS, TEST_SEED, ArmConfig, arm_for
 from bodyimage_lite.datafile import Dataset, DatasetError, load_dataset, sample_rng
 from bodyimage_lite.explorer import renderer
 from bodyimage_lite.masks import true_mask
 from bodyimage_lite.numpy_net import as_numpy_net, read_model_file
-from bodyimage_lite.pepper import PepperSetupError
 from bodyimage_lite.pixels import area_coverage, area_downsample
 from bodyimage_lite.scenarios import SCENARIOS, make_scenario
 from bodyimage_lite.scene import PepperScene
+from bodyimage_lite.simulator import PepperSetupError
 
 # The kit's test set (README, Makefile): 2000 samples of config.TEST_SEED.
 TEST_N = 2000
@@ -150,14 +150,14 @@ def make_truth(truth="auto", test_set="auto", size=(60, 80), arm: ArmConfig = AR
     if truth != "auto":  # a PepperScene (or anything with its render method)
         return SceneTruth(truth, size, arm)
 
-    missing = pepper.simulator_missing()
+    missing = simulator.simulator_missing()
     reason = (
         f"{missing} {'are' if ' and ' in missing else 'is'} not installed here, so there is no simulator "
         "(docs/platforms.md)"
         if missing
         else "Pepper's meshes are not installed (`bodyimage setup-pepper`)"
     )
-    if pepper.meshes_installed():
+    if meshes.meshes_installed():
         try:
             return SceneTruth(size=size, arm=arm)
         except (PepperSetupError, OSError, RuntimeError) as e:

@@ -3,14 +3,16 @@
 qibullet 1.4.6 ships the meshes encrypted; its unlocking installers are compiled for
 Python 2.7 and 3.5-3.9 only. On a newer Python we run qibullet's own installer with an
 older interpreter (``BODYIMAGE_INSTALLER_PYTHON``, PATH, pyenv, or one uv finds), and where there
-is none, with the user's consent, one that uv installs.
+is none, with the user's consent, one that uv installs. Whether they are installed:
+:func:`meshes_installed`; whether the simulator itself is here: :mod:`bodyimage_lite.simulator`.
+
+Standard library only: the lessons' first cell (``notebooks/colab_cell.py``) imports it.
 """
 
 from __future__ import annotations
 
 import contextlib
 import glob
-import importlib.util
 import io
 import os
 import shutil
@@ -18,94 +20,14 @@ import subprocess
 import sys
 from pathlib import Path
 
+from bodyimage_lite.simulator import PepperSetupError, quiet_stdout_fd, require_simulator, simulator_missing
+
 ACCEPT_ENV = "BODYIMAGE_ACCEPT_PEPPER_LICENSE"
 INTERPRETER_ENV = "BODYIMAGE_INSTALLER_PYTHON"
 INSTALL_ENV = "BODYIMAGE_INSTALL_PYTHON"  # consent to `uv python install 3.9` without a question
 UV_REQUEST = ">=3.5,<3.10"
 UV_INSTALL = "3.9"
 SUPPORTED = ((3, 5), (3, 6), (3, 7), (3, 8), (3, 9))
-
-
-def _flush_c_stdout() -> None:
-    with contextlib.suppress(Exception):
-        import ctypes
-
-        ctypes.CDLL(None).fflush(None)
-
-
-@contextlib.contextmanager
-def quiet_stdout_fd():
-    """Silence C-level prints on stdout and stderr (pybullet's build-time banner on import).
-
-    Python exceptions are unaffected: they propagate after the descriptors are restored.
-    """
-    try:
-        saved = [os.dup(1), os.dup(2)]
-    except OSError:  # no real descriptors (e.g. some notebook front-ends)
-        yield
-        return
-    sys.stdout.flush()
-    sys.stderr.flush()
-    with open(os.devnull, "w") as null:
-        os.dup2(null.fileno(), 1)
-        os.dup2(null.fileno(), 2)
-        try:
-            yield
-        finally:
-            _flush_c_stdout()  # C stdio buffers when piped; flush while still pointed at devnull
-            for fd, target in zip(saved, (1, 2)):
-                os.dup2(fd, target)
-                os.close(fd)
-
-
-class PepperSetupError(RuntimeError):
-    """Setting up Pepper's meshes failed; the message says why and what to do.
-
-    ``setting``: the parameter that would fix it, if any (the command line names its flag).
-    """
-
-    def __init__(self, message: str, setting: str | None = None):
-        super().__init__(message)
-        self.setting = setting
-
-
-class SimulatorMissingError(PepperSetupError):
-    """pybullet or qibullet is not installed here: what needs the simulator cannot run.
-
-    In a notebook it shows as its message alone (no traceback from inside the kit).
-    """
-
-    def _render_traceback_(self) -> list[str]:  # IPython's hook for a custom error display
-        return [f"SimulatorMissingError: {self}"]
-
-
-def simulator_missing() -> str | None:
-    """None when pybullet and qibullet import here; else which of them is missing."""
-
-    def absent(name: str) -> bool:
-        try:
-            return importlib.util.find_spec(name) is None
-        except (ImportError, ValueError):  # a module blocked in sys.modules counts as absent
-            return True
-
-    return " and ".join(m for m in ("pybullet", "qibullet") if absent(m)) or None
-
-
-def require_simulator(what: str) -> None:
-    """Raise :class:`SimulatorMissingError` saying why ``what`` cannot run here and what to do instead."""
-    missing = simulator_missing()
-    if missing is None:
-        return
-    raise SimulatorMissingError(
-        f"{what} needs the simulator, and {missing} {'are' if ' and ' in missing else 'is'} not installed "
-        "in this environment "
-        f"(Python {sys.version_info[0]}.{sys.version_info[1]} on {sys.platform}; pybullet has wheels for "
-        "Linux x86-64, macOS and Windows x86-64 on Python 3.11-3.13, none for Linux ARM or newer Pythons).\n"
-        "What to do instead:\n"
-        "  - run it on a machine with the simulator (python kit.py setup, docs/platforms.md), or\n"
-        "  - copy data sets made there into data/ (data/pepper_train.npz, data/pepper_test.npz): lessons 03,\n"
-        "    04, 05 and 08, training, evaluation and the explorer (its truth panels from the test set) run from them."
-    )
 
 
 def _qibullet_paths() -> tuple[Path, Path]:
