@@ -32,7 +32,7 @@ from pathlib import Path
 
 import torch
 
-from bodyimage_lite import hardware
+from bodyimage_lite import flops, hardware
 from bodyimage_lite.config import ModelConfig, profile
 from bodyimage_lite.dataset import load_dataset
 from bodyimage_lite.evaluation import evaluate
@@ -134,8 +134,8 @@ def _peak(peaks: dict, precision: str) -> float:
 
 def bench_batch(batch: int, filters: int, args, precision: str, peaks: dict, target: float | None) -> dict:
     micro = resolve_micro_batch(0, batch, CPU, precision)
-    flops = hardware.training_step_flops(BodyImageNet(ModelConfig(filters=filters)), batch, paper_losses)
-    per_image = flops["total"] / batch
+    step = flops.training_step_flops(BodyImageNet(ModelConfig(filters=filters)), batch, paper_losses)
+    per_image = step["total"] / batch
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # inductor's notes on this CPU
         variants = [
@@ -157,8 +157,8 @@ def bench_batch(batch: int, filters: int, args, precision: str, peaks: dict, tar
                 v.time(args.images)
     plain = variants[0].rate
     print(
-        f"batch {batch:3d}, {filters} filters ({flops['total'] / 1e9:.1f} GFLOP a step, {per_image / 1e6:.0f} MFLOP "
-        f"an image, backward {flops['backward'] / flops['forward']:.1f}x forward; torch's FlopCounterMode):"
+        f"batch {batch:3d}, {filters} filters ({step['total'] / 1e9:.1f} GFLOP a step, {per_image / 1e6:.0f} MFLOP "
+        f"an image, backward {step['backward'] / step['forward']:.1f}x forward; torch's FlopCounterMode):"
     )
     for v in variants:
         extra = f", micro-batches of {v.micro_batch}" if v.micro_batch < batch else ""

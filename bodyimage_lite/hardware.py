@@ -1,5 +1,6 @@
-"""The machine the kit trains on: the CPU's model and instruction sets, its peak arithmetic rate, and
-the arithmetic one training step of the network costs (counted, not guessed).
+"""The machine the kit trains on: the CPU's model and instruction sets, its peak arithmetic rate from
+the clock, and a measured one (a matrix product). What one training step costs, in FLOPs, is
+:mod:`bodyimage_lite.flops`.
 
 Training speed differs about fivefold between CPUs with AMX-BF16 and CPUs with AVX2 only; a speed
 measured on one says little about another unless it is given as a fraction of that machine's peak.
@@ -16,9 +17,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import torch
-from torch.utils.flop_counter import FlopCounterMode
-
-from bodyimage_lite.model import layer_table
 
 # The instruction sets that decide the training path, as /proc/cpuinfo names them.
 FEATURES = {"avx2": "AVX2", "avx512f": "AVX-512", "avx512_bf16": "AVX512_BF16", "amx_bf16": "AMX-BF16"}
@@ -86,35 +84,6 @@ def peak_flops(info: CPU, threads: int, precision: str) -> tuple[float | None, s
         return None, "no AVX2: vector unit unknown"
     n = min(threads, info.cores)
     return per_cycle * info.mhz * 1e6 * n, f"{n} cores x {info.mhz / 1000:.2f} GHz x {unit}"
-
-
-def forward_flops_by_hand(model) -> int:
-    """FLOPs of one motor state's forward pass from the layer table: 2 x multiply-adds of every
-    convolution (3x3 kernels) and linear layer; activations and upsampling not counted."""
-    total = 0
-    for row in layer_table(model):
-        if row["type"] == "Linear":
-            total += 2 * row["input"][0] * row["output"][0]
-        else:
-            c_in, (c_out, h, w) = row["input"][0], row["output"]
-            total += 2 * c_in * 9 * c_out * h * w
-    return total
-
-
-def training_step_flops(model, batch: int, losses) -> dict:
-    """FLOPs of one training step at ``batch``, counted by torch's FlopCounterMode over the forward
-    pass and the backward pass of ``losses`` (``losses.paper_losses``: (s_hat, e_hat, x) ->
-    (L_rec, L_err)): {"forward", "backward", "total"}."""
-    m = torch.rand(batch, model.config.n_motor) * 2 - 1
-    x = torch.rand(batch, 3, model.config.height, model.config.width)
-    with FlopCounterMode(display=False) as fwd:
-        l_rec, l_err = losses(*model(m), x)
-        loss = l_rec + 0.5 * l_err
-    with FlopCounterMode(display=False) as bwd:
-        loss.backward()
-    model.zero_grad(set_to_none=True)
-    f, b = fwd.get_total_flops(), bwd.get_total_flops()
-    return {"forward": int(f), "backward": int(b), "total": int(f + b)}
 
 
 def matmul_flops(threads: int, n: int = 1536, repeats: int = 5) -> float:

@@ -1,7 +1,10 @@
 import pytest
 import torch
 
+from bodyimage_lite import flops
 from bodyimage_lite.config import ModelConfig
+from bodyimage_lite.hardware import CPU, peak_flops
+from bodyimage_lite.losses import paper_losses
 from bodyimage_lite.model import BodyImageNet, count_parameters, format_layer_table, glorot_init, layer_table
 from bodyimage_lite.runs import ModelFileError, load_model, save_model
 
@@ -104,19 +107,14 @@ def test_glorot_init_is_the_authors():
 def test_the_step_flops_are_counted_from_the_network():
     """FlopCounterMode's forward count equals the layer table's by hand (2 x multiply-adds of every
     convolution and linear layer), and the backward pass costs about twice the forward."""
-    from bodyimage_lite import hardware
-    from bodyimage_lite.losses import paper_losses
-
     net = BodyImageNet(ModelConfig())
-    flops = hardware.training_step_flops(net, 4, paper_losses)
-    assert flops["forward"] == 4 * hardware.forward_flops_by_hand(net)
-    assert 1.5 < flops["backward"] / flops["forward"] < 2.1
-    assert flops["total"] == flops["forward"] + flops["backward"]
+    counted = flops.training_step_flops(net, 4, paper_losses)
+    assert counted["forward"] == 4 * flops.forward_flops_by_hand(net)
+    assert 1.5 < counted["backward"] / counted["forward"] < 2.1
+    assert counted["total"] == counted["forward"] + counted["backward"]
 
 
 def test_peak_rate_follows_the_vector_unit():
-    from bodyimage_lite.hardware import CPU, peak_flops
-
     avx2 = CPU("test", ("AVX2",), 2, 2000.0)
     assert peak_flops(avx2, 2, "fp32") == (
         2 * 2.0e9 * 32,
