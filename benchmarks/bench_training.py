@@ -7,7 +7,7 @@ out-of-place SELU, the whole batch at once. Against it, on the same batch of the
 
 - ``channels_last``: the kit's memory layout and precision (bf16 autocast where the CPU has
   AVX512_BF16 or AMX-BF16), in-place SELU, the whole batch;
-- ``kit``: what training chooses on this machine (``training.resolve_micro_batch``; on a CPU in
+- ``kit``: what training chooses on this machine (``devices.resolve_micro_batch``; on a CPU in
   fp32 the batch also goes through in chunks of at most 16 images): the step ``train`` runs;
 - ``kit + torch.compile``: the kit's step with the network compiled by inductor (tried, reported;
   the kit keeps it off unless it measures faster here). Its compile time is printed.
@@ -35,16 +35,11 @@ import torch
 from bodyimage_lite import flops, hardware
 from bodyimage_lite.config import ModelConfig, profile
 from bodyimage_lite.dataset import load_dataset
+from bodyimage_lite.devices import prepare_model, resolve_micro_batch, resolve_precision
 from bodyimage_lite.evaluation import evaluate
 from bodyimage_lite.losses import paper_losses
 from bodyimage_lite.model import BodyImageNet
-from bodyimage_lite.training import (
-    prepare_model,
-    resolve_micro_batch,
-    resolve_precision,
-    run_training,
-    training_step,
-)
+from bodyimage_lite.training import run_training, training_step
 
 CPU = torch.device("cpu")
 # The targets (kit / plain, each a median of three): (batch 100, batch 32)

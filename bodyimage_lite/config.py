@@ -158,7 +158,7 @@ class TrainConfig:
     device: str = "auto"
     precision: str = "auto"
     # Images a forward/backward pass takes at a time, the gradients summed (the same step up to
-    # rounding); 0 chooses for the machine (training.resolve_micro_batch: chunks of <= 16 on a CPU in fp32).
+    # rounding); 0 chooses for the machine (devices.resolve_micro_batch: chunks of <= 16 on a CPU in fp32).
     micro_batch: int = 0
     init: str = "pytorch"  # or "glorot", the authors' (ModelConfig.init)
     # Not in the paper: a run folder or model.pt whose weights start this run (a second schedule

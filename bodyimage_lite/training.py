@@ -14,7 +14,6 @@ import functools
 import importlib.metadata as md
 import io
 import json
-import math
 import platform
 import time
 from dataclasses import dataclass
@@ -26,6 +25,13 @@ from tqdm.auto import tqdm
 
 from bodyimage_lite import hardware
 from bodyimage_lite.config import ModelConfig, SettingError, ThresholdConfig, TrainConfig
+from bodyimage_lite.devices import (
+    autocast,
+    prepare_model,
+    resolve_device,
+    resolve_micro_batch,
+    resolve_precision,
+)
 from bodyimage_lite.figures import loss_figure, progress_figure, save_figure
 from bodyimage_lite.inference import predict
 from bodyimage_lite.losses import paper_losses
@@ -49,70 +55,11 @@ from bodyimage_lite.runs import (
 from bodyimage_lite.schedules import alpha_at, lr_at
 from bodyimage_lite.threshold import ThresholdError, threshold_for_model
 
-# On a CPU in fp32 (no bf16 units), a batch is run forward and backward in chunks of at most this
-# many images, their gradients summed before the one Adam step: the activations of 16 images (about
-# 12 MB a layer) stay in the caches, those of 100 do not: against whole batches the step per image ran
-# 1.1-1.4x faster at batch 100 and 1.3x at batch 32 on a 2-core AVX2 EPYC (benchmarks/bench_training.py,
-# docs/speed.md). The same step up to float rounding.
-CPU_FP32_CHUNK = 16
 DEAD_ROWS = 30  # logged rows (10 iterations each) of e_hat == 0 everywhere before we call it dead
 
 
 class DeadErrorBranchError(SettingError):
     """The error branch's final ReLU died: it predicts zero error everywhere and gets no gradient."""
-
-
-def _cpu_has_bf16() -> bool:
-    return hardware.cpu().has_bf16
-
-
-def resolve_device(device: str = "auto") -> torch.device:
-    """``auto`` takes CUDA when present; ``cuda`` without a GPU is a clear error."""
-    if device == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if device == "cuda" and not torch.cuda.is_available():
-        raise SettingError(
-            "device 'cuda' was asked for but torch sees no CUDA GPU; use 'cpu' or 'auto'", "device"
-        )
-    if device not in ("cpu", "cuda"):
-        raise SettingError(f"device must be 'auto', 'cpu' or 'cuda'; got {device!r}", "device")
-    return torch.device(device)
-
-
-def resolve_precision(precision: str, device: torch.device) -> str:
-    """``auto`` -> bf16 where the CPU (AVX512-BF16/AMX) or GPU supports it, else fp32."""
-    if precision not in ("auto", "fp32", "bf16"):
-        raise SettingError(f"precision must be 'auto', 'fp32' or 'bf16'; got {precision!r}", "precision")
-    if precision != "auto":
-        return precision
-    if device.type == "cuda":
-        return "bf16" if torch.cuda.is_bf16_supported() else "fp32"
-    return "bf16" if _cpu_has_bf16() else "fp32"
-
-
-def autocast(device: torch.device, precision: str):
-    if precision == "bf16":
-        return torch.autocast(device.type, dtype=torch.bfloat16)
-    return contextlib.nullcontext()
-
-
-def resolve_micro_batch(micro_batch: int, batch_size: int, device: torch.device, precision: str) -> int:
-    """Images a forward and backward pass takes at a time (the batch's gradient is their sum).
-
-    ``micro_batch`` > 0: that many (at most the batch). 0 (``auto``): on a CPU in fp32, near-equal
-    chunks of at most :data:`CPU_FP32_CHUNK` (32 -> 2 x 16, 100 -> 6 x 15 + 10); with bf16 (AMX, where
-    the whole batch measured fastest) and on a GPU, the whole batch.
-    """
-    if micro_batch < 0:
-        raise SettingError(
-            f"micro_batch must be 0 (chosen for this machine) or a number of images; got {micro_batch}",
-            "micro_batch",
-        )
-    if micro_batch:
-        return min(micro_batch, batch_size)
-    if device.type == "cpu" and precision == "fp32":
-        return math.ceil(batch_size / math.ceil(batch_size / CPU_FP32_CHUNK))
-    return batch_size
 
 
 def training_step(
@@ -218,19 +165,6 @@ def measure_speed(data, cfg: TrainConfig, seconds: float = 10.0) -> float:
             if steps == 2 and t0 is None:
                 t0, steps = time.perf_counter(), 0
     return steps * cfg.batch_size / (time.perf_counter() - t0)
-
-
-def prepare_model(model: BodyImageNet, device: torch.device) -> BodyImageNet:
-    """Move to ``device``; channels_last on CPU, where it speeds the convolutions up ~1.6x. On a GPU,
-    cuDNN picks its fastest convolution for the run's fixed shapes (``cudnn.benchmark``), and float32
-    matrix products may use TF32 where the GPU has it (Ampere and later; bf16 autocast covers the rest)."""
-    model = model.to(device)
-    if device.type == "cpu":
-        model = model.to(memory_format=torch.channels_last)
-    else:
-        torch.backends.cudnn.benchmark = True
-        torch.backends.cuda.matmul.allow_tf32 = True
-    return model
 
 
 class TrainingData:

@@ -36,7 +36,8 @@ LAYERS = [
     ]
     + ["subsets"],  # a random n of N
     # the network (numpy_net: its forward pass without torch), the scene, the backgrounds, files of a run
-    ["model", "numpy_net", "scene", "backgrounds", "scenarios", "render_check", "runs", "hardware", "flops"],
+    ["model", "numpy_net", "scene", "backgrounds", "scenarios", "render_check", "runs"]
+    + ["hardware", "flops", "devices"],  # the machine, a step's FLOPs, the device and precision a run takes
     # data sets; running a network; every figure (arrays in, a Figure out)
     ["dataset", "inference", "figures"],
     # the method's steps

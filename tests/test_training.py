@@ -5,11 +5,12 @@ import pytest
 import torch
 
 from bodyimage_lite.config import SettingError, profile
+from bodyimage_lite.devices import prepare_model, resolve_micro_batch
 from bodyimage_lite.losses import paper_losses
 from bodyimage_lite.model import BodyImageNet, ModelConfig
 from bodyimage_lite.runs import read_losses
 from bodyimage_lite.schedules import alpha_at, lr_at, schedule_curves
-from bodyimage_lite.training import measure_speed, prepare_model, resolve_micro_batch, train, training_step
+from bodyimage_lite.training import measure_speed, train, training_step
 
 
 def test_schedules_are_the_papers():
