@@ -1,9 +1,9 @@
-"""Where masks fail (analysis), and the table of a model's scores beside the paper (report)."""
+"""Where masks fail and a window on the arm's outline (analysis), and the table of a model's scores beside the paper (report)."""
 
 import numpy as np
 import pytest
 
-from bodyimage_lite.analysis import mask_match_by_arm_size, missed_body, where_masks_fail
+from bodyimage_lite.analysis import mask_match_by_arm_size, missed_body, outline_window, where_masks_fail
 from bodyimage_lite.metrics import Scores, appearance_match, mask_match
 from bodyimage_lite.report import results_table
 
@@ -68,3 +68,21 @@ def test_a_model_scored_without_a_body_mode_says_so_in_its_table():
     assert "no body mode" in results_table(metrics)
     metrics["threshold_reason"] = "the paper's raw GMM found a body mode"
     assert "no body mode" not in results_table(metrics)
+
+
+def test_outline_window_is_centred_on_a_partly_covered_pixel():
+    cov = np.zeros((60, 80), np.float32)
+    cov[20:40, 30:50] = 1.0
+    cov[20:40, 50] = 0.5  # the right edge is partly covered
+    r0, r1, c0, c1 = outline_window(cov, size=(15, 20))
+    assert (r1 - r0, c1 - c0) == (15, 20)
+    assert 0 < cov[(r0 + r1) // 2, (c0 + c1) // 2] < 1
+
+
+def test_outline_window_of_a_bool_mask_stays_inside_the_image():
+    mask = np.zeros((60, 80), bool)
+    mask[50:, 70:] = True  # the corner: the window must be shifted in
+    r0, r1, c0, c1 = outline_window(mask, size=(15, 20))
+    assert (r0, r1, c0, c1) == (45, 60, 60, 80)
+    assert mask[r0:r1, c0:c1].any() and (~mask[r0:r1, c0:c1]).any()
+    assert outline_window(np.zeros((60, 80)), size=(10, 10)) == (25, 35, 35, 45)

@@ -1,5 +1,6 @@
-"""Lesson 04's additions: mask match against T, the kNN absolute deviation in e_hat's units, and
-their figures; legends moved off the data."""
+"""The figures (bodyimage_lite.figures), arrays in, a Figure out: each draws what its lesson needs
+(the panels, colour bars, legends and counts it says), in fonts legible on a projector (>= 10 pt),
+legends off the data."""
 
 from __future__ import annotations
 
@@ -8,66 +9,13 @@ import numpy as np
 import pytest
 from matplotlib.text import Text
 
-from bodyimage_lite import figures, masks, metrics, threshold, variance
+from bodyimage_lite import figures, threshold
 
 matplotlib.use("Agg")
 
 
 def _smallest_font(fig) -> float:
     return min(t.get_fontsize() for t in fig.findobj(Text) if t.get_text())
-
-
-def test_mask_match_vs_threshold_by_hand():
-    # one 1 x 2 image: the left pixel is body; e_hat 0.02 on the left, 0.2 on the right (all channels)
-    e_hat = np.zeros((1, 1, 2, 3))
-    e_hat[0, 0, 0], e_hat[0, 0, 1] = 0.02, 0.2
-    true = np.array([[[True, False]]])
-    curve = metrics.mask_match_vs_threshold(e_hat, true, [0.0, 0.05, 0.5])
-    # T = 0: nothing predicted, IoU 0; T = 0.05: exactly the body, 1; T = 0.5: all 6 components, 3 / 6
-    assert np.allclose(curve["threshold"], [0.0, 0.05, 0.5])
-    assert np.allclose(curve["mean"], [0.0, 1.0, 0.5])
-    assert np.allclose(curve["std"], 0.0)
-
-
-def test_mask_match_vs_threshold_matches_the_metric():
-    rng = np.random.default_rng(0)
-    e_hat, true = rng.random((4, 5, 6, 3)) * 0.3, rng.random((4, 5, 6)) < 0.3
-    ts = np.linspace(0, 0.3, 7)
-    curve = metrics.mask_match_vs_threshold(e_hat, true, ts)
-    for t, mean, std in zip(ts, curve["mean"], curve["std"]):
-        ious = metrics.mask_match(masks.body_mask(e_hat, t), true)
-        assert mean == pytest.approx(ious.mean()) and std == pytest.approx(ious.std())
-
-
-def test_knn_abs_deviation_by_hand_and_against_brute_force():
-    # 1-D motor: the 3 nearest of sample 0 (at 0.0) are itself, 0.1 and 0.2; sensor values 0, 1, 5
-    motor = np.array([[0.0], [0.1], [0.2], [1.0]])
-    sensors = np.array([[0.0], [1.0], [5.0], [9.0]])
-    dev = variance.knn_abs_deviation(motor, sensors, k=3, query=[0], ranges=[(0, 1)])
-    assert dev.shape == (1, 1) and dev.dtype == np.float32
-    assert dev[0, 0] == pytest.approx((1 + 0 + 4) / 3)  # median 1: |0-1|, |1-1|, |5-1|
-
-    rng = np.random.default_rng(1)
-    motor, images = rng.uniform(-1, 1, (40, 4)), rng.integers(0, 256, (40, 3, 4, 3), dtype=np.uint8)
-    got = variance.knn_abs_deviation(motor, images, k=6, chunk_bytes=1)  # one row per chunk
-    _, idx = variance.knn_indices(motor, 6)
-    block = images[idx].astype(np.float64) / 255  # (40, 6, 3, 4, 3)
-    want = np.abs(block - np.median(block, axis=1, keepdims=True)).mean(1)
-    assert got.shape == images.shape and np.allclose(got, want, atol=1e-6)
-
-
-def test_knn_abs_deviation_is_zero_for_a_fixed_function_of_the_motor_state():
-    rng = np.random.default_rng(2)
-    motor = rng.uniform(-1, 1, (50, 2))
-    body = np.repeat(np.full((50, 1), 0.4), 5, axis=1)  # the same value at every posture
-    world = rng.random((50, 5))
-    dev = variance.knn_abs_deviation(motor, np.c_[body, world], k=5)
-    assert np.allclose(dev[:, :5], 0) and dev[:, 5:].mean() > 0.15
-
-
-def test_knn_abs_deviation_refuses_mismatched_inputs():
-    with pytest.raises(ValueError, match="motor has 3 samples but sensors has 2"):
-        variance.knn_abs_deviation(np.zeros((3, 2)), np.zeros((2, 4)), k=2)
 
 
 def test_threshold_curve_figure_marks_each_threshold_off_the_data():
@@ -118,3 +66,34 @@ def test_legends_below_moves_the_histogram_legend_off_the_data():
     assert legend.get_window_extent().y1 <= ax.get_window_extent().y0
     assert _smallest_font(fig) >= 10
     matplotlib.pyplot.close(fig)
+
+
+def test_variance_maps_figure_has_three_rows_a_colour_bar_and_legible_fonts():
+    rng = np.random.default_rng(2)
+    images = rng.integers(0, 256, (4, 6, 8, 3), np.uint8)
+    fig = figures.variance_maps_figure(images, rng.random((4, 6, 8, 3)) * 0.1, rng.random((4, 6, 8)) < 0.3)
+    assert len(fig.axes) == 3 * 4 + 1  # the images and the colour bar
+    assert fig.axes[-1].get_ylabel() == "Var(s | m)"
+    sizes = [t.get_fontsize() for t in fig.findobj(matplotlib.text.Text) if t.get_text()]
+    assert min(sizes) >= 10
+    matplotlib.pyplot.close(fig)
+
+
+def test_panels_figure_zooms_and_draws_colour_bars():
+    rng = np.random.default_rng(0)
+    panels = [
+        ("image", rng.integers(0, 256, (12, 16, 3), np.uint8)),
+        ("mask", rng.random((12, 16)) < 0.5),
+        ("coverage", rng.random((12, 16)).astype(np.float32)),
+    ]
+    fig = figures.panels_figure(panels, window=(2, 8, 4, 12), colorbars={"coverage": "fraction"})
+    assert len(fig.axes) == 2 * 3 + 1
+    assert fig.axes[1 * 3].get_images()[0].get_array().shape[:2] == (6, 8)  # the zoomed image row
+    sizes = [t.get_fontsize() for t in fig.findobj(matplotlib.text.Text) if t.get_text()]
+    assert min(sizes) >= 10
+    matplotlib.pyplot.close(fig)
+    one_row = figures.panels_figure(panels[:2])
+    assert len(one_row.axes) == 2
+    matplotlib.pyplot.close(one_row)
+    with pytest.raises(ValueError, match="one size"):
+        figures.panels_figure([panels[0], ("small", np.zeros((4, 4)))], window=(0, 2, 0, 2))

@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from bodyimage_lite.metrics import appearance_match, mask_match, summarise
+from bodyimage_lite.masks import body_mask
+from bodyimage_lite.metrics import appearance_match, mask_match, mask_match_vs_threshold, summarise
 
 
 def test_mask_match_on_hand_made_masks():
@@ -56,3 +57,25 @@ def test_authors_protocol_on_a_hand_checkable_case():
     assert authors.appearance_match[0] == pytest.approx(0.8)  # 1 - |1.2 - 1.0| over the 3 components
     with pytest.raises(ValueError, match="protocol must be one of"):
         score_predictions(s_hat, e_hat, 0.056, ds, "paper")
+
+
+def test_mask_match_vs_threshold_by_hand():
+    # one 1 x 2 image: the left pixel is body; e_hat 0.02 on the left, 0.2 on the right (all channels)
+    e_hat = np.zeros((1, 1, 2, 3))
+    e_hat[0, 0, 0], e_hat[0, 0, 1] = 0.02, 0.2
+    true = np.array([[[True, False]]])
+    curve = mask_match_vs_threshold(e_hat, true, [0.0, 0.05, 0.5])
+    # T = 0: nothing predicted, IoU 0; T = 0.05: exactly the body, 1; T = 0.5: all 6 components, 3 / 6
+    assert np.allclose(curve["threshold"], [0.0, 0.05, 0.5])
+    assert np.allclose(curve["mean"], [0.0, 1.0, 0.5])
+    assert np.allclose(curve["std"], 0.0)
+
+
+def test_mask_match_vs_threshold_matches_the_metric():
+    rng = np.random.default_rng(0)
+    e_hat, true = rng.random((4, 5, 6, 3)) * 0.3, rng.random((4, 5, 6)) < 0.3
+    ts = np.linspace(0, 0.3, 7)
+    curve = mask_match_vs_threshold(e_hat, true, ts)
+    for t, mean, std in zip(ts, curve["mean"], curve["std"]):
+        ious = mask_match(body_mask(e_hat, t), true)
+        assert mean == pytest.approx(ious.mean()) and std == pytest.approx(ious.std())

@@ -1,4 +1,5 @@
-"""Lesson 06: a sweep scored against the true render (analysis.sweep_against_truth) and its figures."""
+"""A sweep of one joint scored against the true render (analysis.sweep_against_truth, lesson 06), and
+the figures of a sweep, of the explorer's postures and of a posture beside its truth."""
 
 import matplotlib
 
