@@ -37,6 +37,7 @@ from bodyimage_lite.config import ModelConfig, profile
 from bodyimage_lite.dataset import load_dataset
 from bodyimage_lite.devices import prepare_model, resolve_micro_batch, resolve_precision
 from bodyimage_lite.evaluation import evaluate
+from bodyimage_lite.formatting import mean_std, percent
 from bodyimage_lite.losses import paper_losses
 from bodyimage_lite.model import BodyImageNet
 from bodyimage_lite.training import run_training, training_step
@@ -160,7 +161,7 @@ def bench_batch(batch: int, filters: int, args, precision: str, peaks: dict, tar
         setup = f", compile {v.setup_seconds:.0f} s" if "compile" in v.name else ""
         print(
             f"    {v.name:20s} {v.rate:6.1f} images/s (runs: {', '.join(f'{r:.0f}' for r in v.rates)}) "
-            f"ratio {v.rate / plain:.2f}x; {v.rate * per_image / _peak(peaks, v.precision):.0%} of the "
+            f"ratio {v.rate / plain:.2f}x; {percent(v.rate * per_image / _peak(peaks, v.precision), 0)} of the "
             f"{v.precision} peak{extra}{setup}"
         )
     kit = variants[2].rate
@@ -170,8 +171,8 @@ def bench_batch(batch: int, filters: int, args, precision: str, peaks: dict, tar
         print(
             f"    target kit >= {target:.1f}x plain: {verdict} ({kit / plain:.2f}x). At the {precision} peak a step "
             f"would run {ceiling:.0f} images/s, {ceiling / plain:.1f}x plain; the plain step uses "
-            f"{plain * per_image / _peak(peaks, 'fp32'):.0%} of the fp32 peak, and {target:.1f}x needs the kit at "
-            f"{target * plain / ceiling:.0%} of the {precision} peak"
+            f"{percent(plain * per_image / _peak(peaks, 'fp32'), 0)} of the fp32 peak, and {target:.1f}x needs the kit at "
+            f"{percent(target * plain / ceiling, 0)} of the {precision} peak"
         )
     return {"batch": batch, **{v.name: v.rate for v in variants}, "ceiling": ceiling}
 
@@ -186,7 +187,7 @@ def quick_profile(args) -> None:
             f"quick profile (from {done}, made by `make reproduce`): "
             f"{timing.get('seconds_this_session', float('nan')) / 60:.1f} min of training at "
             f"{timing.get('images_per_second', float('nan')):.0f} images/s, "
-            f"mask match {mm['mean']:.1%} ± {mm['std']:.1%} on {mm['n']} test samples"
+            f"mask match {mean_std(mm)} on {mm['n']} test samples"
         )
         return
     if not args.quick_run:
@@ -202,7 +203,7 @@ def quick_profile(args) -> None:
         )
     mm = metrics["mask_match"]
     print(
-        f"quick profile: {minutes:.1f} min of training, mask match {mm['mean']:.1%} ± {mm['std']:.1%} "
+        f"quick profile: {minutes:.1f} min of training, mask match {mean_std(mm)} "
         f"(threshold {metrics['threshold_method']}, T = {metrics['threshold']:.3f})"
     )
 

@@ -49,6 +49,7 @@ from bodyimage_lite.experiments.sample_efficiency import (
 from bodyimage_lite.experiments.sweep import ENGINES, check_engine
 from bodyimage_lite.experiments.time_to_quality import SCHEDULES, run_time_to_quality
 from bodyimage_lite.figures import background_stats_figure, dataset_figure, save_figure
+from bodyimage_lite.formatting import percent
 from bodyimage_lite.inference import predict, predict_file
 from bodyimage_lite.meshes import setup_pepper
 from bodyimage_lite.metrics import PROTOCOLS
@@ -90,7 +91,7 @@ def _cmd_ceiling(args) -> None:
         f"the data's ceiling ({args.postures} postures, {args.k} backgrounds each; mean mask match of e* <= T):"
     )
     for protocol in ("kit", "authors"):
-        cells = ", ".join(f"T = {k}: {v:.1%}" for k, v in r[protocol]["table"].items())
+        cells = ", ".join(f"T = {k}: {percent(v)}" for k, v in r[protocol]["table"].items())
         print(f"  {protocol:7s} protocol: {cells}")
     print(
         f"  mean e* in the world {r['world_e_star_mean']:.3f}; wrote {Path(args.out) / 'ceiling.json'}, ceiling.png"

@@ -16,6 +16,7 @@ from bodyimage_lite import hardware
 from bodyimage_lite.config import PAPER_RESULTS, TEST_SEED, TRAIN_SEED, SettingError, TrainConfig, profile
 from bodyimage_lite.dataset import ensure_dataset
 from bodyimage_lite.evaluation import evaluate
+from bodyimage_lite.formatting import mean_std, percent
 from bodyimage_lite.runs import read_json, read_losses, write_text
 from bodyimage_lite.training import measure_speed, train_or_resume
 
@@ -28,10 +29,6 @@ def _iterations_done(run: Path) -> int:
 
 def _duration(seconds: float) -> str:
     return f"{seconds / 60:.0f} min" if seconds < 5400 else f"{seconds / 3600:.1f} h"
-
-
-def _pct(summary: dict) -> str:
-    return f"{100 * summary['mean']:.1f} ± {100 * summary['std']:.1f} %"
 
 
 def results_table(metrics: dict) -> str:
@@ -47,30 +44,30 @@ def results_table(metrics: dict) -> str:
         "| | paper | this model |",
         "|---|---|---|",
         f"| threshold T | {p['threshold']} | {metrics['threshold']:.3f}{how} |",
-        f"| mask match (IoU) | {_pct({'mean': p['mask_match_mean'], 'std': p['mask_match_std']})} "
-        f"| {_pct(metrics['mask_match'])} |",
-        f"| appearance match | {_pct({'mean': p['appearance_match_mean'], 'std': p['appearance_match_std']})} "
-        f"| {_pct(metrics['appearance_match'])} |",
+        f"| mask match (IoU) | {mean_std(p['mask_match_mean'], p['mask_match_std'])} "
+        f"| {mean_std(metrics['mask_match'])} |",
+        f"| appearance match | {mean_std(p['appearance_match_mean'], p['appearance_match_std'])} "
+        f"| {mean_std(metrics['appearance_match'])} |",
     ]
     visible = metrics.get("mask_match_arm_visible")
     if visible:
         rows.append(
-            f"| mask match, arm in view only | | {_pct(visible)} ({visible['n']} of {metrics['n_test']}) |"
+            f"| mask match, arm in view only | | {mean_std(visible)} ({visible['n']} of {metrics['n_test']}) |"
         )
     for name, d in metrics.get("protocols", {}).items():
         at_t = metrics["at_paper_threshold"][name]
         rows.append(
-            f"| {name} protocol (docs/metrics.md) | | mask {_pct(d['mask_match'])}, appearance "
-            f"{_pct(d['appearance_match'])}; at the paper's T = {p['threshold']}: mask {_pct(at_t['mask_match'])} |"
+            f"| {name} protocol (docs/metrics.md) | | mask {mean_std(d['mask_match'])}, appearance "
+            f"{mean_std(d['appearance_match'])}; at the paper's T = {p['threshold']}: mask {mean_std(at_t['mask_match'])} |"
         )
     for name, d in metrics.get("objects", {}).items():
         rows.append(
-            f"| {name}: share of its components in the body mask | | {100 * d['share_in_body_mask']:.1f} % |"
+            f"| {name}: share of its components in the body mask | | {percent(d['share_in_body_mask'])} |"
         )
     for m, d in metrics.get("by_method", {}).items():
         rows.append(
-            f"| with `{m}` (T = {d['threshold']['threshold']:.3f}) | | mask {_pct(d['mask_match'])}, "
-            f"appearance {_pct(d['appearance_match'])}; {d['threshold']['diagnosis']} |"
+            f"| with `{m}` (T = {d['threshold']['threshold']:.3f}) | | mask {mean_std(d['mask_match'])}, "
+            f"appearance {mean_std(d['appearance_match'])}; {d['threshold']['diagnosis']} |"
         )
     return "\n".join(rows)
 
@@ -89,7 +86,7 @@ def write_report(run: Path, metrics: dict, cfg: TrainConfig, seconds: float, pro
         f"# bodyimage_lite report: profile `{profile_name}`",
         "",
         f"Training: {cfg.iterations} iterations of batch {cfg.batch_size}, {cfg.filters} filters, LR "
-        f"{cfg.lr_start:g} -> {cfg.lr_end:g}, alpha 0 -> 1 over the first {cfg.alpha_fraction:.0%}; "
+        f"{cfg.lr_start:g} -> {cfg.lr_end:g}, alpha 0 -> 1 over the first {percent(cfg.alpha_fraction, 0)}; "
         f"{env.get('device', '?')}{machine}, {env.get('precision', '?')}, "
         f"{timing.get('seconds_this_session', float('nan')) / 60:.1f} min "
         f"({timing.get('images_per_second', float('nan')):.0f} images/s). Whole job: {seconds / 60:.1f} min.",

@@ -20,6 +20,7 @@ import numpy as np
 from sklearn.mixture import GaussianMixture
 
 from bodyimage_lite.config import SettingError, ThresholdConfig
+from bodyimage_lite.formatting import percent
 from bodyimage_lite.inference import predict
 from bodyimage_lite.subsets import random_subset
 
@@ -75,14 +76,16 @@ def check_body_mode(weights, means, stds, to_err=lambda v: v) -> tuple[bool, str
     m_low, m_high = (float(to_err(v)) for v in means)
     problems = []
     if weights[0] >= 0.5:
-        problems.append(f"the low mode holds {weights[0]:.0%} of the components (a body is a minority)")
+        problems.append(
+            f"the low mode holds {percent(weights[0], 0)} of the components (a body is a minority)"
+        )
     if m_high < 2.0 * max(m_low, 1e-6):
         problems.append(f"its mean {m_low:.3f} is not far below the upper mean {m_high:.3f}")
     if means[0] + 2 * stds[0] >= means[1]:
         problems.append("it spreads into the upper mode")
     if problems:
         return False, "no body mode: " + "; ".join(problems)
-    return True, f"body mode: {weights[0]:.0%} of components, mean {m_low:.3f} against {m_high:.3f}"
+    return True, f"body mode: {percent(weights[0], 0)} of components, mean {m_low:.3f} against {m_high:.3f}"
 
 
 @dataclass

@@ -34,7 +34,7 @@ LAYERS = [
         "runfiles",
         "datafile",
     ]
-    + ["subsets"],  # a random n of N
+    + ["formatting", "subsets"],  # a share as a reader reads it; a random n of N
     # the network (numpy_net: its forward pass without torch), the scene, the backgrounds, files of a run
     ["model", "numpy_net", "scene", "backgrounds", "scenarios", "render_check", "runs"]
     + ["hardware", "flops", "devices"],  # the machine, a step's FLOPs, the device and precision a run takes

@@ -62,7 +62,7 @@ def test_compare_pairs_samples_and_names_checkpoint_looks(tmp_path):
     assert row["paired"]["mask_match"]["se"] == pytest.approx(0.0, abs=1e-12)
     assert row["paired"]["appearance_match"]["mean"] == pytest.approx(-0.05)
     table = (tmp_path / "out" / "comparison.md").read_text()
-    assert "| paper5m, iteration 30,000 | 0.090 | 75.0% | +10.00 ± 0.00 |" in table
+    assert "| paper5m, iteration 30,000 | 0.090 | 75.0 % | +10.00 ± 0.00 |" in table
     assert (tmp_path / "out" / "comparison.png").stat().st_size > 5_000
     assert json.loads((tmp_path / "out" / "comparison.json").read_text())["n"] == 4
 

@@ -100,7 +100,7 @@ def test_error_histograms_figure_reports_the_share_below_the_paper_threshold():
     errors = {"a": np.array([0.01, 0.02, 0.2, 0.3]), "b": np.full((2, 3), 0.1)}
     fig = figures.error_histograms_figure(errors)
     titles = [ax.get_title() for ax in fig.axes]
-    assert titles == ["a\n50.0% of ê ≤ 0.056", "b\n0.0% of ê ≤ 0.056"]
+    assert titles == ["a\n50.0 % of ê ≤ 0.056", "b\n0.0 % of ê ≤ 0.056"]
     assert _smallest_font(fig) >= 10
     matplotlib.pyplot.close(fig)
 

@@ -65,9 +65,9 @@ def test_iou_histogram_reports_median_and_share_above():
     mm = np.r_[np.zeros(3), np.full(7, 0.95)]
     fig = figures.iou_histogram_figure(mm, np.ones(10, bool))
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
-    assert "median: 95.0%" in labels
-    assert "70% of samples above 90%" in labels
-    assert any(label.startswith("mean ± std: 66.5% ± 43.5%") for label in labels)
+    assert "median: 95.0 %" in labels
+    assert "70 % of samples above 90 %" in labels
+    assert any(label.startswith("mean ± std: 66.5 ± 43.5 %") for label in labels)
 
 
 def test_arm_size_figure_labels_every_bar_with_its_count():

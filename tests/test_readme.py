@@ -26,8 +26,7 @@ from pathlib import Path
 
 import pytest
 
-from bodyimage_lite.explorer.ui import _pct as percent  # a fraction as "89.3 %"
-from bodyimage_lite.report import _pct as mean_std  # {"mean", "std"} as "89.3 ± 16.3 %" (the report's table)
+from bodyimage_lite.formatting import mean_std, percent  # "89.3 %"; "89.3 ± 16.3 %" of a summary
 
 ROOT = Path(__file__).resolve().parents[1]
 METRICS = ROOT / "data" / "pretrained" / "metrics.json"
@@ -67,13 +66,12 @@ def _forms(m: dict) -> dict:
         out[name, "pm"] = mean_std(s)
         out[name, "mean"] = percent(s["mean"])
         out[name, "std"] = percent(s["std"])
-        out[name, "printed"] = f"{s['mean']:.1%}"  # as lesson 05 prints it (§6: "network 89.3%")
     out["T", "value"] = f"{m['threshold']:.3f}"
     out["log_T", "value"] = f"{m['by_method']['gmm-log']['threshold']['threshold']:.3f}"
     return out
 
 
-# The quantities whose every copy must be registered (the sweep), as a mean ± std, a mean or printed; a
+# The quantities whose every copy must be registered (the sweep), as a mean ± std or a mean; a
 # std alone and T are left out, as "1.8 %" and 0.073 are also other things' numbers.
 SWEPT = (
     "mask",
@@ -200,7 +198,7 @@ COPIES = [
         "mean",
     ),
     ("docs/teaching.md", 'The printed values: {v} at T (§6: "at T = ', "mask", "mean"),
-    ("docs/teaching.md", '0.073: network {v}")', "mask", "printed"),
+    ("docs/teaching.md", '0.073: network {v}")', "mask", "mean"),
     ("docs/teaching.md", "\") and {v} at the paper's 0.056", "paper_T_mask", "mean"),
     ("docs/teaching.md", "for the shipped model: 0.6 T {n}, 0.8 T {n}, 1.0 T {v},", "mask", "mean"),
     ("docs/teaching.md", "the log-domain GMM gives T = {v} and", "log_T", "value"),

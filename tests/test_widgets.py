@@ -22,6 +22,7 @@ from bodyimage_lite.dataset import generate_arrays, synthesize
 from bodyimage_lite.explorer import MotorExplorer, app, draw, kinematics, truth
 from bodyimage_lite.explorer.ui import PANELS, PLAYING
 from bodyimage_lite.explorer.views import MIN_ARM_SHARE
+from bodyimage_lite.formatting import percent
 from bodyimage_lite.inference import sweep_views
 from bodyimage_lite.masks import pixel_agreement
 from bodyimage_lite.metrics import appearance_match, mask_match
@@ -217,8 +218,8 @@ def test_scores_and_agreement_are_the_papers_measures_against_the_truth(with_tru
         colours[2], [0x2F, 0x6F, 0xD6]
     )  # missed: blue
     ui = with_truth.ui
-    assert f"{100 * sc['mask_match']:.1f} %" in ui.readouts["mask_match"].value
-    assert f"{100 * sc['appearance_match']:.1f} %" in ui.readouts["appearance_match"].value
+    assert percent(sc["mask_match"]) in ui.readouts["mask_match"].value
+    assert percent(sc["appearance_match"]) in ui.readouts["appearance_match"].value
 
 
 def test_the_sweep_against_truth_of_lesson_06_agrees_with_the_explorer(with_truth, net, scene):
@@ -479,7 +480,7 @@ def test_with_the_pretrained_model_the_arm_mask_follows_the_shoulder(pretrained)
     for pitch in (-0.5, 0.5):  # (at -1 and +1 the arm leaves the view: both masks would be empty)
         ex.ui.sliders["RShoulderPitch"].value = pitch
         changed = (ex.views()["mask"] != start).mean()
-        assert changed > 0.02, f"RShoulderPitch = {pitch} changed only {changed:.2%} of the mask"
+        assert changed > 0.02, f"RShoulderPitch = {pitch} changed only {percent(changed, 2)} of the mask"
 
 
 def test_pretrained_worst_test_samples_score_live_as_they_did_in_the_evaluation(pretrained, scene):

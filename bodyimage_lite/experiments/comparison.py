@@ -17,6 +17,7 @@ import numpy as np
 
 from bodyimage_lite import figures
 from bodyimage_lite.config import SettingError
+from bodyimage_lite.formatting import mean_std, percent
 from bodyimage_lite.runs import read_json, write_json, write_text
 
 MEASURES = ("mask_match", "appearance_match")
@@ -160,15 +161,15 @@ def comparison_table(result: dict) -> str:
         "",
         "| evaluation | T | mask match | paired, points | appearance | paired, points |",
         "|---|---|---|---|---|---|",
-        f"| {b['label']} (baseline) | {b['threshold']:.3f} | {b['means']['mask_match']:.1%} | | "
-        f"{b['means']['appearance_match']:.1%} | |",
+        f"| {b['label']} (baseline) | {b['threshold']:.3f} | {percent(b['means']['mask_match'])} | | "
+        f"{percent(b['means']['appearance_match'])} | |",
     ]
     for r in result["candidates"]:
         m, a = r["paired"]["mask_match"], r["paired"]["appearance_match"]
         lines.append(
-            f"| {r['label']} | {r['threshold']:.3f} | {r['means']['mask_match']:.1%} | "
-            f"{100 * m['mean']:+.2f} ± {100 * m['se']:.2f} | {r['means']['appearance_match']:.1%} | "
-            f"{100 * a['mean']:+.2f} ± {100 * a['se']:.2f} |"
+            f"| {r['label']} | {r['threshold']:.3f} | {percent(r['means']['mask_match'])} | "
+            f"{mean_std(m['mean'], m['se'], 2, signed=True, unit='')} | {percent(r['means']['appearance_match'])} | "
+            f"{mean_std(a['mean'], a['se'], 2, signed=True, unit='')} |"
         )
     lines += ["", "A difference under two standard errors is not a difference."]
     return "\n".join(lines) + "\n"

@@ -26,6 +26,7 @@ import numpy as np
 from bodyimage_lite import figures
 from bodyimage_lite.config import arm_for
 from bodyimage_lite.experiments.ceiling import ceiling_samples
+from bodyimage_lite.formatting import percent
 from bodyimage_lite.inference import predict
 from bodyimage_lite.masks import body_mask, true_mask
 from bodyimage_lite.metrics import appearance_match, mask_match
@@ -124,7 +125,7 @@ def appearance_split(coverage, clean, s_hat, e_hat, threshold: float) -> dict:
 
 
 def _pct(v) -> str:
-    return "" if v is None else f"{v:.1%}"
+    return "" if v is None else percent(v)  # an empty cell where a class has no components
 
 
 def _cell(part: dict) -> str:
@@ -143,13 +144,15 @@ def _table(result: dict) -> str:
     ]
     for name in CLASSES:
         c = d[name]
-        lines.append(f"| {name} | {c['share']:.2%} | {c['ceiling_right']:.2%} | {c['ceiling_wrong']:.2%} |")
+        lines.append(
+            f"| {name} | {percent(c['share'], 2)} | {percent(c['ceiling_right'], 2)} | {percent(c['ceiling_wrong'], 2)} |"
+        )
     tw = d["total_wrong"]
     right, wrong = (sum(d[name][key] for name in CLASSES) for key in ("ceiling_right", "ceiling_wrong"))
     lines += [
-        f"| **all** | **{tw['network']:.2%}** | **{right:.2%}** | {wrong:.2%} |",
+        f"| **all** | **{percent(tw['network'], 2)}** | **{percent(right, 2)}** | {percent(wrong, 2)} |",
         "",
-        f"The ceiling's own wrong components, whatever the network does there: {tw['ceiling']:.2%}.",
+        f"The ceiling's own wrong components, whatever the network does there: {percent(tw['ceiling'], 2)}.",
         "",
     ]
     lines += ["| arm size | postures | network mask match | ceiling mask match |", "|---|---|---|---|"]
@@ -168,7 +171,7 @@ def _table(result: dict) -> str:
         for who, label in (("network", "network (ŝ, ê <= T)"), ("ceiling", "ceiling (median, e* <= T)")):
             r = a[who]
             cells = [_cell(r[c]) for c in ("interior", "outline")]
-            lines.append(f"| {label} | {r['appearance_match']:.1%} | {cells[0]} | {cells[1]} |")
+            lines.append(f"| {label} | {percent(r['appearance_match'])} | {cells[0]} | {cells[1]} |")
     return "\n".join(lines) + "\n"
 
 

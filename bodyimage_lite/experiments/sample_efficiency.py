@@ -25,6 +25,7 @@ from bodyimage_lite.config import TEST_SEED, TRAIN_SEED, SettingError, Threshold
 from bodyimage_lite.dataset import parse_size
 from bodyimage_lite.experiments.sweep import DataSpec, RunSpec, run_sweep, seed_cell, seed_summary
 from bodyimage_lite.figures import sample_efficiency_figure, save_figure
+from bodyimage_lite.formatting import mean_std
 from bodyimage_lite.metrics import mask_match, summarise
 from bodyimage_lite.runs import PRETRAINED, read_json, write_json, write_text
 from bodyimage_lite.subsets import random_subset
@@ -270,7 +271,7 @@ def babbling_table(results: dict) -> str:
         t = f" (T = {r['threshold']:.3g})" if "threshold" in r else ""
         if "seeds" in r:  # several training seeds: the spread over seeds
             return f"{seed_cell(r['seeds'])}{t}"
-        return f"{100 * r['mask_match']['mean']:.1f} ± {100 * r['mask_match']['std']:.1f} %{t}"
+        return f"{mean_std(r['mask_match'])}{t}"
 
     lines = [
         f"Each network: {results['iterations']} iterations of 32 on the first n samples (seed 0), "

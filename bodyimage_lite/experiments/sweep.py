@@ -41,7 +41,7 @@ import torch
 from threadpoolctl import threadpool_limits
 from tqdm.auto import tqdm
 
-from bodyimage_lite import hardware
+from bodyimage_lite import formatting, hardware
 from bodyimage_lite.config import SettingError, profile
 from bodyimage_lite.dataset import check_dataset, ensure_dataset, load_dataset
 from bodyimage_lite.evaluation import evaluate, score_model
@@ -285,9 +285,7 @@ def _one_line(spec: RunSpec, r: dict) -> str:
     if "no_body_mode" in r:
         return f"done: {spec.label}: no body mode yet ({r['minutes']:.1f} min)"
     mm = r["kit"]["mask_match"]["mean"]
-    return (
-        f"done: {spec.label}: T = {r['threshold']:.3f}, mask match {100 * mm:.1f} % ({r['minutes']:.1f} min)"
-    )
+    return f"done: {spec.label}: T = {r['threshold']:.3f}, mask match {formatting.percent(mm)} ({r['minutes']:.1f} min)"
 
 
 class _Progress:
@@ -507,10 +505,9 @@ def seed_cell(s: dict, percent: bool = True) -> str:
     """A table cell for :func:`seed_summary`: "71.2 ± 3.1 % (n = 3)", "(n = 2 of 3)" when short."""
     if not s["n"]:
         return f"none of {s['asked']}"
-    scale, unit = (100, " %") if percent else (1, "")
     n = f"n = {s['n']}" + ("" if s["complete"] else f" of {s['asked']}")
     if s["n"] == 1:
-        return f"{scale * s['mean']:.1f}{unit} ({n})" if percent else f"{s['mean']:.3f} ({n})"
+        return f"{formatting.percent(s['mean'])} ({n})" if percent else f"{s['mean']:.3f} ({n})"
     if percent:
-        return f"{scale * s['mean']:.1f} ± {scale * s['spread']:.1f}{unit} ({n})"
+        return f"{formatting.mean_std(s['mean'], s['spread'])} ({n})"
     return f"{s['mean']:.3f} ± {s['spread']:.3f} ({n})"

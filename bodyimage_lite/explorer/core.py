@@ -42,6 +42,7 @@ from bodyimage_lite.explorer.views import (
     joint_index,
     sweep_values,
 )
+from bodyimage_lite.formatting import percent
 from bodyimage_lite.masks import body_mask, masked_on_white, pixel_agreement
 from bodyimage_lite.metrics import appearance_match, mask_match
 from bodyimage_lite.numpy_net import as_numpy_net, predict
@@ -404,7 +405,7 @@ class MotorExplorer:
         motors, values, order = self._scores[:3]
         if not len(order):
             raise ValueError(
-                f"no test sample shows the arm over at least {100 * MIN_ARM_SHARE:.0f} % of the image"
+                f"no test sample shows the arm over at least {percent(MIN_ARM_SHARE, 0)} of the image"
             )
         i = int(order[int(rank) % len(order)])
         return i, motors[i], float(values[i])
@@ -434,7 +435,7 @@ class MotorExplorer:
         of the image). They are kept out of "worst": there a few stray pixels decide the score."""
         if not self.empty_frames:
             raise ValueError(
-                f"no test sample shows the arm over less than {100 * MIN_ARM_SHARE:.0f} % of the image "
+                f"no test sample shows the arm over less than {percent(MIN_ARM_SHARE, 0)} of the image "
                 "(or the test scores hold no arm shares)"
             )
         motors, values, _, empty, share = self._scores
@@ -531,7 +532,7 @@ class MotorExplorer:
 
     def caption(self) -> str:
         angles = ", ".join(f"{n} = {v:+.2f}" for n, v in self.joints.items())
-        return f"{angles} rad; T = {self.threshold:.3f}; body: {self.body_fraction():.1%} of components"
+        return f"{angles} rad; T = {self.threshold:.3f}; body: {percent(self.body_fraction())} of components"
 
     # --- the widget -----------------------------------------------------------------------------
     def widget(self, threshold_slider: bool = True):

@@ -31,6 +31,7 @@ from bodyimage_lite.explorer.views import (
     parse_angle,
     sweep_values,
 )
+from bodyimage_lite.formatting import percent
 from bodyimage_lite.masks import AGREEMENT
 
 # The sweep player's state: ipywidgets 8 names the synced trait ``playing``, ipywidgets 7 (Colab's
@@ -112,15 +113,11 @@ def _blank(h: int = 60, w: int = 80) -> np.ndarray:
     return np.full((h, w, 3), 235, np.uint8)
 
 
-def _pct(x: float) -> str:
-    return f"{100 * x:.1f} %"
-
-
 def _score(name: str, x: float | None) -> str:
     """A measure as a percentage, or "n/a" with the reason as its tooltip where it is undefined."""
     if x is None:
         return f"<span class='bi-value bi-na' title='{html.escape(UNDEFINED[name])}'>n/a</span>"
-    return f"<span class='bi-value'>{_pct(x)}</span>"
+    return f"<span class='bi-value'>{percent(x)}</span>"
 
 
 class ExplorerUI:
@@ -297,7 +294,7 @@ class ExplorerUI:
         self.empty_button.disabled = not explorer.empty_frames
         self.empty_button.tooltip = (
             f"the {explorer.empty_frames} test postures where the arm covers less than "
-            f"{100 * MIN_ARM_SHARE:.0f} % of the image, emptiest first: a few pixels decide their mask match"
+            f"{percent(MIN_ARM_SHARE, 0)} of the image, emptiest first: a few pixels decide their mask match"
             if explorer.empty_frames
             else "no test sample with the arm (almost) out of view, or no arm shares in the test scores"
         )
@@ -459,12 +456,12 @@ class ExplorerUI:
                 f"<b>appearance match</b> {_score('appearance_match', sc['appearance_match'])}"
             )
             out["body"] = (
-                f"body: {_pct(sc['true_fraction'])} of the image is arm, {_pct(sc['pred_fraction'])} of components predicted"
+                f"body: {percent(sc['true_fraction'])} of the image is arm, {percent(sc['pred_fraction'])} of components predicted"
             )
         else:
             out["mask_match"] = "<b>mask match</b> <span class='bi-value'>(no truth)</span>"
             out["appearance_match"] = "<b>appearance match</b> <span class='bi-value'>(no truth)</span>"
-            out["body"] = f"body: {_pct(ex.body_fraction())} of components predicted"
+            out["body"] = f"body: {percent(ex.body_fraction())} of components predicted"
         note = ex.truth_note()
         out["truth_note"] = f"<span class='bi-note'>{html.escape(note)}</span>" if note else ""
         nearest = ex.nearest_training()
@@ -539,16 +536,16 @@ class ExplorerUI:
                     b.description = MARK if screen == self._marker else self._marks[screen]
                     b.tooltip = (
                         f"{jm.x_joint} = {jm.x_values[col]:+.2f}, {jm.y_joint} = {jm.y_values[row]:+.2f} rad: "
-                        f"{jm.quantity} {_pct(jm.values[row, col])}"
+                        f"{jm.quantity} {percent(jm.values[row, col])}"
                         + (
-                            f" (× the arm covers under {100 * MIN_ARM_SHARE:.0f} % of the image here: "
+                            f" (× the arm covers under {percent(MIN_ARM_SHARE, 0)} of the image here: "
                             "a few pixels decide this score)"
                             if gone
                             else ""
                         )
                     )
         note = (
-            f"<div>× the arm is (almost) out of view there (under {100 * MIN_ARM_SHARE:.0f} % of the image): "
+            f"<div>× the arm is (almost) out of view there (under {percent(MIN_ARM_SHARE, 0)} of the image): "
             "a few pixels decide its mask match</div>"
             if out is not None
             else "<div>(the mask-match map also marks where the arm is out of view)</div>"
@@ -556,7 +553,7 @@ class ExplorerUI:
         self.map_legend.value = (
             f"<div>colour: {html.escape(jm.quantity)} at T = {jm.threshold:.3f}, "
             f"<span style='display:inline-block;width:120px;height:10px;vertical-align:middle;"
-            f"background:{draw.gradient_css(direction='to right')}'></span> 0 to {_pct(vmax)}</div>{note}"
+            f"background:{draw.gradient_css(direction='to right')}'></span> 0 to {percent(vmax)}</div>{note}"
         )
         held = ", ".join(
             f"{n} = {jm.held[j]:+.2f}"
@@ -701,7 +698,7 @@ class ExplorerUI:
         rank = self.ex.worst_rank
         nth = "the worst" if rank == 0 else f"number {rank + 1} from the worst"
         self.readouts["worst"].value = (
-            f"test sample #{i}, {nth} {self._pool()}: mask match {_pct(value)} on the test set. "
+            f"test sample #{i}, {nth} {self._pool()}: mask match {percent(value)} on the test set. "
             "Click again for the next."
         )
 
@@ -709,15 +706,15 @@ class ExplorerUI:
         i, value, share = self.ex.go_to_empty()
         self.readouts["worst"].value = (
             f"test sample #{i}, one of the {self.ex.empty_frames} empty frames: the arm covers "
-            f"{100 * share:.1f} % of the image, so a few pixels decide its mask match "
-            f"({_pct(value)} on the test set); “worst test sample” leaves these out. Click again for the next."
+            f"{percent(share)} of the image, so a few pixels decide its mask match "
+            f"({percent(value)} on the test set); “worst test sample” leaves these out. Click again for the next."
         )
 
     def _pool(self) -> str:
         """Which test samples "worst" ranks, in words."""
         n, by_share = self.ex.worst_pool
         if by_share:
-            return f"of the {n} test samples where the arm covers at least {100 * MIN_ARM_SHARE:.0f} % of the image"
+            return f"of the {n} test samples where the arm covers at least {percent(MIN_ARM_SHARE, 0)} of the image"
         return f"of {n} test samples"
 
     def _on_cell(self, r: int, c: int) -> None:

@@ -9,6 +9,7 @@ from bodyimage_lite.figures.common import (
     legends_below,
     legible,
 )
+from bodyimage_lite.formatting import percent
 
 
 def sample_efficiency_figure(curves: dict, results: dict):
@@ -58,7 +59,7 @@ def sample_efficiency_figure(curves: dict, results: dict):
         for _, share in empty:
             ax.axhline(100 * share, color="0.5", lw=0.8, ls="-.")
         ax.annotate(
-            "an empty mask everywhere: " + ", ".join(f"{100 * v:.0f} % ({d} dims)" for d, v in empty),
+            "an empty mask everywhere: " + ", ".join(f"{percent(v, 0)} ({d} dims)" for d, v in empty),
             (0.99, 100 * min(v for _, v in empty) - 7),
             xycoords=("axes fraction", "data"),
             ha="right",

@@ -11,6 +11,7 @@ from bodyimage_lite.figures.common import (
     agreement_cmap,
     agreement_legend,
 )
+from bodyimage_lite.formatting import percent
 from bodyimage_lite.masks import body_mask, masked_on_white, pixel_agreement
 
 
@@ -67,7 +68,7 @@ def explorer_figure(snapshot: dict, labels=None):
                 axes[0, c].set_title(titles[c], fontsize=11)
         label = labels[r] if labels is not None else "[" + ", ".join(f"{a:+.2f}" for a in m) + "] rad"
         axes[r, 0].set_ylabel(
-            f"{label}\nbody {v['mask'].mean():.0%}", rotation=0, ha="right", va="center", fontsize=10
+            f"{label}\nbody {percent(v['mask'].mean(), 0)}", rotation=0, ha="right", va="center", fontsize=10
         )
     fig.suptitle(f"the explorer at T = {snapshot['threshold']:.3f}", fontsize=11)
     fig.subplots_adjust(wspace=0.04, hspace=0.08, left=0.22)

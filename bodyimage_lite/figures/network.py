@@ -9,6 +9,7 @@ from matplotlib.patches import FancyArrowPatch, FancyBboxPatch
 
 from bodyimage_lite.config import PAPER_THRESHOLD
 from bodyimage_lite.figures.common import legible
+from bodyimage_lite.formatting import percent
 from bodyimage_lite.masks import body_mask
 from bodyimage_lite.model import layer_table
 from bodyimage_lite.schedules import schedule_curves
@@ -204,7 +205,9 @@ def error_histograms_figure(
         ax.axvline(paper_threshold, color="r", ls=":", lw=1.2)
         ax.set_yscale("log")
         ax.set_xlim(0, high)
-        ax.set_title(f"{label}\n{(e <= paper_threshold).mean():.1%} of ê ≤ {paper_threshold}", fontsize=10)
+        ax.set_title(
+            f"{label}\n{percent((e <= paper_threshold).mean())} of ê ≤ {paper_threshold}", fontsize=10
+        )
         ax.set_xlabel("predicted error ê")
     axes[0, 0].set_ylabel("density (log)")
     fig.tight_layout()

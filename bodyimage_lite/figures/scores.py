@@ -11,6 +11,7 @@ from bodyimage_lite.figures.common import (
     agreement_legend,
     image_grid,
 )
+from bodyimage_lite.formatting import mean_std, percent
 from bodyimage_lite.masks import body_mask, masked_on_white, pixel_agreement
 
 
@@ -57,7 +58,7 @@ def evaluation_figure(clean, true_mask, s_hat, pred_mask, mask_scores, appearanc
         ]
     )
     for c, ax in enumerate(fig.axes[: len(mask_scores)]):
-        ax.set_title(f"IoU {mask_scores[c]:.0%}\napp {appearance_scores[c]:.0%}", fontsize=7)
+        ax.set_title(f"IoU {percent(mask_scores[c], 0)}\napp {percent(appearance_scores[c], 0)}", fontsize=7)
     return fig
 
 
@@ -122,10 +123,14 @@ def iou_histogram_figure(mask_match: np.ndarray, arm_visible: np.ndarray, bins: 
         label=[f"arm in view ({vis.sum()} samples)", f"no arm in view ({(~vis).sum()})"],
     )
     ax.axvspan(max(mean - std, 0), min(mean + std, 1), color="tab:orange", alpha=0.15)
-    ax.axvline(mean, color="tab:orange", lw=2, label=f"mean ± std: {mean:.1%} ± {std:.1%}")
-    ax.axvline(median, color="k", ls="--", lw=1.5, label=f"median: {median:.1%}")
+    ax.axvline(mean, color="tab:orange", lw=2, label=f"mean ± std: {mean_std(mean, std)}")
+    ax.axvline(median, color="k", ls="--", lw=1.5, label=f"median: {percent(median)}")
     ax.axvline(
-        high, color="tab:green", ls=":", lw=2, label=f"{(mm > high).mean():.0%} of samples above {high:.0%}"
+        high,
+        color="tab:green",
+        ls=":",
+        lw=2,
+        label=f"{percent((mm > high).mean(), 0)} of samples above {percent(high, 0)}",
     )
     ax.set_xlim(0, 1)
     ax.set_xlabel("mask match (IoU) of one test sample", fontsize=11)
@@ -139,7 +144,7 @@ def iou_histogram_figure(mask_match: np.ndarray, arm_visible: np.ndarray, bins: 
 def arm_size_figure(rows: list[dict]):
     """Bar plot of :func:`bodyimage_lite.analysis.mask_match_by_arm_size`'s rows: mean mask match
     by the share of the image the arm covers, each bar labelled with its number of samples."""
-    labels = ["no arm" if r["to"] == 0 else f"{r['from']:.0%}-{r['to']:.0%}" for r in rows]
+    labels = ["no arm" if r["to"] == 0 else f"{100 * r['from']:.0f}-{percent(r['to'], 0)}" for r in rows]
     values = np.array([r["mask_match"] for r in rows], np.float64)
     fig, ax = plt.subplots(figsize=(7.5, 3.3))
     x = np.arange(len(rows))
@@ -164,10 +169,10 @@ def where_fail_figure(fails: dict, error_rate: np.ndarray, body_rate: np.ndarray
     shares = [fails["edge"], fails["body_interior"], fails["world"]]
     axes[0].bar(names, shares, color=["tab:purple", "tab:blue", "tab:red"])
     for i, v in enumerate(shares):
-        axes[0].text(i, v + 0.02, f"{v:.0%}", ha="center", va="bottom", fontsize=10)
+        axes[0].text(i, v + 0.02, percent(v, 0), ha="center", va="bottom", fontsize=10)
     axes[0].set_ylim(0, 1.1)
     axes[0].set_ylabel("share of wrong components", fontsize=10)
-    axes[0].set_title(f"the edge band is only {fails['edge_area']:.0%} of the image", fontsize=11)
+    axes[0].set_title(f"the edge band is only {percent(fails['edge_area'], 0)} of the image", fontsize=11)
     axes[0].tick_params(labelsize=10)
     for ax, img, title, cmap, top in (
         (axes[1], error_rate, "how often each pixel's mask is wrong", "magma", None),
