@@ -106,19 +106,13 @@ class NearestSampleTruth:
             )
         self.arm = own if arm is None else arm
         self.dataset, self.reason = dataset, reason
+        self._nearest = NearestPosture(dataset.motor, label="data set", arm=self.arm)
         self._mask = dataset.body_mask()
         name = dataset.path.name if getattr(dataset, "path", None) else "the test set"
         self.note = f"{reason}: the truth panels show the nearest sample of {name} instead"
 
-    def nearest(self, motor) -> tuple[int, float]:
-        """(index, distance in radians) of the sample nearest ``motor`` (n_joints,) rad."""
-        m = self.arm.check_motor(motor)[0]
-        d = np.linalg.norm(self.dataset.motor - m, axis=1)
-        i = int(np.argmin(d))
-        return i, float(d[i])
-
     def __call__(self, motor) -> Truth:
-        i, d = self.nearest(motor)
+        d, i = self._nearest(motor)
         clean = self.dataset.clean[i]
         note = f"{self.note}: sample #{i}, {d:.3f} rad from this posture"
         return Truth(image=clean, clean=clean, mask=self._mask[i], note=note)
