@@ -36,7 +36,6 @@ import contextlib
 import json
 import os
 import statistics
-import sys
 import time
 from pathlib import Path
 
@@ -44,9 +43,7 @@ import nbformat
 import psutil
 
 from bodyimage_lite import hardware, runfiles
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-import browser_harness as B
+from bodyimage_lite.explorer import browser as B  # the tests drive the same pages (tests/test_browser.py)
 
 OUT = runfiles.REPO_ROOT / "build" / "browser"
 VIEWPORT = {"width": 1280, "height": 1500}

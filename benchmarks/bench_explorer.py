@@ -26,10 +26,7 @@ import time
 from pathlib import Path
 
 from bodyimage_lite import runs
-
-# The browser harness is the tests' (tests/browser_harness.py): the benchmark drives the same pages.
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-import browser_harness as B
+from bodyimage_lite.explorer import browser as B  # the tests drive the same pages (tests/test_browser.py)
 
 OUT = runs.REPO_ROOT / "build" / "browser"
 

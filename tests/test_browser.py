@@ -23,10 +23,10 @@ import shutil
 import sys
 import time
 
-import browser_harness as B
 import pytest
 
 from bodyimage_lite import runs
+from bodyimage_lite.explorer import browser as B
 
 pytestmark = pytest.mark.browser
 

@@ -9,6 +9,7 @@ when told to. A 4-joint model goes the paper's way, unchanged (tests/test_widget
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +20,7 @@ from bodyimage_lite import meshes, runfiles, runs
 from bodyimage_lite.config import ARM, HEAD_ARM, PAPER_JOINTS, ModelConfig
 from bodyimage_lite.dataset import generate_arrays, load_dataset, save_dataset, synthesize
 from bodyimage_lite.explorer import MotorExplorer, app, draw, kinematics, truth
+from bodyimage_lite.explorer import browser as B
 from bodyimage_lite.explorer.ui import PLAYING
 from bodyimage_lite.inference import predict, sweep_views
 from bodyimage_lite.model import BodyImageNet
@@ -243,16 +245,12 @@ def test_the_app_serves_the_model_it_is_told_to(net6, tmp_path, monkeypatch):
 def test_the_voila_app_shows_six_sliders_for_a_head_model(net6, tmp_path):
     """``BODYIMAGE_EXPLORER_MODEL=<run> make explorer`` in headless Chromium: six sliders, and
     typing a HeadYaw angle turns the true render."""
-    import os
-
-    import browser_harness as B
-
     try:
         B.check_playwright()
         chromium = B.find_chromium()
     except B.BrowserUnavailable as e:
         pytest.skip(f"no headless browser here: {e}")
-    from playwright.sync_api import sync_playwright
+    from playwright.sync_api import sync_playwright  # optional: checked just above, skipped without it
 
     run = _run_folder(tmp_path, net6)
     out = runs.REPO_ROOT / "build" / "browser"

@@ -1,6 +1,7 @@
 """Driving the explorer in a real headless browser: Debian's Chromium under Playwright.
 
-Used by ``tests/test_browser.py`` and ``benchmarks/bench_explorer.py``:
+Used by ``tests/test_browser.py``, ``benchmarks/bench_explorer.py`` and ``benchmarks/bench_classroom.py``
+(``from bodyimage_lite.explorer import browser``); nothing the explorer runs imports it:
 
 - :func:`find_chromium` finds ``/usr/bin/chromium`` (and, asked to, installs Debian's package with
   apt-get as root); :func:`launch` starts it headless with the flags a closed network needs;
@@ -20,12 +21,11 @@ import os
 import shutil
 import signal
 import socket
+import statistics
 import subprocess
 import sys
 import time
 from pathlib import Path
-
-import psutil
 
 CHROMIUM = "/usr/bin/chromium"
 # Without the background-networking flags Chromium keeps dialling out, which a closed network refuses.
@@ -160,6 +160,8 @@ def _stop(proc) -> None:
 
 def kernels(server) -> list:
     """The kernel processes (psutil.Process) a server (a Popen) has started and still runs."""
+    import psutil  # a test and benchmark tool: the explorer itself runs without it
+
     children = psutil.Process(server.pid).children(recursive=True)
     out = []
     for c in children:
@@ -171,6 +173,8 @@ def kernels(server) -> list:
 
 def kernels_memory(procs) -> int:
     """The resident memory (bytes) of these processes together (one that has exited counts 0)."""
+    import psutil  # as in kernels
+
     total = 0
     for p in procs:
         with contextlib.suppress(psutil.Error):
@@ -337,7 +341,6 @@ def joint_value(page, joint: str) -> float:
 
 
 def summarise_round_trips(results: list[dict]) -> dict:
-    import statistics
 
     trips = sorted(r["round_trip"] for r in results)
     return {
