@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 import torch
 
+from bodyimage_lite import inference, runs, training
 from bodyimage_lite.config import SettingError, profile
 from bodyimage_lite.devices import prepare_model, resolve_micro_batch
 from bodyimage_lite.losses import paper_losses
 from bodyimage_lite.model import BodyImageNet, ModelConfig
-from bodyimage_lite.runs import read_losses
+from bodyimage_lite.runs import ModelFileError, read_losses
 from bodyimage_lite.schedules import alpha_at, lr_at, schedule_curves
 from bodyimage_lite.training import measure_speed, train, training_step
 
@@ -291,3 +292,20 @@ def test_the_lock_works_without_hard_links(small_dataset, tmp_path, monkeypatch)
         with pytest.raises(SettingError, match=f"being trained into by process {os.getpid()}"):
             train(small_dataset, tmp_path / "run", profile("ci"), progress=False)
     assert not lock.exists()
+
+
+def test_run_errors_reads_a_run_half_way_and_at_the_end(tmp_path, small_dataset):
+    cfg = profile("ci", iterations=20, checkpoint_every=10)
+    run = tmp_path / "run"
+    motor = small_dataset.motor[:5]
+    with pytest.raises(ModelFileError, match=r"neither checkpoint.pt nor model.pt"):
+        inference.run_errors(run, motor)
+    half = training.train(small_dataset, run, cfg, until=10, progress=False)
+    assert not half.finished and half.iteration == 10
+    e_half = inference.run_errors(run, motor)
+    assert e_half.shape == (5, *small_dataset.size, 3) and e_half.dtype == np.float32 and (e_half >= 0).all()
+    done = training.train(small_dataset, run, cfg, resume=True, progress=False)
+    assert done.finished
+    model, _ = runs.load_model(done.model_file)
+    assert np.allclose(inference.run_errors(run, motor), inference.predict(model, motor)[1], atol=1e-6)
+    assert not np.allclose(e_half, inference.predict(model, motor)[1])  # 10 more iterations changed it
