@@ -40,6 +40,7 @@ import numpy as np
 
 from bodyimage_lite import analysis, backgrounds, checks, dataset, figures, lessons
 from bodyimage_lite.config import ARM, SCENE
+from bodyimage_lite.formatting import percent
 from bodyimage_lite.scene import PepperScene
 from bodyimage_lite.simulator import require_simulator
 
@@ -90,7 +91,7 @@ print(
 posture = ARM.denormalise(np.zeros(4))  # the middle of every range: the paper's reference posture
 render, mask = scene.render(posture)
 fig = figures.panels_figure(
-    [(f"render at {np.round(posture, 2)}", render), (f"body mask ({mask.mean():.1%} of pixels)", mask)]
+    [(f"render at {np.round(posture, 2)}", render), (f"body mask ({percent(mask.mean())} of pixels)", mask)]
 )
 
 # %% [markdown]
@@ -332,8 +333,8 @@ fig = figures.legible(figures.dataset_figure(train_ds, dataset.drawn_backgrounds
 # %%
 visible = train_ds.body_mask().any((1, 2))
 print(
-    f"{len(train_ds)} samples; arm visible in {visible.mean():.0%}; "
-    f"body covers {train_ds.body_mask()[visible].mean():.1%} of the image when visible"
+    f"{len(train_ds)} samples; arm visible in {percent(visible.mean(), 0)}; "
+    f"body covers {percent(train_ds.body_mask()[visible].mean())} of the image when visible"
 )
 
 # %%

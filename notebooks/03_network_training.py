@@ -254,12 +254,12 @@ for stop in stops:
         small_ds, run_dir, cfg_live, resume=stop != stops[0], until=stop, progress=False, loss_fn=paper_losses
     )
     errors_at[f"your run, iteration {result.iteration:,}"] = inference.run_errors(run_dir, states)
-    last = np.loadtxt(run_dir / "losses.csv", delimiter=",", skiprows=1, ndmin=2)[-1]
+    last = runs.read_losses(run_dir)[-1]
     print(f"iteration {result.iteration:5,d}: L_rec {last[2]:.3f}, L_err {last[3]:.3f}, alpha {last[5]:.2f}")
 print(f"{result.iteration * cfg_live.batch_size:,} images seen; finished: {result.finished}")
 
 # %%
-history = np.loadtxt(run_dir / "losses.csv", delimiter=",", skiprows=1, ndmin=2)
+history = runs.read_losses(run_dir)
 fig = figures.losses_figure(
     history, title=f"your run: {cfg_live.iterations:,} iterations of {cfg_live.batch_size}", window=10
 )
@@ -317,7 +317,7 @@ fig = figures.legible(
 # Its loss curves, from `data/pretrained/losses.csv`:
 
 # %%
-pre_history = np.loadtxt(runs.PRETRAINED / "losses.csv", delimiter=",", skiprows=1, ndmin=2)
+pre_history = runs.read_losses(runs.PRETRAINED)
 fig = figures.losses_figure(pre_history, title="the pretrained model: 50,000 iterations of 100", window=50)
 
 # %% [markdown]

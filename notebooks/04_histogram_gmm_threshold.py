@@ -41,6 +41,8 @@ import numpy as np
 
 from bodyimage_lite import analysis, checks, figures, inference, lessons, metrics, threshold, variance
 from bodyimage_lite.config import ARM, PAPER_RESULTS
+from bodyimage_lite.formatting import percent
+from bodyimage_lite.subsets import random_subset
 
 train_ds, test_ds = lessons.lesson_data()
 net, T_stored, source = lessons.lesson_model(train_ds)
@@ -228,7 +230,7 @@ for method in ("gmm", "gmm-log"):
 
 # %%
 n_scored = 100 if lessons.is_fast() else 500
-idx = np.random.default_rng(1).choice(len(train_ds), n_scored, replace=False)
+idx = random_subset(len(train_ds), n_scored, 1)
 _, e_train = inference.predict(net, train_ds.motor[idx])
 curve = metrics.mask_match_vs_threshold(e_train, train_ds.body_mask()[idx], np.linspace(0, 0.2, 41))
 fig = figures.threshold_curve_figure(
@@ -240,9 +242,9 @@ fig = figures.threshold_curve_figure(
 # %%
 for t in (PAPER_RESULTS["threshold"], T):
     i = np.argmin(abs(curve["threshold"] - t))
-    print(f"T = {curve['threshold'][i]:.3f}: mean mask match {curve['mean'][i]:.1%}")
+    print(f"T = {curve['threshold'][i]:.3f}: mean mask match {percent(curve['mean'][i])}")
 print(
-    f"best on this curve: {curve['mean'].max():.1%} at T = {curve['threshold'][curve['mean'].argmax()]:.3f}"
+    f"best on this curve: {percent(curve['mean'].max())} at T = {curve['threshold'][curve['mean'].argmax()]:.3f}"
 )
 
 # %% [markdown]
@@ -269,7 +271,7 @@ print(
 # (`masks.body_mask`). Eight random training samples, with your T:
 
 # %%
-idx8 = np.random.default_rng(0).choice(len(train_ds), 8, replace=False)
+idx8 = random_subset(len(train_ds), 8, 0)
 s_hat, e_hat = inference.predict(net, train_ds.motor[idx8])
 fig = figures.legible(figures.results_figure(train_ds.images[idx8], s_hat, e_hat, T))
 

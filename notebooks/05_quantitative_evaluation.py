@@ -41,6 +41,8 @@ import numpy as np
 from IPython.display import Markdown, display
 
 from bodyimage_lite import analysis, checks, evaluation, figures, inference, lessons, metrics, report
+from bodyimage_lite.formatting import mean_std, percent
+from bodyimage_lite.subsets import random_subset
 
 lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
 train_ds, test_ds = lessons.lesson_data()
@@ -157,8 +159,8 @@ clean = test_ds.clean / 255.0  # the arm over green, in [0, 1]
 my_mask_match = mask_match(pred_mask, true_mask)
 my_appearance_match = appearance_match(s_hat, clean, pred_mask, true_mask)
 print(f"{len(test_ds)} test samples, T = {T:.3f}")
-print(f"mask match       {my_mask_match.mean():.1%} ± {my_mask_match.std():.1%}")
-print(f"appearance match {my_appearance_match.mean():.1%} ± {my_appearance_match.std():.1%}")
+print(f"mask match       {mean_std(my_mask_match.mean(), my_mask_match.std())}")
+print(f"appearance match {mean_std(my_appearance_match.mean(), my_appearance_match.std())}")
 
 # %% [markdown]
 # The kit does the same in one call, `evaluation.score_model`. Do the two agree, sample by sample?
@@ -189,7 +191,7 @@ display(Markdown(report.results_table(scores.summary())))
 mm = scores.mask_match
 fig = figures.iou_histogram_figure(mm, scores.arm_visible)
 print(
-    f"median {np.median(mm):.1%}; above 90 %: {(mm > 0.9).mean():.0%} of the samples; below 10 %: {(mm < 0.1).mean():.0%}"
+    f"median {percent(np.median(mm))}; above 90 %: {percent((mm > 0.9).mean(), 0)} of the samples; below 10 %: {percent((mm < 0.1).mean(), 0)}"
 )
 
 # %% [markdown]
@@ -221,9 +223,8 @@ fig = figures.arm_size_figure(analysis.mask_match_by_arm_size(scores))
 # red: extra, blue: missed), the true arm and the predicted arm inside the intersection, and their difference × 5.
 
 # %%
-rng = np.random.default_rng(0)
 visible = np.flatnonzero(scores.arm_visible)
-idx = rng.choice(visible, min(6, len(visible)), replace=False)
+idx = visible[random_subset(len(visible), 6, 0)]
 fig = figures.evaluation_figure(
     test_ds.clean[idx],
     scores.true_mask[idx],
@@ -254,7 +255,7 @@ fig = figures.where_fail_figure(fails, analysis.error_rate_map(scores), scores.t
 area = scores.true_mask.mean((1, 2))
 big = np.flatnonzero(area >= 0.05)
 worst = big[np.argsort(scores.mask_match[big])[:5]]
-titles = [f"IoU {scores.mask_match[i]:.0%}, arm {area[i]:.0%}" for i in worst]
+titles = [f"IoU {percent(scores.mask_match[i], 0)}, arm {percent(area[i], 0)}" for i in worst]
 fig = figures.agreement_figure(scores.true_mask[worst], scores.pred_mask[worst], titles)
 
 # %% [markdown]
@@ -291,8 +292,8 @@ fig = figures.threshold_curve_figure(
     mine, {"the model's GMM": T, "paper": 0.056}, others={"the data's ceiling (e* ≤ T)": best}
 )
 print(
-    f"at T = {T:.3f}: network {np.interp(T, mine['threshold'], mine['mean']):.1%}, "
-    f"ceiling {np.interp(T, best['threshold'], best['mean']):.1%}"
+    f"at T = {T:.3f}: network {percent(np.interp(T, mine['threshold'], mine['mean']))}, "
+    f"ceiling {percent(np.interp(T, best['threshold'], best['mean']))}"
 )
 
 # %% [markdown]

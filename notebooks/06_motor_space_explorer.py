@@ -41,6 +41,7 @@ import numpy as np
 from bodyimage_lite import analysis, checks, figures, inference, lessons, metrics
 from bodyimage_lite.config import ARM
 from bodyimage_lite.explorer import MotorExplorer
+from bodyimage_lite.formatting import percent
 from bodyimage_lite.pixels import area_downsample
 from bodyimage_lite.scene import PepperScene
 
@@ -151,7 +152,7 @@ s_one, e_one = inference.predict(net, motor[None])
 iou_one = metrics.mask_match(e_one <= T, true_one[None])[0]
 print(f"posture [{', '.join(f'{a:+.2f}' for a in motor)}] rad:")
 print(
-    f"the true arm covers {true_one.mean():.1%} of the image, the predicted {(e_one <= T).mean():.1%}; IoU {iou_one:.1%}"
+    f"the true arm covers {percent(true_one.mean())} of the image, the predicted {percent((e_one <= T).mean())}; IoU {percent(iou_one)}"
 )
 
 # %% [markdown]
@@ -205,11 +206,11 @@ k = i % N_STEPS
 r = truth[joint]
 render, _ = scene.render(m)
 angles = ", ".join(f"{a:+.2f}" for a in m)
-title = f"worst: {joint} sweep, step {k + 1} of {N_STEPS}, [{angles}] rad, IoU {ious[i]:.0%}"
+title = f"worst: {joint} sweep, step {k + 1} of {N_STEPS}, [{angles}] rad, IoU {percent(ious[i], 0)}"
 fig = figures.posture_truth_figure(
     render, r["true_mask"][k], r["s_hat"][k], r["pred_mask"][k], title, zoom=True
 )
-print(f"true body {r['true_fraction'][k]:.1%} of the image, predicted {r['pred_fraction'][k]:.1%}")
+print(f"true body {percent(r['true_fraction'][k])} of the image, predicted {percent(r['pred_fraction'][k])}")
 
 # %% [markdown]
 # > **Think! 6.3** Fig. 7 looked consistent "throughout the motor space". Does the scored sweep agree? Which postures

@@ -47,6 +47,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from bodyimage_lite import checks, evaluation, figures, lessons, masks, metrics, threshold
+from bodyimage_lite.formatting import mean_std, percent
 
 lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
 tool_net, tool_T, tool_ds = lessons.scenario_lesson("tool")
@@ -119,8 +120,8 @@ checks.object_share(object_share)
 
 # %%
 tool_share = object_share(scores.pred_mask, tool_ds.extra_coverage["tool"])
-print(f"tool components inside the body mask: {tool_share:.1%}")
-print(f"the arm's mask match: {scores.mask_match.mean():.1%} ± {scores.mask_match.std():.1%}")
+print(f"tool components inside the body mask: {percent(tool_share)}")
+print(f"the arm's mask match: {mean_std(scores.mask_match.mean(), scores.mask_match.std())}")
 
 # %% [markdown]
 # Look at the numbers before reading on: the arm is learnt; of the stick, most is in the mask, but not all.
@@ -187,7 +188,7 @@ stages = lessons.training_stages("tool")
 for row in stages:
     print(
         f"{row['stage']:>8}: {row['images'] // 1000} k images, T = {row['threshold']:.3f}, stick in the mask "
-        f"{row['object_share']:.1%}, arm mask match {row['mask_match']:.1%}"
+        f"{percent(row['object_share'])}, arm mask match {percent(row['mask_match'])}"
     )
 figures.training_stages_figure(stages, "stick")
 plt.show()
@@ -222,8 +223,8 @@ plt.show()
 # %%
 dscores = evaluation.score_model(dis_net, dis_T, dis_ds)
 dis_cov = dis_ds.extra_coverage["distractor"]
-print(f"distractor components inside the body mask: {object_share(dscores.pred_mask, dis_cov):.1%}")
-print(f"the arm's mask match: {dscores.mask_match.mean():.1%} ± {dscores.mask_match.std():.1%}")
+print(f"distractor components inside the body mask: {percent(object_share(dscores.pred_mask, dis_cov))}")
+print(f"the arm's mask match: {mean_std(dscores.mask_match.mean(), dscores.mask_match.std())}")
 
 # %% [markdown]
 # > **Think! 7.2.** The distractor hides the arm at times. What does the body mask do where the arm is hidden:
@@ -256,8 +257,8 @@ checks.touching_samples(touching_samples)
 touch = touching_samples(dis_ds.coverage, dis_cov)
 print(f"{touch.sum()} of {len(touch)} test samples have the distractor touching the arm")
 apart = ~touch & dscores.arm_visible
-print(f"mask match where it touches: {dscores.mask_match[touch].mean():.1%}")
-print(f"mask match, arm in view and untouched: {dscores.mask_match[apart].mean():.1%}")
+print(f"mask match where it touches: {percent(dscores.mask_match[touch].mean())}")
+print(f"mask match, arm in view and untouched: {percent(dscores.mask_match[apart].mean())}")
 pick = np.argsort(-(touch * dis_cov.sum((1, 2))))[:6]  # touching samples first, most distractor first
 hidden = (dscores.pred_mask.any(-1) & (dis_cov >= 0.5))[pick]  # predicted body where the distractor is
 fig = figures.image_grid(
@@ -356,8 +357,8 @@ for ax, (label, ds, sc, t) in zip(
     ax.set_xlabel("predicted error ê")
     ax.legend()
     print(
-        f"{label}: arm components in the mask {sc.pred_mask[arm3].mean():.1%}, "
-        f"world components {sc.pred_mask[world3].mean():.1%}; mask match {sc.mask_match.mean():.1%}"
+        f"{label}: arm components in the mask {percent(sc.pred_mask[arm3].mean())}, "
+        f"world components {percent(sc.pred_mask[world3].mean())}; mask match {percent(sc.mask_match.mean())}"
     )
 axes[0].set_ylabel("density")
 fig.tight_layout()

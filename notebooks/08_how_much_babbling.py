@@ -59,6 +59,7 @@ from IPython.display import Markdown, display
 from bodyimage_lite import checks, evaluation, figures, lessons, metrics, training, variance
 from bodyimage_lite.config import profile
 from bodyimage_lite.experiments import sample_efficiency
+from bodyimage_lite.formatting import percent
 from bodyimage_lite.threshold import ThresholdError
 
 lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
@@ -173,7 +174,7 @@ arm_share = true_all.mean((1, 2))
 show = np.flatnonzero((arm_share > 0.05) & (arm_share < 0.25))[:6]  # arms that fill 5-25 % of the view
 ranges = train_ds.arm.joint_ranges
 everything = metrics.mask_match(np.ones(test_ds.images[show].shape, bool), true_all[show]).mean()
-print(f"calling every component body scores a mean IoU of {everything:.1%} on these six")
+print(f"calling every component body scores a mean IoU of {percent(everything)} on these six")
 rows = [("test image", test_ds.images[show]), ("true body", true_all[show].astype(np.float32))]
 for n in (len(train_ds) // 16, len(train_ds) // 4, len(train_ds)):
     sub = train_ds.subset(n)
@@ -181,14 +182,14 @@ for n in (len(train_ds) // 16, len(train_ds) // 4, len(train_ds)):
     said = (
         "no body mode"
         if "failed" in rule
-        else f"T = {rule['threshold']:.3f}, mask match {rule['mask_match']['mean']:.1%}"
+        else f"T = {rule['threshold']:.3f}, mask match {percent(rule['mask_match']['mean'])}"
     )
     helped = sample_efficiency.knn_scores_truth_t(sub, test_ds, k)
     mask = knn_body_mask(sub.motor, sub.images, test_ds.motor[show], k, ranges, helped["threshold"])
     print(
         f"n = {n:5,d}: the paper's rule: {said}; T from training truth {helped['threshold']:.4f}: mask match "
-        f"{helped['mask_match']['mean']:.1%} on {len(test_ds)} test samples, "
-        f"{metrics.mask_match(mask, true_all[show]).mean():.1%} on the six"
+        f"{percent(helped['mask_match']['mean'])} on {len(test_ds)} test samples, "
+        f"{percent(metrics.mask_match(mask, true_all[show]).mean())} on the six"
     )
     rows.append((f"kNN mask\nn = {n:,}", mask.astype(np.float32)))
 fig = figures.image_grid(rows, cell=(1.6, 1.25))
@@ -285,7 +286,7 @@ for target in (0.25, 0.5, 0.75):
     cells = [reach(curves[d], what, target) for what in names for d in dims]
     n4 = samples_to_reach(curves[4]["n"], curves[4]["network"], target) if 4 in curves else None
     rule = "-" if n4 is None or curves[4]["network"][0] >= target else f"{n4 ** (6 / 4):,.0f}"
-    lines.append(f"| {target:.0%} | " + " | ".join(cells) + f" | {rule} |")
+    lines.append(f"| {percent(target, 0)} | " + " | ".join(cells) + f" | {rule} |")
 display(Markdown("\n".join(lines)))
 
 # %% [markdown]
@@ -348,7 +349,7 @@ try:
     scored = evaluation.evaluate(run_dir, test_ds, mine, figures=False, progress=False)
     my_match = scored["protocols"]["kit"]["mask_match"]["mean"]
     print(
-        f"your network: T = {scored['threshold']:.3f}, mask match {my_match:.1%} on {len(test_ds)} test samples"
+        f"your network: T = {scored['threshold']:.3f}, mask match {percent(my_match)} on {len(test_ds)} test samples"
     )
 except ThresholdError:
     my_match = np.nan
@@ -361,7 +362,7 @@ my_knn = sample_efficiency.knn_scores(mine, test_ds, k)
 knn_match = my_knn["mask_match"]["mean"] if "mask_match" in my_knn else np.nan
 print(
     "the kNN estimate on your samples:",
-    "no body mode" if np.isnan(knn_match) else f"mask match {knn_match:.1%}",
+    "no body mode" if np.isnan(knn_match) else f"mask match {percent(knn_match)}",
 )
 
 # %%
