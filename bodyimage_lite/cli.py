@@ -55,7 +55,7 @@ from bodyimage_lite.meshes import setup_pepper
 from bodyimage_lite.metrics import PROTOCOLS
 from bodyimage_lite.render_check import check_renders, summary
 from bodyimage_lite.report import reproduce, results_table
-from bodyimage_lite.runs import ModelFileError, load_model, load_threshold, model_path
+from bodyimage_lite.runs import ModelFileError, model_path, open_model, stored_threshold
 from bodyimage_lite.scenarios import SCENARIOS
 from bodyimage_lite.simulator import PepperSetupError
 from bodyimage_lite.threshold import METHODS, ThresholdError, component_fits, threshold_states
@@ -67,7 +67,7 @@ def _cmd_setup_pepper(args) -> None:
 
 
 def _cmd_gmm_components(args) -> None:
-    model, _ = load_model(model_path(args.model))
+    model = open_model(args.model, need_threshold=False).model  # its own T is not used here
     _, errors = predict(model, threshold_states(load_dataset(args.data).motor))
     print(
         f"GMMs on the predicted errors of 100 training motor states ({errors.size:,} values, a "
@@ -84,8 +84,7 @@ def _cmd_gmm_components(args) -> None:
 
 
 def _cmd_ceiling(args) -> None:
-    record = load_threshold(model_path(args.model)) if args.model else None
-    t = record["threshold"] if record else None
+    t = stored_threshold(model_path(args.model), required=False)[0] if args.model else None  # mark only
     r = run_ceiling(args.out, args.postures, args.k, args.backgrounds, args.pipeline, args.seed, t)
     print(
         f"the data's ceiling ({args.postures} postures, {args.k} backgrounds each; mean mask match of e* <= T):"

@@ -25,12 +25,12 @@ from bodyimage_lite.inference import joint_sweeps, predict
 from bodyimage_lite.masks import body_mask, true_mask
 from bodyimage_lite.metrics import PROTOCOLS, Scores, score_predictions, summarise
 from bodyimage_lite.runs import (
-    has_checkpoint,
-    load_checkpoint,
-    load_model,
-    model_path,
+    MODEL_FILE,
+    latest_weights,
     recorded_path,
     save_npz,
+    save_threshold,
+    stored_threshold,
     write_json,
 )
 from bodyimage_lite.subsets import random_subset
@@ -61,22 +61,14 @@ def evaluate(
     picks the headline's ground truth (``kit`` or ``authors``, ``metrics.score_predictions``);
     both are reported, each also at the paper's fixed T (``config.PAPER_THRESHOLD``). ``require_body_mode=False``: a
     model whose errors show no body mode is still scored, at its mixture's crossing, and the
-    record says so (``threshold_reason``). Returns the metrics dict.
+    record says so (``threshold_reason``). A model.pt with no T beside it (no ``threshold.json``, or
+    one of no body mode) gets this T written there (``runs.save_threshold``), for the commands that
+    need it. Returns the metrics dict.
     """
     h, w = test_ds.size
-    folder = Path(str(model_name))
-    if folder.is_dir() and not (folder / "model.pt").exists() and has_checkpoint(folder):
-        # A run still training: its latest usable checkpoint (runs.load_checkpoint), named in the record.
-        checkpoint = load_checkpoint(folder, "run")
-        mfile, model, iteration = checkpoint.path, checkpoint.model(), checkpoint.iteration
-        if (model.config.height, model.config.width) != (h, w):
-            raise ValueError(
-                f"{folder} predicts {model.config.height}x{model.config.width}, the data are {h}x{w}"
-            )
-        extra = {"checkpoint_iteration": iteration}
-    else:
-        mfile = model_path(model_name)
-        model, extra = load_model(mfile, expect=ModelConfig(height=h, width=w))
+    # a finished run's model.pt, else (a run still training) its latest usable checkpoint, named in the record
+    weights = latest_weights(model_name, expect=ModelConfig(height=h, width=w))
+    mfile, model, extra = weights.path, weights.model, weights.extra
     if train_ds.size != test_ds.size:
         raise ValueError(f"the training data are {train_ds.size}, the test data {test_ds.size}: use one size")
     out = Path(out) if out else mfile.parent
@@ -128,6 +120,8 @@ def evaluate(
     }
     if test_ds.extra_coverage:  # a scenario's objects: how much of each the body mask takes
         metrics["objects"] = _object_metrics(head, test_ds)
+    if mfile.name == MODEL_FILE and stored_threshold(mfile, required=False)[0] is None:
+        save_threshold(mfile, choice.as_dict())  # a model without its T gets this one, for every reader
     write_json(out / "metrics.json", metrics)
     save_npz(  # arm_share: the share of each test image the arm covers (the explorer's "worst" needs it)
         out / "per_sample_metrics.npz",

@@ -9,7 +9,7 @@ import torch
 
 from bodyimage_lite.config import ARM, ArmConfig, SettingError, arm_for
 from bodyimage_lite.masks import body_mask
-from bodyimage_lite.runs import latest_model, load_model, load_threshold, model_path, save_npz
+from bodyimage_lite.runs import latest_model, open_model, save_npz
 
 
 def predict(
@@ -81,8 +81,7 @@ def predict_file(model_name, motor_file, out, batch_size: int = 500) -> dict:
         motor = np.load(motor_file, allow_pickle=False)
     except Exception as e:
         raise SettingError(f"{motor_file} is not a readable .npy file: {e}", "motor") from None
-    mfile = model_path(model_name)
-    model, _ = load_model(mfile)
+    model, t, _ = open_model(model_name, need_threshold=False)
     joints = model.config.joints
     if motor.ndim != 2 or motor.shape[1] != len(joints) or not np.issubdtype(motor.dtype, np.number):
         raise SettingError(
@@ -102,7 +101,6 @@ def predict_file(model_name, motor_file, out, batch_size: int = 500) -> dict:
         raise
     except ValueError as e:  # a NaN, or an angle outside its joint's range (ArmConfig.check_motor)
         raise SettingError(f"{motor_file}: {e}", "motor") from None
-    t = (load_threshold(mfile) or {}).get("threshold")
     arrays = {"motor": motor.astype(np.float64), "s_hat": s_hat, "e_hat": e_hat}
     arrays["threshold"] = np.float64(np.nan if t is None else t)
     if t is not None:

@@ -14,7 +14,6 @@ Every setup cell calls :func:`lesson_data` and, from lesson 03 on, :func:`lesson
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import os
 import shutil
 from dataclasses import dataclass
@@ -24,12 +23,12 @@ import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 
 from bodyimage_lite import runs
-from bodyimage_lite.config import TEST_SEED, TRAIN_SEED, ThresholdConfig, TrainConfig, profile
+from bodyimage_lite.config import TEST_SEED, TRAIN_SEED, ThresholdConfig, profile
 from bodyimage_lite.dataset import DatasetError, ensure_dataset, load_dataset
 from bodyimage_lite.figures import LESSON_STYLE, projector_png
 from bodyimage_lite.simulator import require_simulator, simulator_missing
 from bodyimage_lite.threshold import threshold_for_model
-from bodyimage_lite.training import json_roundtrip, run_training
+from bodyimage_lite.training import train_or_resume
 
 DATA_DIR = runs.REPO_ROOT / "data"
 DATA_CACHE = DATA_DIR / "lesson_cache"
@@ -91,8 +90,8 @@ def scenario_lesson(name: str, fast: bool | None = None, cache_dir=None, progres
     """(model, T, test_ds) for lesson 07: the shipped model of a scenario (``data/pretrained/
     scenarios/NAME/``) and test samples of that scenario (seed 1), generated once and reused."""
     folder = runs.PRETRAINED / "scenarios" / name
-    model, _ = runs.load_model(runs.model_path(folder))
-    t, how, _ = _threshold_of(model, folder / "model.pt", None)
+    opened = runs.open_model(folder)  # a shipped scenario model has its T
+    model, t, how = opened.model, opened.threshold, _how(opened.record)
     n = FAST_SIZES[1] if (is_fast() if fast is None else fast) else 600
     path = Path(cache_dir or DATA_CACHE) / f"{name}_test_n{n}_seed{TEST_SEED}.npz"
     test, made = _cached_set(path, n, TEST_SEED, "mixed", 1, progress, scenario=name)
@@ -167,14 +166,21 @@ class LessonModel:
 LENIENT = ThresholdConfig(require_body_mode=False)
 
 
-def _threshold_of(model, model_file: Path, train_motor) -> tuple[float, str, dict]:
-    """T stored beside the model, else fitted now from ``train_motor`` (not written anywhere)."""
-    record = runs.load_threshold(model_file)
-    if not (record and record.get("threshold") is not None):
-        record = threshold_for_model(model, train_motor, LENIENT)[0].as_dict()
+def _how(record: dict) -> str:
+    """A threshold record in words: "T = 0.073 (gmm)", flagged when it found no clear body mode."""
     how = f"T = {record['threshold']:.3f} ({record.get('method', '?')}"
-    how += ")" if record.get("body_mode_ok", True) else ", no clear body mode yet)"
-    return float(record["threshold"]), how, record
+    return how + (")" if record.get("body_mode_ok", True) else ", no clear body mode yet)")
+
+
+def _lesson_model(model_file: Path, train_ds) -> tuple[runs.OpenModel, str]:
+    """The model of ``model_file`` and its T, in words: the T stored beside it (``runs.open_model``),
+    else, the lessons' own rule, fitted now from ``train_ds``'s motor states with :data:`LENIENT`
+    (not written anywhere: a stand-in without a body mode still gets a T, flagged)."""
+    opened = runs.open_model(model_file, need_threshold=train_ds is None)
+    if opened.threshold is None:
+        opened.record = threshold_for_model(opened.model, train_ds.motor, LENIENT)[0].as_dict()
+        opened.threshold = float(opened.record["threshold"])
+    return opened, _how(opened.record)
 
 
 def lesson_model(train_ds=None, fast=None, run_dir=None, prefer_pretrained=True, progress=True, verbose=True):
@@ -185,28 +191,30 @@ def lesson_model(train_ds=None, fast=None, run_dir=None, prefer_pretrained=True,
     :func:`lesson_data`'s). ``run_dir`` defaults to ``runs/lesson_cache/<ci|small>_n<N>``.
     """
     fast = is_fast() if fast is None else fast
-    pretrained = runs.PRETRAINED / "model.pt"
+    pretrained = runs.PRETRAINED / runs.MODEL_FILE
     if prefer_pretrained and pretrained.exists():
-        model, _ = runs.load_model(pretrained)
-        if train_ds is None and not (runs.load_threshold(pretrained) or {}).get("threshold"):
-            train_ds, _ = lesson_data(fast, verbose=False)
-        t, how, record = _threshold_of(model, pretrained, None if train_ds is None else train_ds.motor)
+        if train_ds is None and runs.stored_threshold(pretrained, required=False)[0] is None:
+            train_ds, _ = lesson_data(fast, verbose=False)  # T to fit: from the lesson's training set
+        opened, how = _lesson_model(pretrained, train_ds)
         source = f"pretrained model {_show(pretrained)}"
         if verbose:
             print(f"lesson model: the {source}, {how}")
-        return LessonModel(model, t, source, pretrained, record)
+        return LessonModel(opened.model, opened.threshold, source, pretrained, opened.record)
     if train_ds is None:
         train_ds, _ = lesson_data(fast, verbose=False, progress=progress)
     name = "ci" if fast else "small"
     run = Path(run_dir) if run_dir is not None else RUN_CACHE / f"{name}_n{len(train_ds)}"
     cfg = profile("ci") if fast else profile("quick", **SMALL_PROFILE)
-    made = not ((run / "model.pt").exists() and _same_training(run, cfg, train_ds))
-    if made:
-        if run.exists():
-            shutil.rmtree(run)  # our own cache: an interrupted or outdated run is simply redone
-        run_training(train_ds, run, cfg, progress=progress, threshold=LENIENT)
-    model, _ = runs.load_model(run / "model.pt")
-    t, how, record = _threshold_of(model, run / "model.pt", train_ds.motor)
+    same = _same_training(run, cfg, train_ds)
+    made = not (same and runs.is_finished(run))
+    if run.exists() and not same:
+        shutil.rmtree(run)  # our own cache: an outdated run is simply redone (a stopped one continues)
+    try:
+        train_or_resume(train_ds, run, cfg, progress=progress, threshold=LENIENT)
+    except runs.CheckpointError:  # a stopped run whose checkpoints are both damaged: redone too
+        shutil.rmtree(run)
+        train_or_resume(train_ds, run, cfg, progress=progress, threshold=LENIENT)
+    opened, how = _lesson_model(run / runs.MODEL_FILE, train_ds)
     kind = "the 'ci' profile (seconds; it has barely learnt)" if fast else "a few-minute profile"
     source = (
         f"small model trained with {kind}, {cfg.iterations} iterations on {len(train_ds)} samples, "
@@ -217,20 +225,16 @@ def lesson_model(train_ds=None, fast=None, run_dir=None, prefer_pretrained=True,
             "not used (prefer_pretrained=False)" if pretrained.exists() else f"missing ({_show(pretrained)})"
         )
         print(f"lesson model: the pretrained model is {why}; {source}; {how}")
-    return LessonModel(model, t, source, run / "model.pt", record)
+    return LessonModel(opened.model, opened.threshold, source, opened.model_file, opened.record)
 
 
 def _same_training(run: Path, cfg, train_ds) -> bool:
-    """Does the cached run use these settings and a training set of this size and seed?"""
-    rec = runs.read_json(run / "config.json") or {}
-    data = rec.get("data", {})
-    # settings added to TrainConfig after the run was made read as their defaults
-    saved = {**json_roundtrip(dataclasses.asdict(TrainConfig())), **(rec.get("train") or {})}
-    return (
-        saved == json_roundtrip(dataclasses.asdict(cfg))
-        and data.get("n") == len(train_ds)
-        and data.get("seed") == train_ds.meta.get("seed")
-    )
+    """Does the cached run use these settings (``runs.run_settings_changed``) and a training set of
+    this size and seed?"""
+    if runs.run_settings_changed(run, cfg) != []:  # None: no run there
+        return False
+    data = runs.read_json(run / "config.json").get("data", {})
+    return data.get("n") == len(train_ds) and data.get("seed") == train_ds.meta.get("seed")
 
 
 def training_stages(name: str = "tool") -> list[dict]:

@@ -17,7 +17,7 @@ from bodyimage_lite.config import PAPER_RESULTS, TEST_SEED, TRAIN_SEED, SettingE
 from bodyimage_lite.dataset import ensure_dataset
 from bodyimage_lite.evaluation import evaluate
 from bodyimage_lite.formatting import mean_std, percent
-from bodyimage_lite.runs import read_json, read_losses, write_text
+from bodyimage_lite.runs import is_finished, read_json, read_losses, write_text
 from bodyimage_lite.training import measure_speed, train_or_resume
 
 
@@ -129,7 +129,7 @@ def reproduce(
         sets[name] = ensure_dataset(path, n, seed, workers=workers)
     run = Path(runs_dir) / profile_name
     cfg = profile(profile_name)
-    if (run / "model.pt").exists():
+    if is_finished(run):
         print(f"[2/4] {run} is already trained; using it (delete the folder to train again)")
     else:
         print(f"[2/4] training the {profile_name!r} profile: {cfg.iterations} iterations of {cfg.batch_size}")

@@ -38,14 +38,21 @@ from bodyimage_lite.model import BodyImageNet
 # A run folder's plain files have their torch-free home (the explorer's kernels import no torch); the
 # names are runs' too, for the modules that open models with torch.
 from bodyimage_lite.runfiles import (  # noqa: F401
+    MODEL_FILE,
     MODEL_FORMAT,
     PRETRAINED,
     REPO_ROOT,
     ModelFileError,
+    NoThresholdError,
+    OpenModel,
+    is_finished,
     load_threshold,
     model_config_of,
     model_path,
+    open_with,
     read_json,
+    stored_threshold,
+    threshold_file,
     unreadable_model,
 )
 
@@ -272,6 +279,22 @@ def save_model(model, path, extra: dict | None = None) -> Path:
     return save_torch(path, payload)
 
 
+def _check_size(path, config: ModelConfig, expect: ModelConfig | None) -> None:
+    """Refuse the model of ``path`` (its settings ``config``) when ``expect`` asks for another image size."""
+    if expect is not None and (expect.height, expect.width) != (config.height, config.width):
+        raise ModelFileError(
+            f"{path} predicts {config.height}x{config.width} images but the data are "
+            f"{expect.height}x{expect.width}; train a model at that size or generate data of size "
+            f"{config.height}x{config.width}"
+        )
+
+
+def save_threshold(model_file, record: dict) -> Path:
+    """Write the threshold record (``threshold.Choice.as_dict``, or ``{"threshold": None, "error": ...}``)
+    beside ``model_file``, where :func:`stored_threshold` reads it; return its path."""
+    return write_json(threshold_file(model_file), record)
+
+
 def load_model(path, expect: ModelConfig | None = None, device="cpu"):
     """Load a model saved by :func:`save_model`; returns (BodyImageNet in eval mode, extra dict).
 
@@ -287,12 +310,7 @@ def load_model(path, expect: ModelConfig | None = None, device="cpu"):
     except Exception:  # pickle errors, truncation, a file that is not torch's: never retry unsafely
         raise unreadable_model(path) from None
     config = model_config_of(path, payload)
-    if expect is not None and (expect.height, expect.width) != (config.height, config.width):
-        raise ModelFileError(
-            f"{path} predicts {config.height}x{config.width} images but the data are "
-            f"{expect.height}x{expect.width}; train a model at that size or generate data of size "
-            f"{config.height}x{config.width}"
-        )
+    _check_size(path, config, expect)
     model = BodyImageNet(config)
     own, theirs = model.state_dict(), payload["state_dict"]
     bad = [k for k in own if k not in theirs or tuple(theirs[k].shape) != tuple(own[k].shape)]
@@ -305,15 +323,48 @@ def load_model(path, expect: ModelConfig | None = None, device="cpu"):
     return model.to(device).eval(), payload.get("extra", {})
 
 
+def open_model(
+    name="pretrained", need_threshold: bool = True, expect: ModelConfig | None = None, device="cpu"
+):
+    """The model ``name`` means (``pretrained``, a run folder, a model.pt) with its threshold T and its
+    ``threshold.json`` record, in one call: an :class:`OpenModel` (unpacks as ``model, threshold,
+    record``). With ``need_threshold`` a model without T is one :class:`NoThresholdError` (the file, what
+    is missing, the command that makes it); without, its ``threshold`` is None. The torch-free twin is
+    ``runfiles.open_with(numpy_net.load, name)``: the same rule."""
+    return open_with(lambda path: load_model(path, expect, device), name, need_threshold)
+
+
 # --- checkpoints: the newest and the one before it ----------------------------------------------
 
 
-def train_settings(stored: dict | None) -> dict:
+def train_settings(stored) -> dict:
     """Training settings as a run's records store them (``config.json``'s ``train``, a checkpoint's
-    ``train_config``), read as JSON gives them back, settings added to TrainConfig after the run
-    started read as their defaults: two runs of the same settings compare equal."""
+    ``train_config``; or a TrainConfig), read as JSON gives them back, settings added to TrainConfig
+    after the run started read as their defaults: two runs of the same settings compare equal."""
+    if dataclasses.is_dataclass(stored):
+        stored = dataclasses.asdict(stored)
     defaults = json.loads(json.dumps(dataclasses.asdict(TrainConfig())))
     return {**defaults, **json.loads(json.dumps(stored or {}))}
+
+
+def changed_settings(saved, cfg) -> list[str]:
+    """The training settings in which ``saved`` (a stored record's, :func:`train_settings`) and ``cfg``
+    (a TrainConfig or a stored record's) differ, by name, sorted; [] when they are the same settings.
+    The one answer to "are these the saved run's settings?"."""
+    a, b = train_settings(saved), train_settings(cfg)
+    return sorted(k for k in a.keys() | b.keys() if a.get(k) != b.get(k))
+
+
+def run_settings_changed(run, cfg) -> list[str] | None:
+    """:func:`changed_settings` of the run folder ``run`` (its ``config.json``) and ``cfg``; None when
+    the folder holds no run's settings (no readable ``config.json`` with a ``train`` entry)."""
+    try:
+        record = read_json(Path(run) / "config.json")
+    except ValueError:  # a cut-short record: no run's settings
+        record = None
+    if not isinstance(record, dict) or "train" not in record:
+        return None
+    return changed_settings(record["train"], cfg)
 
 
 def checkpoint_files(run) -> list[Path]:
@@ -390,7 +441,7 @@ def _checkpoint_problem(path: Path, record: dict, shapes: dict) -> tuple[dict | 
     missing = [k for k in _CHECKPOINT_KEYS if k not in ck]
     if missing:
         return None, f"lacks {', '.join(missing)}"
-    if train_settings(ck["train_config"]) != train_settings(record.get("train")):
+    if changed_settings(ck["train_config"], record.get("train")):
         return None, "was saved by a run of other settings than this folder's config.json"
     iterations = train_settings(record.get("train"))["iterations"]
     it, history = ck["iteration"], ck["history"]
@@ -466,12 +517,38 @@ def load_checkpoint_model(run, setting: str = "run"):
     return ck.model(), ck.iteration
 
 
+@dataclass
+class Weights:
+    """A run's latest weights (:func:`latest_weights`): the network in eval mode, the file it came from
+    (a model.pt or a checkpoint), and its ``extra`` record (a checkpoint's: ``checkpoint_iteration``)."""
+
+    model: BodyImageNet
+    path: Path
+    extra: dict
+
+
+def latest_weights(name, expect: ModelConfig | None = None, setting: str = "run") -> Weights:
+    """The weights ``name`` means, the one answer to "checkpoint or model.pt?": a finished run's
+    ``model.pt`` (``pretrained``, a model.pt, a run folder holding one), else a run folder's checkpoint
+    while it trains or after a stop with ``until=`` (:func:`load_checkpoint`'s rule, ``setting`` naming
+    the flag). ``expect``: refuse another image size. ModelFileError when there are neither."""
+    run = Path(str(name))
+    folder = str(name) != "pretrained" and not run.is_file() and run.suffix != ".pt"  # made or not yet
+    if folder and not is_finished(run):
+        if not has_checkpoint(run):
+            raise ModelFileError(
+                f"no model at {run}: it holds neither checkpoint.pt nor model.pt. Give a run folder made by "
+                "training (train into it first), a model.pt file, or 'pretrained'"
+            )
+        ck = load_checkpoint(run, setting)
+        _check_size(ck.path, ck.model_config, expect)
+        return Weights(ck.model(), ck.path, {"checkpoint_iteration": ck.iteration})
+    path = model_path(name)
+    model, extra = load_model(path, expect)
+    return Weights(model, path, extra)
+
+
 def latest_model(run):
-    """A run folder's latest weights: its checkpoint while it trains (also after a stop with
-    ``until=``; :func:`load_checkpoint`), else its ``model.pt``. Returns the model in eval mode on the CPU."""
-    run = Path(run)
-    if has_checkpoint(run):
-        return load_checkpoint_model(run)[0]
-    if (run / "model.pt").exists():
-        return load_model(run / "model.pt")[0]
-    raise ModelFileError(f"{run} holds neither checkpoint.pt nor model.pt: train into it first")
+    """A run folder's latest weights (:func:`latest_weights`): its ``model.pt`` once finished, else its
+    checkpoint. Returns the model in eval mode on the CPU."""
+    return latest_weights(run).model

@@ -13,7 +13,6 @@ import dataclasses
 import functools
 import importlib.metadata as md
 import io
-import json
 import platform
 import time
 from dataclasses import dataclass
@@ -37,18 +36,22 @@ from bodyimage_lite.inference import predict
 from bodyimage_lite.losses import paper_losses
 from bodyimage_lite.model import BodyImageNet
 from bodyimage_lite.runs import (
+    CHECKPOINT,
     CHECKPOINT_FORMAT,
+    MODEL_FILE,
     ModelFileError,
     check_unlocked,
     has_checkpoint,
+    is_finished,
     load_checkpoint,
     load_model,
     model_path,
     read_json,
     run_lock,
+    run_settings_changed,
     save_checkpoint,
     save_model,
-    train_settings,
+    save_threshold,
     write_json,
     write_losses,
 )
@@ -233,7 +236,7 @@ class TrainingResult:
     @property
     def model_file(self) -> Path:
         """``model.pt`` (exists once the run is finished)."""
-        return self.folder / "model.pt"
+        return self.folder / MODEL_FILE
 
 
 def _check_settings(cfg: TrainConfig, out: Path, resume: bool) -> None:
@@ -251,16 +254,17 @@ def _check_settings(cfg: TrainConfig, out: Path, resume: bool) -> None:
         raise SettingError(
             f"filters must be a multiple of 4 (the branches use f, f/2, f/4); got {cfg.filters}", "filters"
         )
-    ckpt = out / "checkpoint.pt"
-    finished = (out / "model.pt").exists()  # written only when a run ends
+    ckpt = out / CHECKPOINT
+    finished = is_finished(out)
     if resume:
         if not has_checkpoint(out):
             raise SettingError(f"resuming needs {ckpt}, which does not exist; start the run afresh", "resume")
-        saved = read_json(out / "config.json") or {}
-        # settings added to TrainConfig after the run started read as their defaults
-        if train_settings(saved.get("train")) != train_settings(dataclasses.asdict(cfg)):
+        changed = run_settings_changed(out, cfg)  # settings added since the run started: their defaults
+        if changed != []:
+            which = "its config.json is missing" if changed is None else f"in {', '.join(changed)}"
             raise SettingError(
-                f"the settings differ from the run's config.json in {out}; resume with the same settings",
+                f"the settings differ from the run's config.json in {out} ({which}); resume with the same "
+                "settings",
                 "resume",
             )
         if finished:  # resuming would rewrite its records
@@ -311,11 +315,6 @@ def _load_start_weights(model: BodyImageNet, start_from) -> None:
             "start_from",
         )
     model.load_state_dict(source.state_dict())
-
-
-def json_roundtrip(obj):
-    """``obj`` as it reads back from JSON (tuples become lists), for comparing with a stored config."""
-    return json.loads(json.dumps(obj))
 
 
 def train(
@@ -392,7 +391,7 @@ def _train(
     """:func:`train`'s work, done while the run folder is locked."""
     micro_batch = resolve_micro_batch(cfg.micro_batch, cfg.batch_size, device, precision)
     mcfg = _model_config(data, cfg)
-    ckpt_path = out / "checkpoint.pt"
+    ckpt_path = out / CHECKPOINT
     loss_fn = loss_fn or functools.partial(paper_losses, detach_error_target=cfg.detach_error_target)
 
     # 1. the model, the optimiser, the batch sampler and the weight average, fresh or from the checkpoint
@@ -487,7 +486,7 @@ def _train(
     extra = {"train_config": dataclasses.asdict(cfg), "iterations": it}
     if average is not None:  # the run's model is its weight average
         model.load_state_dict(average.state_dict())
-    save_model(model.cpu().to(memory_format=torch.contiguous_format), out / "model.pt", extra=extra)
+    save_model(model.cpu().to(memory_format=torch.contiguous_format), out / MODEL_FILE, extra=extra)
     return TrainingResult(out, it, finished=True)
 
 
@@ -511,17 +510,19 @@ def run_training(
     except ThresholdError as e:
         record = {"threshold": None, "method": tcfg.method, "error": str(e)}
         print(f"warning: no threshold for this model yet: {e}")
-    write_json(Path(out) / "threshold.json", record)
+    save_threshold(result.model_file, record)
     return result
 
 
-def train_or_resume(ds, out, cfg: TrainConfig, **kw) -> Path:
+def train_or_resume(ds, out, cfg: TrainConfig, fit_threshold: bool = True, **kw) -> Path:
     """The run folder ``out`` trained with ``cfg``: left as it is when its ``model.pt`` is there,
     continued from its ``checkpoint.pt`` when one is (a run stopped half-way), else trained from the
-    start (:func:`run_training`; ``kw`` as there). Returns ``out`` as a Path."""
+    start (:func:`run_training`; ``kw`` as there, ``until=`` included). ``fit_threshold=False``:
+    :func:`train` alone, no ``threshold.json`` (a sweep's curve, which times training only and fits T
+    at each stop itself). Returns ``out`` as a Path."""
     out = Path(out)
-    if not (out / "model.pt").exists():
-        run_training(ds, out, cfg, resume=has_checkpoint(out), **kw)
+    if not is_finished(out):
+        (run_training if fit_threshold else train)(ds, out, cfg, resume=has_checkpoint(out), **kw)
     return out
 
 
@@ -529,7 +530,7 @@ def check_run(out, cfg: TrainConfig) -> None:
     """Refuse now what :func:`train_or_resume` into ``out`` with ``cfg`` would refuse (the settings, a
     half-way run of other settings, a process training there), before anything is spent on it."""
     out = Path(out)
-    if not (out / "model.pt").exists():
+    if not is_finished(out):
         _check_settings(cfg, out, resume=has_checkpoint(out))
     check_unlocked(out)
 

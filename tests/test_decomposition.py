@@ -6,8 +6,7 @@ import pytest
 from bodyimage_lite.config import profile
 from bodyimage_lite.dataset import load_dataset
 from bodyimage_lite.experiments import decomposition
-from bodyimage_lite.runs import write_json
-from bodyimage_lite.threshold import ThresholdError
+from bodyimage_lite.runs import NoThresholdError, write_json
 from bodyimage_lite.training import train
 
 
@@ -71,10 +70,10 @@ def test_the_command_decomposes_a_trained_model(tmp_path, small_dataset_path):
     """`bodyimage decompose` end to end: a real (tiny) run, its T, K backgrounds a posture."""
     ds = load_dataset(small_dataset_path)
     train(ds, tmp_path / "run", profile("ci"), progress=False)
-    with pytest.raises(FileNotFoundError, match="evaluate the run first"):
+    with pytest.raises(NoThresholdError, match=r"threshold\.json is missing.*bodyimage evaluate --run"):
         decomposition.run_decomposition(tmp_path / "run", tmp_path / "d", n_postures=3, k=4, progress=False)
     write_json(tmp_path / "run" / "threshold.json", {"threshold": None, "error": "no body mode yet"})
-    with pytest.raises(ThresholdError, match=r"no body mode yet.*needs one"):
+    with pytest.raises(NoThresholdError, match=r"no body mode yet.*train it longer"):
         decomposition.run_decomposition(tmp_path / "run", tmp_path / "d", n_postures=3, k=4, progress=False)
     write_json(
         tmp_path / "run" / "threshold.json", {"threshold": 0.1, "method": "gmm"}

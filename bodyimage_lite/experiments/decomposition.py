@@ -30,8 +30,7 @@ from bodyimage_lite.formatting import percent
 from bodyimage_lite.inference import predict
 from bodyimage_lite.masks import body_mask, true_mask
 from bodyimage_lite.metrics import appearance_match, mask_match
-from bodyimage_lite.runs import load_model, load_threshold, model_path, recorded_path, write_json, write_text
-from bodyimage_lite.threshold import ThresholdError
+from bodyimage_lite.runs import open_model, recorded_path, write_json, write_text
 
 CLASSES = ("body interior", "body outline", "world outline", "world")
 # Arm sizes: the share of the image's pixels that are body in the ground truth.
@@ -181,19 +180,8 @@ def run_decomposition(
     """``bodyimage decompose``: e* at ``n_postures`` random postures (seed 2: validation postures,
     not the test set's), the model's ê there, the classes and arm sizes; writes ``decomposition.json``,
     ``decomposition.md`` and ``decomposition.png`` (ê against e*) into ``out``. Returns the JSON's dict."""
-    path = model_path(model_name)
-    model, _ = load_model(path)
-    record = load_threshold(path)
-    if record is None:
-        raise FileNotFoundError(
-            f"no threshold.json beside {path}: evaluate the run first (bodyimage evaluate)"
-        )
-    if record.get("threshold") is None:
-        raise ThresholdError(
-            f"{path} has no threshold T ({record.get('error', 'no body mode')}); the decomposition "
-            "compares its mask e_hat <= T with the ceiling's, so it needs one: train it longer"
-        )
-    t = float(record["threshold"])
+    opened = open_model(model_name)  # its mask e_hat <= T is compared with the ceiling's: T is needed
+    model, t, path = opened.model, opened.threshold, opened.model_file
     ds, median, e_star = ceiling_samples(
         n_postures, seed=seed, arm=arm_for(model.config.joints), k=k, progress=progress
     )

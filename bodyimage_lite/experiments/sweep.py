@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import concurrent.futures
 import contextlib
-import dataclasses
 import importlib.util
 import multiprocessing
 import os
@@ -47,14 +46,14 @@ from bodyimage_lite.dataset import check_dataset, ensure_dataset, load_dataset
 from bodyimage_lite.evaluation import evaluate, score_model
 from bodyimage_lite.runs import (
     LOSS_FIELDS,
-    has_checkpoint,
-    load_checkpoint_model,
+    latest_model,
     read_json,
     read_losses,
+    run_settings_changed,
     write_json,
 )
 from bodyimage_lite.threshold import ThresholdError, threshold_for_model
-from bodyimage_lite.training import DeadErrorBranchError, check_run, train, train_or_resume
+from bodyimage_lite.training import DeadErrorBranchError, check_run, train_or_resume
 
 ENGINES = ("local", "ray")
 RESULT = "result.json"
@@ -126,17 +125,14 @@ class RunSpec:
 
 
 def _check_folder(spec: RunSpec, cfg) -> None:
-    """Refuse a run folder that holds a finished run of other settings (it would be taken as this one)."""
-    record = read_json(Path(spec.folder) / "config.json")
-    if record and "train" in record:
-        want = dataclasses.asdict(cfg)
-        differs = sorted(k for k in want if k in record["train"] and record["train"][k] != want[k])
-        if differs:
-            raise SettingError(
-                f"{spec.folder} holds a run with other settings ({', '.join(differs)}); "
-                "give the sweep another output folder, or delete that run",
-                "out",
-            )
+    """Refuse a run folder that holds a run of other settings (it would be taken as this one)."""
+    differs = run_settings_changed(spec.folder, cfg)
+    if differs:
+        raise SettingError(
+            f"{spec.folder} holds a run with other settings ({', '.join(differs)}); "
+            "give the sweep another output folder, or delete that run",
+            "out",
+        )
 
 
 def _scores(m: dict) -> dict:
@@ -220,7 +216,7 @@ def _curve(spec: RunSpec, cfg, train_ds, scored_ds) -> dict:
     for stop in spec.stops[len(curve["iteration"]) :]:
         t0 = time.process_time()
         try:
-            train(train_ds, folder, cfg, resume=has_checkpoint(folder), progress=False, until=stop)
+            train_or_resume(train_ds, folder, cfg, fit_threshold=False, progress=False, until=stop)
         except DeadErrorBranchError as e:
             curve["died"] = str(e)
             break
@@ -232,7 +228,7 @@ def _curve(spec: RunSpec, cfg, train_ds, scored_ds) -> dict:
         minutes = (
             (time.process_time() - t0) / 60 + carried + (curve["minutes"][-1] if curve["minutes"] else 0.0)
         )
-        model, _ = load_checkpoint_model(folder)
+        model = latest_model(folder)  # the checkpoint at this stop; model.pt at the last
         try:
             choice, _ = threshold_for_model(model, train_ds.motor)
             summary = score_model(model, choice.threshold, scored_ds).summary()

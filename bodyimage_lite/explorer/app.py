@@ -105,11 +105,9 @@ def make_explorer(model_file=None):
     :func:`~bodyimage_lite.explorer.truth.run_test_scores`), when it has them."""
     if model_file is None:
         model_file = chosen_model()
-    path = runfiles.PRETRAINED / "model.pt" if model_file is None else runfiles.model_path(model_file)
-    model, _ = numpy_net.load(path)  # read without torch: the page's kernel never imports it
-    record = runfiles.load_threshold(path) or {}
-    if record.get("threshold") is None:
-        raise ValueError(f"{path} has no threshold.json beside it: run `bodyimage evaluate` on it first")
+    # read without torch (the page's kernel never imports it), by runs.open_model's rule: T is needed
+    opened = runfiles.open_with(numpy_net.load, "pretrained" if model_file is None else model_file)
+    model, path = opened.model, opened.model_file
     if model_file is None:
         training, test_scores = pretrained_training_postures(), pretrained_test_scores()
     else:
@@ -118,7 +116,7 @@ def make_explorer(model_file=None):
         test_scores = run_test_scores(run, joints)
         training = "auto" if training is None else training  # the shipped weights elsewhere: still known
         test_scores = "auto" if test_scores is None else test_scores
-    return MotorExplorer(model, record["threshold"], training=training, test_scores=test_scores)
+    return MotorExplorer(model, opened.threshold, training=training, test_scores=test_scores)
 
 
 def build(model_file=None):
