@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import ast
 import importlib
+import json
 import re
 from pathlib import Path
 
@@ -201,3 +202,219 @@ def test_each_rule_is_written_once(rule, pattern, home):
 @pytest.mark.parametrize("name", sorted(MODULES))
 def test_every_module_imports(name):
     importlib.import_module(name)
+
+
+# --- one home: formatting and small rules (issue 36, part C) ---------------------------------------
+# A share is written for a reader by formatting.percent / formatting.mean_std ("89.3 %", "89.3 ± 16.3 %"),
+# losses.csv is read by runs.read_losses (beside its writer), a random n of N is subsets.random_subset,
+# the nearest posture is explorer.truth.NearestPosture (one return order: distance, index), the motor
+# normalisation is config.to_unit_range and a network is run on motor states by inference.predict
+# (numpy_net's torch-free forward pass, the explorer's, is a deliberate second implementation that
+# tests/test_numpy_net.py holds to torch's). Read: the package, the lessons' code cells but the
+# exercises' solutions (tag "solution", notebooks/editions.py: the student writes those), tools/ and
+# benchmarks/.
+
+ROOT = PACKAGE.parent
+_CELL = re.compile(r"# %%(?P<markdown> \[markdown\])?(?: tags=(?P<tags>\[.*\]))?")
+
+
+def _small_rule_code() -> list[tuple[str, int, str, ast.Module]]:
+    """(file, the line its text starts at, text, tree) of every module, lesson code cell (but an
+    exercise's solution), tool and benchmark."""
+    out = []
+    files = [
+        *MODULES.values(),
+        *sorted((ROOT / "tools").glob("*.py")),
+        *sorted((ROOT / "benchmarks").glob("*.py")),
+    ]
+    for path in files:
+        text = path.read_text()
+        out.append((str(path.relative_to(ROOT)), 1, text, ast.parse(text)))
+    for path in sorted((ROOT / "notebooks").glob("0[0-9]_*.py")):
+        lines = path.read_text().splitlines(keepends=True)
+        marks = [i for i, line in enumerate(lines) if _CELL.match(line)]
+        for start, end in zip(marks, marks[1:] + [len(lines)]):
+            mark = _CELL.match(lines[start])
+            if mark["markdown"] or "solution" in (json.loads(mark["tags"]) if mark["tags"] else []):
+                continue
+            text = "".join(lines[start + 1 : end])
+            out.append((f"notebooks/{path.name}", start + 2, text, ast.parse(text)))
+    return out
+
+
+SMALL_RULE_CODE = _small_rule_code()
+
+
+def _small_rule_scopes(*skip: str):
+    """(file, its first line, text, scope name, the scope's nodes) of each function of the code read and
+    of each file's top level (a nested function's body counted in its own scope only), but of the files
+    named in ``skip`` (repository paths)."""
+
+    def own(root):
+        todo, nodes = list(ast.iter_child_nodes(root)), []
+        while todo:
+            n = todo.pop()
+            nodes.append(n)
+            if not isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef | ast.Lambda):
+                todo.extend(ast.iter_child_nodes(n))
+        return nodes
+
+    for f, first, text, tree in SMALL_RULE_CODE:
+        if f in skip:
+            continue
+        yield f, first, text, "<top level>", own(tree)
+        for n in ast.walk(tree):
+            if isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef):
+                yield f, first, text, n.name, own(n)
+
+
+def _calls(node) -> str | None:
+    """The name a call calls (``np.linalg.norm(...)`` -> ``norm``), else None."""
+    if not isinstance(node, ast.Call):
+        return None
+    return getattr(node.func, "attr", None) or getattr(node.func, "id", None)
+
+
+def _percent_by_hand(node: ast.JoinedStr) -> list[str]:
+    """The pieces of an f-string that write a percentage themselves: ``{x:.1%}`` (any ``%`` format), or
+    a fixed-point ``{100 * x:.1f}`` followed by " %" or "%" (a CSS length, "%;" or "%'", is not one)."""
+    found, parts = [], node.values
+    for i, part in enumerate(parts):
+        if not isinstance(part, ast.FormattedValue) or part.format_spec is None:
+            continue
+        spec = "".join(v.value for v in part.format_spec.values if isinstance(v, ast.Constant))
+        after = parts[i + 1].value if i + 1 < len(parts) and isinstance(parts[i + 1], ast.Constant) else ""
+        css = re.match(r"%\s*[;']", after)
+        if spec.endswith("%") or (spec.endswith("f") and re.match(r" ?%", after) and not css):
+            found.append(f"{{...:{spec}}}{after[:2]}")
+    return found
+
+
+def test_percentages_are_written_only_by_formatting():
+    where = []
+    written_out = re.compile(r"\{[^{}]*:[^{}]*%\}|%\.\d+f ?%%")  # "{:.1%}".format(x), "%.1f %%" % x
+    for f, first, _, tree in SMALL_RULE_CODE:
+        if f == "bodyimage_lite/formatting.py":
+            continue
+        for n in ast.walk(tree):
+            if isinstance(n, ast.JoinedStr):
+                where += [f"{f}:{first + n.lineno - 1}: {p}" for p in _percent_by_hand(n)]
+            elif isinstance(n, ast.Constant) and isinstance(n.value, str) and written_out.search(n.value):
+                where.append(f"{f}:{first + n.lineno - 1}: {n.value[:40]!r}")
+    assert not where, (
+        "a percentage formatted by hand: write formatting.percent(x) ('89.3 %') or "
+        "formatting.mean_std(mean, std) ('89.3 ± 16.3 %'):\n" + "\n".join(where)
+    )
+
+
+def _docstrings(tree: ast.Module) -> set[int]:
+    """id() of every docstring's Constant node."""
+    out = set()
+    for n in ast.walk(tree):
+        if isinstance(n, ast.Module | ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef) and n.body:
+            first = n.body[0]
+            if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant):
+                out.add(id(first.value))
+    return out
+
+
+def test_losses_csv_is_read_only_by_runs_read_losses():
+    where = []
+    for f, first, _, tree in SMALL_RULE_CODE:
+        if f in ("bodyimage_lite/runs.py", "bodyimage_lite/runfiles.py"):
+            continue
+        docs = _docstrings(tree)  # a docstring may name the file; code that opens it may not
+        for n in ast.walk(tree):
+            text = n.value if isinstance(n, ast.Constant) and id(n) not in docs else None
+            if isinstance(text, str) and "losses.csv" in text:
+                where.append(f"{f}:{first + n.lineno - 1}")
+    assert not where, "losses.csv opened outside runs: call runs.read_losses(run):\n" + "\n".join(where)
+
+
+def test_a_random_n_of_N_is_drawn_only_by_random_subset():
+    where = []
+    for f, first, text, tree in SMALL_RULE_CODE:
+        if f == "bodyimage_lite/subsets.py":
+            continue
+        for n in ast.walk(tree):
+            without = _calls(n) == "choice" and any(
+                kw.arg == "replace" and isinstance(kw.value, ast.Constant) and kw.value.value is False
+                for kw in n.keywords
+            )
+            sliced = (
+                isinstance(n, ast.Subscript)
+                and _calls(n.value) in ("permutation", "shuffle")
+                and isinstance(n.slice, ast.Slice)
+            )
+            sampled = (
+                _calls(n) == "sample"
+                and isinstance(n.func, ast.Attribute)
+                and getattr(n.func.value, "id", None) == "random"
+            )
+            if without or sliced or sampled:
+                where.append(f"{f}:{first + n.lineno - 1}: {ast.get_source_segment(text, n)}")
+    assert not where, "a random n of N drawn by hand: call subsets.random_subset(N, n, rng):\n" + "\n".join(
+        where
+    )
+
+
+def test_the_nearest_posture_is_found_only_by_nearest_posture():
+    # a search for the nearest of a set of motor states: a norm of differences and its argmin in one scope
+    where = []
+    for f, _, _, scope, nodes in _small_rule_scopes():
+        if (f == "bodyimage_lite/explorer/truth.py" and scope == "__call__") or "/checks/" in f:
+            continue  # NearestPosture.__call__: (distance, index); the checks' kNN spells an exercise out
+        calls = {_calls(n) for n in nodes}
+        if "norm" in calls and calls & {"argmin", "argsort", "argpartition"}:
+            where.append(f"{f}: {scope}")
+    assert not where, (
+        "a nearest posture found by hand: use explorer.truth.NearestPosture(postures, arm=...)(motor), "
+        "which returns (distance, index):\n" + "\n".join(where)
+    )
+
+
+def _is_number(node, value) -> bool:
+    return isinstance(node, ast.Constant) and type(node.value) in (int, float) and node.value == value
+
+
+def test_the_motor_normalisation_is_only_config_to_unit_range():
+    # 2 * (m - lo) / (hi - lo) - 1 written out: the left of "- 1" is a division whose numerator is 2 * (...)
+    where = []
+    for f, first, text, tree in SMALL_RULE_CODE:
+        if f == "bodyimage_lite/config.py" or "/checks/" in f:
+            continue  # the checks spell out the rule an exercise asks for, to compare with
+        for n in ast.walk(tree):
+            if not (isinstance(n, ast.BinOp) and isinstance(n.op, ast.Sub) and _is_number(n.right, 1)):
+                continue
+            div = n.left
+            num = div.left if isinstance(div, ast.BinOp) and isinstance(div.op, ast.Div) else None
+            if (
+                isinstance(num, ast.BinOp)
+                and isinstance(num.op, ast.Mult)
+                and (_is_number(num.left, 2) or _is_number(num.right, 2))
+            ):
+                where.append(f"{f}:{first + n.lineno - 1}: {ast.get_source_segment(text, n)}")
+    assert not where, "a motor normalisation by hand: call config.to_unit_range(motor, low, high) (or " + (
+        "ArmConfig.normalise):\n" + "\n".join(where)
+    )
+
+
+def test_a_network_is_run_on_motor_states_only_by_inference_predict():
+    # Normalising motor states and running the network on them without gradients, or turning its
+    # (N, 3, h, w) outputs into images (N, h, w, 3), is a second predict: inference.py's, once.
+    # numpy_net.py is the explorer's torch-free forward pass, held to torch's by its tests.
+    where = []
+    for f, first, text, scope, nodes in _small_rule_scopes(
+        "bodyimage_lite/inference.py", "bodyimage_lite/numpy_net.py"
+    ):
+        calls = {_calls(n) for n in nodes}
+        if "normalise" in calls and calls & {"no_grad", "inference_mode"}:
+            where.append(f"{f}: {scope} runs the network on normalised motor states itself")
+        for n in nodes:
+            if _calls(n) in ("permute", "transpose") and [
+                a.value for a in n.args if isinstance(a, ast.Constant)
+            ] in ([0, 2, 3, 1], [1, 2, 0]):
+                where.append(f"{f}:{first + n.lineno - 1}: {ast.get_source_segment(text, n)}")
+    assert not where, "a forward pass of its own: call inference.predict(model, motor_rad):\n" + "\n".join(
+        where
+    )
