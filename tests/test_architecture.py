@@ -215,9 +215,6 @@ def test_every_module_imports(name):
 # benchmarks/.
 
 ROOT = PACKAGE.parent
-# what spells the exercises' rules out on purpose (a right answer and its typical mistakes, to check
-# a student's code with): the rules' checks below do not read it, the formatting's does
-EXERCISE_MATERIAL = ("bodyimage_lite/checks/", "tools/mistakes.py", "tools/mutants.py", "tools/solutions.py")
 _CELL = re.compile(r"# %%(?P<markdown> \[markdown\])?(?: tags=(?P<tags>\[.*\]))?")
 
 
@@ -365,10 +362,8 @@ def test_the_nearest_posture_is_found_only_by_nearest_posture():
     # a search for the nearest of a set of motor states: a norm of differences and its argmin in one scope
     where = []
     for f, _, _, scope, nodes in _small_rule_scopes():
-        if (f == "bodyimage_lite/explorer/truth.py" and scope == "__call__") or f.startswith(
-            EXERCISE_MATERIAL
-        ):
-            continue  # NearestPosture.__call__: (distance in radians, index)
+        if (f == "bodyimage_lite/explorer/truth.py" and scope == "__call__") or "/checks/" in f:
+            continue  # NearestPosture.__call__: (distance, index); the checks' kNN spells an exercise out
         calls = {_calls(n) for n in nodes}
         if "norm" in calls and calls & {"argmin", "argsort", "argpartition"}:
             where.append(f"{f}: {scope}")
@@ -386,8 +381,8 @@ def test_the_motor_normalisation_is_only_config_to_unit_range():
     # 2 * (m - lo) / (hi - lo) - 1 written out: the left of "- 1" is a division whose numerator is 2 * (...)
     where = []
     for f, first, text, tree in SMALL_RULE_CODE:
-        if f == "bodyimage_lite/config.py" or f.startswith(EXERCISE_MATERIAL):
-            continue
+        if f == "bodyimage_lite/config.py" or "/checks/" in f:
+            continue  # the checks spell out the rule an exercise asks for, to compare with
         for n in ast.walk(tree):
             if not (isinstance(n, ast.BinOp) and isinstance(n.op, ast.Sub) and _is_number(n.right, 1)):
                 continue
@@ -423,3 +418,166 @@ def test_a_network_is_run_on_motor_states_only_by_inference_predict():
     assert not where, "a forward pass of its own: call inference.predict(model, motor_rad):\n" + "\n".join(
         where
     )
+
+
+# --- one home: opening a model and its T (issue 36, part A) ---------------------------------------
+# runs.open_model (runfiles.open_with without torch) opens a model with its T and threshold.json in one
+# call, with one error when T is missing; runs.latest_weights answers "checkpoint or model.pt?";
+# runs.changed_settings "same settings as the saved run?"; training.train_or_resume "train or resume?"
+# and dataset.ensure_dataset "make the data if missing?". The lessons' sources count as code, but for
+# their exercise cells (tagged "solution", notebooks/editions.py), which are the student's to write.
+
+LESSON_DIR = PACKAGE.parent / "notebooks"  # notebooks/0N_*.py
+MODEL_HOMES = {"runs.py", "runfiles.py"}
+# error_branch trains to each probe with train(resume=has_checkpoint(...)): not yet folded onto
+# training.train_or_resume (issue 36 part A's report names it); the only one left
+NOT_YET_FOLDED = "bodyimage_lite/experiments/error_branch.py"
+
+
+def _lesson_code(path: Path) -> str:
+    """A lesson's source (jupytext percent format), its exercise cells blanked (line numbers kept)."""
+    cells = re.split(r"(?m)^(?=# %%)", path.read_text())
+    exercise = re.compile(r"# %%[^\n]*tags=\[[^\]\n]*\"solution\"")
+    return "".join("\n" * c.count("\n") if exercise.match(c) else c for c in cells)
+
+
+def _code_files() -> dict[str, ast.Module]:
+    """{package file or lesson source, relative to the repository: its syntax tree}."""
+    out = {str(p.relative_to(PACKAGE.parent)): ast.parse(p.read_text()) for p in MODULES.values()}
+    for path in sorted(LESSON_DIR.glob("0[0-9]_*.py")):
+        out[str(path.relative_to(PACKAGE.parent))] = ast.parse(_lesson_code(path))
+    return out
+
+
+CODE = _code_files()
+
+
+def _outside(*homes: str) -> dict[str, ast.Module]:
+    """The code files but those named (file names within the package, or repository paths)."""
+    return {f: t for f, t in CODE.items() if Path(f).name not in homes and f not in homes}
+
+
+def _scopes(tree: ast.Module):
+    """(name, the nodes of that scope): the module's top level, then each function, nested
+    functions' bodies not counted in the scope around them."""
+
+    def own(root):
+        todo, nodes = list(ast.iter_child_nodes(root)), []
+        while todo:
+            n = todo.pop()
+            nodes.append(n)
+            if not isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+                todo.extend(ast.iter_child_nodes(n))
+        return nodes
+
+    yield "<module>", own(tree)
+    for n in ast.walk(tree):
+        if isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef):
+            yield n.name, own(n)
+
+
+def _called(node) -> str | None:
+    """The name a call calls (``runs.load_model(...)`` -> ``load_model``), else None."""
+    if isinstance(node, ast.Call):
+        f = node.func
+        return f.attr if isinstance(f, ast.Attribute) else f.id if isinstance(f, ast.Name) else None
+    return None
+
+
+def test_only_runs_reads_a_models_threshold_record():
+    """threshold.json is named, read and judged (is there a T?) in runs/runfiles only: elsewhere a
+    model is opened with its T by runs.open_model (runfiles.open_with)."""
+    where = []
+    for f, tree in _outside(*MODEL_HOMES).items():
+        for n in ast.walk(tree):
+            if (
+                isinstance(n, ast.Constant)
+                and isinstance(n.value, str)
+                and n.value.endswith("threshold.json")
+            ):
+                where.append(f"{f}:{n.lineno} names threshold.json")
+            if _called(n) in ("load_threshold", "threshold_file"):
+                where.append(f"{f}:{n.lineno} reads the threshold record itself ({_called(n)})")
+            if isinstance(n, ast.Name | ast.Attribute) and getattr(n, "id", getattr(n, "attr", "")) == (
+                "THRESHOLD_FILE"
+            ):
+                where.append(f"{f}:{n.lineno} uses THRESHOLD_FILE")
+    assert not where, "open the model with runs.open_model (its T and record in one call):\n" + "\n".join(
+        where
+    )
+
+
+CHECKPOINT_READERS = {"load_checkpoint", "load_checkpoint_model", "Checkpoint"}
+MODEL_READERS = {"load_model", "model_path", "open_model", "open_with", "read_model_file"}
+
+
+def test_checkpoint_or_model_is_answered_once():
+    """No code outside runs picks between a run's checkpoint and its model.pt (runs.latest_weights), nor
+    asks "is there a checkpoint?" outside runs and training (training.train_or_resume)."""
+    where = []
+    for f, tree in _outside(*MODEL_HOMES).items():
+        for scope, nodes in _scopes(tree):
+            calls = {_called(n) for n in nodes}
+            if calls & CHECKPOINT_READERS and calls & MODEL_READERS:
+                both = sorted(calls & (CHECKPOINT_READERS | MODEL_READERS))
+                where.append(f"{f}: {scope} reads a checkpoint and a model file ({', '.join(both)})")
+    for f, tree in _outside(*MODEL_HOMES, "training.py", NOT_YET_FOLDED).items():
+        for n in ast.walk(tree):
+            if _called(n) == "has_checkpoint":
+                where.append(f"{f}:{n.lineno} asks has_checkpoint itself")
+            if (
+                _called(n) == "exists"
+                and isinstance(n.func, ast.Attribute)
+                and isinstance(n.func.value, ast.BinOp)
+                and isinstance(n.func.value.right, ast.Constant)
+                and n.func.value.right.value in ("model.pt", "checkpoint.pt")
+            ):
+                where.append(
+                    f"{f}:{n.lineno} asks whether {n.func.value.right.value} exists (runs.is_finished)"
+                )
+    assert not where, "use runs.latest_weights / runs.is_finished / training.train_or_resume:\n" + "\n".join(
+        where
+    )
+
+
+def test_same_settings_is_checked_once():
+    """Whether a run folder holds a run of these settings is answered by runs.changed_settings (and
+    runs.run_settings_changed) only: no code elsewhere compares stored training settings itself."""
+
+    def settings_like(node) -> bool:
+        for n in ast.walk(node):
+            if _called(n) in ("asdict", "train_settings", "json_roundtrip"):
+                return True
+            key = n.slice if isinstance(n, ast.Subscript) else None
+            if isinstance(key, ast.Constant) and key.value in ("train", "train_config"):
+                return True
+        return False
+
+    where = []
+    for f, tree in _outside("runs.py").items():
+        for n in ast.walk(tree):
+            if _called(n) == "train_settings":
+                where.append(f"{f}:{n.lineno} normalises stored settings itself (train_settings)")
+            equal = isinstance(n, ast.Compare) and any(isinstance(o, ast.Eq | ast.NotEq) for o in n.ops)
+            if equal and any(settings_like(side) for side in [n.left, *n.comparators]):
+                where.append(f"{f}:{n.lineno} compares training settings itself")
+    assert not where, "use runs.changed_settings / runs.run_settings_changed:\n" + "\n".join(where)
+
+
+def test_data_and_training_are_made_if_missing_in_one_place():
+    """Making a data set only when its file is missing is dataset.ensure_dataset's, training or resuming
+    a run training.train_or_resume's: no code elsewhere checks a file and then makes it or resumes."""
+    where = []
+    for f, tree in _outside("dataset.py", "training.py", NOT_YET_FOLDED).items():
+        for scope, nodes in _scopes(tree):
+            calls = {_called(n) for n in nodes}
+            if "generate_dataset" in calls and calls & {"exists", "is_file"}:
+                where.append(
+                    f"{f}: {scope} makes a data set when its file is missing (dataset.ensure_dataset)"
+                )
+        for n in ast.walk(tree):
+            if _called(n) in ("train", "run_training"):
+                for kw in n.keywords:
+                    if kw.arg == "resume" and any(_called(c) == "has_checkpoint" for c in ast.walk(kw.value)):
+                        where.append(f"{f}:{n.lineno} trains or resumes itself (training.train_or_resume)")
+    assert not where, "\n".join(where)
