@@ -215,6 +215,9 @@ def test_every_module_imports(name):
 # benchmarks/.
 
 ROOT = PACKAGE.parent
+# what spells the exercises' rules out on purpose (a right answer and its typical mistakes, to check
+# a student's code with): the rules' checks below do not read it, the formatting's does
+EXERCISE_MATERIAL = ("bodyimage_lite/checks/", "tools/mistakes.py", "tools/mutants.py", "tools/solutions.py")
 _CELL = re.compile(r"# %%(?P<markdown> \[markdown\])?(?: tags=(?P<tags>\[.*\]))?")
 
 
@@ -362,8 +365,10 @@ def test_the_nearest_posture_is_found_only_by_nearest_posture():
     # a search for the nearest of a set of motor states: a norm of differences and its argmin in one scope
     where = []
     for f, _, _, scope, nodes in _small_rule_scopes():
-        if (f == "bodyimage_lite/explorer/truth.py" and scope == "__call__") or "/checks/" in f:
-            continue  # NearestPosture.__call__: (distance, index); the checks' kNN spells an exercise out
+        if (f == "bodyimage_lite/explorer/truth.py" and scope == "__call__") or f.startswith(
+            EXERCISE_MATERIAL
+        ):
+            continue  # NearestPosture.__call__: (distance in radians, index)
         calls = {_calls(n) for n in nodes}
         if "norm" in calls and calls & {"argmin", "argsort", "argpartition"}:
             where.append(f"{f}: {scope}")
@@ -381,8 +386,8 @@ def test_the_motor_normalisation_is_only_config_to_unit_range():
     # 2 * (m - lo) / (hi - lo) - 1 written out: the left of "- 1" is a division whose numerator is 2 * (...)
     where = []
     for f, first, text, tree in SMALL_RULE_CODE:
-        if f == "bodyimage_lite/config.py" or "/checks/" in f:
-            continue  # the checks spell out the rule an exercise asks for, to compare with
+        if f == "bodyimage_lite/config.py" or f.startswith(EXERCISE_MATERIAL):
+            continue
         for n in ast.walk(tree):
             if not (isinstance(n, ast.BinOp) and isinstance(n.op, ast.Sub) and _is_number(n.right, 1)):
                 continue
