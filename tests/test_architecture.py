@@ -586,3 +586,75 @@ def test_data_and_training_are_made_if_missing_in_one_place():
                     if kw.arg == "resume" and any(_called(c) == "has_checkpoint" for c in ast.walk(kw.value)):
                         where.append(f"{f}:{n.lineno} trains or resumes itself (training.train_or_resume)")
     assert not where, "\n".join(where)
+
+
+# --- names and places (issue 36, part D) ----------------------------------------------------------
+# A module is named for one idea and lives where its users can reach it: no re-export shim (the
+# widgets module was one), no tool or benchmark reaching into tests/ (the browser harness lives in
+# explorer.browser), and test files named for the module or behaviour they test, not for when
+# they were added (tests/test_lessons_extra_0N.py were).
+
+REPO = PACKAGE.parent
+TEST_MODULES = {p.stem for p in (REPO / "tests").glob("*.py")} | {"tests"}
+
+
+def test_no_module_is_a_re_export_shim():
+    """A package module (not a package's __init__) holds code: one that only imports names and lists
+    them again (``widgets`` re-exporting the explorer) is a second name for one idea."""
+    shims = []
+    for path in MODULES.values():
+        if path.name == "__init__.py":
+            continue
+        body = ast.parse(path.read_text()).body
+        if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+            body = body[1:]  # the docstring
+        only_names = all(
+            isinstance(n, ast.Import | ast.ImportFrom)
+            or (isinstance(n, ast.Assign) and [getattr(t, "id", "") for t in n.targets] == ["__all__"])
+            for n in body
+        )
+        if only_names:
+            shims.append(
+                f"{path.relative_to(REPO)}: imports and re-exports only; import from the real module"
+            )
+    assert not shims, "\n".join(shims)
+    assert not [n for n in MODULES if n.split(".")[-1] == "widgets"], (
+        "no widgets module: bodyimage_lite.explorer"
+    )
+
+
+def test_tools_and_benchmarks_do_not_import_the_tests():
+    """tools/ and benchmarks/ import the package (or each other), never a module of tests/, and do not
+    put tests/ on sys.path: what they share with the tests lives in the package."""
+    where = []
+    for path in sorted([*(REPO / "tools").glob("*.py"), *(REPO / "benchmarks").glob("*.py")]):
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                names = [a.name.split(".")[0] for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and not node.level:
+                names = [(node.module or "").split(".")[0]]
+            elif (
+                isinstance(node, ast.Call)
+                and isinstance(node.func, ast.Attribute)
+                and node.func.attr in ("insert", "append")
+                and ast.unparse(node.func.value) == "sys.path"
+            ):
+                names = ["tests"] if "tests" in ast.unparse(node) else []
+            else:
+                continue
+            where += [
+                f"{path.relative_to(REPO)}:{node.lineno} imports {n}" for n in names if n in TEST_MODULES
+            ]
+    assert not where, "move what they share with the tests into the package:\n" + "\n".join(where)
+
+
+def test_test_files_are_named_for_what_they_test():
+    """No tests/test_*_extra_*.py and no test file numbered like a sequence (test_x_01.py): a test file
+    is named for the module or behaviour it tests (test_figures.py, test_sweep_against_truth.py)."""
+    named = [
+        p.name
+        for p in sorted((REPO / "tests").glob("test_*.py"))
+        if "_extra" in p.stem or re.search(r"_\d+$", p.stem)
+    ]
+    assert not named, "name these for what they test: " + ", ".join(named)

@@ -1,10 +1,11 @@
 """Write the teacher's guide's tables of typical mistakes from the checks' tests.
 
 Each exercise's section in docs/teaching.md holds a block between ``<!-- mistakes N.M -->`` and
-``<!-- /mistakes -->``: every mistake of ``tests/test_checks.py``'s WRONG list, what the check says
+``<!-- /mistakes -->``: every mistake of ``tools/mistakes.py``'s WRONG list, what the check says
 the first time and what a second try adds. This script runs each mistake through its check and
 rewrites the blocks; ``tests/test_checks.py`` fails when the guide and the checks disagree.
-It also rewrites docs/checks.md's catalogue of mutants (``tests/test_check_mutants.py``): per
+It also rewrites docs/checks.md's catalogue of mutants (``tools/mutants.py``, asserted by
+``tests/test_check_mutants.py``): per
 exercise, the mutants of its reference solution made, equivalent and caught.
 
     python tools/guide_hints.py
@@ -12,14 +13,12 @@ exercise, the mutants of its reference solution made, equivalent and caught.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
+import mistakes  # tools/ (this script's folder): the mistakes, which tests/test_checks.py asserts on
+import mutants  # tools/: the mutants' verdicts and reasons, which tests/test_check_mutants.py asserts on
 
-import test_check_mutants  # noqa: E402 (the tests hold the mutants' verdicts and reasons)
-import test_checks  # noqa: E402 (the tests hold the mistakes, next to the assertions on their hints)
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _rewrite(path: Path, rewrite, what: str) -> None:
@@ -36,8 +35,8 @@ def _rewrite(path: Path, rewrite, what: str) -> None:
 
 
 def main() -> None:
-    _rewrite(test_checks.GUIDE, test_checks.guide_with_tables, "tables of mistakes")
-    _rewrite(test_check_mutants.DOC, test_check_mutants.doc_with_catalogue, "catalogue of mutants")
+    _rewrite(mistakes.GUIDE, mistakes.guide_with_tables, "tables of mistakes")
+    _rewrite(mutants.DOC, mutants.doc_with_catalogue, "catalogue of mutants")
 
 
 if __name__ == "__main__":
