@@ -12,9 +12,16 @@ from scipy import ndimage
 
 from bodyimage_lite.config import SettingError
 from bodyimage_lite.inference import model_arm, predict
-from bodyimage_lite.masks import TRUE_MASK_COVERAGE, body_mask, true_mask
+from bodyimage_lite.masks import (
+    OBJECT_COVERAGE,
+    body_mask,
+    fully_covered,
+    object_pixels,
+    segment_true_mask,
+    true_mask,
+)
 from bodyimage_lite.metrics import Scores, mask_match
-from bodyimage_lite.pixels import area_coverage, area_downsample
+from bodyimage_lite.pixels import area_downsample
 
 
 def boundary_band(true_mask: np.ndarray, width: int = 1) -> np.ndarray:
@@ -104,9 +111,9 @@ def sweep_against_truth(model, threshold: float, scene, motors, size=(60, 80)) -
 
     ``motors`` (n, n_joints) radians in the model's joints; ``scene`` a
     :class:`bodyimage_lite.scene.PepperScene` babbling the same joints (its 240x320
-    render and segmentation); ``size`` (h, w) the network's output size. The ground truth is made
-    as :func:`bodyimage_lite.dataset.synthesize` makes it: the segmentation's body mask
-    area-averaged to ``size``, :func:`bodyimage_lite.masks.true_mask`. Returns a dict:
+    render and segmentation); ``size`` (h, w) the network's output size. The ground truth is a
+    data set's: the segmentation's body mask area-averaged to ``size``, at least half covered
+    (:func:`bodyimage_lite.masks.segment_true_mask`). Returns a dict:
 
     - "motor" (n, n_joints) float64 rad; "iou" (n,) float (:func:`metrics.mask_match`, 1 where both are empty);
     - "pred_fraction" (n,): share of the R, G, B components predicted as body (e_hat <= T);
@@ -130,7 +137,7 @@ def sweep_against_truth(model, threshold: float, scene, motors, size=(60, 80)) -
     true, clean = [], []
     for m in motor:
         render, mask = scene.render(m)
-        true.append(true_mask(area_coverage(mask, size)))
+        true.append(segment_true_mask(mask, size))
         clean.append(area_downsample(render, size))
     truth, pred_mask = np.stack(true), body_mask(e_hat, threshold)
     return {
@@ -159,7 +166,7 @@ def outline_window(coverage, size=(15, 20)) -> tuple[int, int, int, int]:
     cov = np.asarray(coverage, np.float32)
     big_h, big_w = cov.shape
     h, w = min(size[0], big_h), min(size[1], big_w)
-    edge = (cov > 0) & (cov < 1)
+    edge = (cov > 0) & ~fully_covered(cov)
     if not edge.any():
         body = true_mask(cov)
         edge = boundary_band(body[None])[0] & body
@@ -174,7 +181,7 @@ def outline_window(coverage, size=(15, 20)) -> tuple[int, int, int, int]:
 
 
 def object_in_mask(
-    pred_mask: np.ndarray, object_coverage: np.ndarray, min_coverage: float = TRUE_MASK_COVERAGE
+    pred_mask: np.ndarray, object_coverage: np.ndarray, min_coverage: float = OBJECT_COVERAGE
 ) -> dict:
     """How much of a scenario's object (a held tool, a distractor) the body mask takes.
 
@@ -184,7 +191,7 @@ def object_in_mask(
     body, "per_sample": (N,) that fraction per sample (NaN where the object is not in view),
     "n_components": how many object components there were}.
     """
-    obj = np.broadcast_to(true_mask(object_coverage, min_coverage)[..., None], pred_mask.shape)
+    obj = np.broadcast_to(object_pixels(object_coverage, min_coverage)[..., None], pred_mask.shape)
     inside = (obj & pred_mask).sum((1, 2, 3))
     total = obj.sum((1, 2, 3))
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -102,9 +102,10 @@ class Dataset:
             extra,
         )
 
-    def body_mask(self) -> np.ndarray:
-        """Ground-truth body mask (N, h, w) bool: pixels at least half covered by the body
-        (:func:`bodyimage_lite.masks.true_mask`)."""
+    def true_mask(self) -> np.ndarray:
+        """The ground truth (N, h, w) bool: pixels at least half covered by the body
+        (:func:`bodyimage_lite.masks.true_mask` of ``coverage``; the network's mask is
+        :func:`bodyimage_lite.masks.body_mask`)."""
         return true_mask(self.coverage)
 
 

@@ -40,6 +40,7 @@ from bodyimage_lite.datafile import (  # their home: datafile, which needs no to
     load_dataset,
     sample_rng,
 )
+from bodyimage_lite.masks import segment_coverage
 from bodyimage_lite.runs import atomic_path
 from bodyimage_lite.scenarios import make_scenario
 from bodyimage_lite.scene import PepperScene
@@ -146,7 +147,7 @@ def synthesize(
     else:
 
         def cover(m):
-            return pixels.area_coverage(m, size)
+            return segment_coverage(m, size)  # Dataset.true_mask is masks.true_mask of it
 
         clean = pixels.area_downsample_rgba(rgba, size)
         image = pixels.area_downsample_rgba(_composite_rgba(rgba, foreground, background), size)

@@ -22,7 +22,7 @@ from bodyimage_lite.figures import (
     sweep_figure,
 )
 from bodyimage_lite.inference import joint_sweeps, predict
-from bodyimage_lite.masks import body_mask, true_mask
+from bodyimage_lite.masks import body_mask, object_pixels
 from bodyimage_lite.metrics import PROTOCOLS, Scores, score_predictions, summarise
 from bodyimage_lite.runs import (
     MODEL_FILE,
@@ -127,7 +127,7 @@ def evaluate(
         out / "per_sample_metrics.npz",
         mask_match=head.mask_match,
         appearance_match=head.appearance_match,
-        arm_share=test_ds.body_mask().mean((1, 2)),
+        arm_share=test_ds.true_mask().mean((1, 2)),
     )
     if figures:
         _evaluation_figures(model, train_ds, test_ds, errors, choice.fit, head, out / "figures")
@@ -145,7 +145,7 @@ def _object_metrics(head, test_ds) -> dict:
         touching = ((cov > 0) & arm_near).any((1, 2))
         apart = ~touching & head.arm_visible  # arm in view, object away from it: the fair comparison
         out[name] = {"share_in_body_mask": object_in_mask(head.pred_mask, cov)["share"]}
-        out[name]["in_view"] = int(true_mask(cov).any((1, 2)).sum())
+        out[name]["in_view"] = int(object_pixels(cov).any((1, 2)).sum())
         for key, sel in (("where_it_touches_the_arm", touching), ("arm_in_view_not_touching", apart)):
             out[name][f"mask_match_{key}"] = summarise(head.mask_match[sel]) if sel.any() else None
     return out

@@ -116,7 +116,7 @@ def score_predictions(s_hat, e_hat, threshold: float, test_ds, protocol: str = "
     if protocol not in PROTOCOLS:
         raise ValueError(f"protocol must be one of {', '.join(PROTOCOLS)}; got {protocol!r}")
     pred = body_mask(e_hat, threshold)
-    true = test_ds.body_mask() if protocol == "kit" else authors_ground_truth(test_ds)
+    true = test_ds.true_mask() if protocol == "kit" else authors_ground_truth(test_ds)
     clean = test_ds.clean.astype(np.float32) / 255.0
     return Scores(
         s_hat,

@@ -121,7 +121,8 @@ def nearest_downsample(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
 def area_coverage(mask: np.ndarray, size=(60, 80)) -> np.ndarray:
     """The share of each output pixel a full-size (H, W) bool mask covers: (h, w) float32 in [0, 1].
 
-    The kit's ground truth is body where this is >= 0.5 (:func:`bodyimage_lite.masks.true_mask`).
+    The kit's ground truth is body where this is >= 0.5 (:func:`bodyimage_lite.masks.true_mask`); a
+    render's segmentation goes through it as :func:`bodyimage_lite.masks.segment_coverage`.
     """
     big_h, big_w = mask.shape
     h, w = size

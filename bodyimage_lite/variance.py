@@ -28,6 +28,7 @@ import numpy as np
 from sklearn.neighbors import NearestNeighbors
 
 from bodyimage_lite.config import to_unit_range
+from bodyimage_lite.masks import body_mask
 
 # The variance of a uniform [0, 1] value: what a "world" component of the toy world has.
 UNIFORM_VARIANCE = 1.0 / 12.0
@@ -193,7 +194,7 @@ def variance_mask(variance: np.ndarray, threshold: float) -> np.ndarray:
 
     Same shape as ``variance``, bool.
     """
-    return np.asarray(variance) <= threshold
+    return body_mask(variance, threshold)  # the paper's rule, on the variance itself
 
 
 def body_world_variance(variance: np.ndarray, is_body: np.ndarray) -> tuple[float, float]:

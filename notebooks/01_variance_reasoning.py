@@ -180,7 +180,7 @@ plt.show()
 # your function, run on the 200, gives the same answer as over the whole set.
 
 # %%
-true_all = train_ds.body_mask()
+true_all = train_ds.true_mask()
 idx = np.flatnonzero(true_all.mean((1, 2)) > 0.05)[:6]
 var_maps = variance.local_knn_variance(
     knn_variance, train_ds.motor, train_ds.images, k=5, query=idx, ranges=ARM.joint_ranges

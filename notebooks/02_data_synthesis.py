@@ -38,7 +38,7 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-from bodyimage_lite import analysis, backgrounds, checks, dataset, figures, lessons
+from bodyimage_lite import analysis, backgrounds, checks, dataset, figures, lessons, masks
 from bodyimage_lite.config import ARM, SCENE
 from bodyimage_lite.formatting import percent
 from bodyimage_lite.scene import PepperScene
@@ -229,7 +229,8 @@ print(
     f"largest difference: {np.abs(yours_image - kit['image']).max():.1f} of 255 (the kit rounds to whole values)"
 )
 print(
-    "ground truth the same as the kit's coverage >= 0.5:", np.array_equal(yours_mask, kit["coverage"] >= 0.5)
+    "ground truth the same as the kit's coverage >= 0.5:",
+    np.array_equal(yours_mask, masks.true_mask(kit["coverage"])),
 )
 
 # %%
@@ -260,9 +261,9 @@ fig = figures.panels_figure(
 # %% tags=["nbval-check-output"]
 paper = dataset.synthesize(scene, bgs, posture, np.random.default_rng(3), pipeline="paper")
 for name, s in (("kit  ", kit), ("paper", paper)):
-    partly = ((s["coverage"] > 0) & (s["coverage"] < 1)).sum()
-    print(f"{name}: {partly:4d} mixed pixels, {(s['coverage'] >= 0.5).sum()} body pixels")
-disagree = ((kit["coverage"] >= 0.5) != (paper["coverage"] >= 0.5)).sum()
+    partly = ((s["coverage"] > 0) & ~masks.fully_covered(s["coverage"])).sum()
+    print(f"{name}: {partly:4d} mixed pixels, {masks.true_mask(s['coverage']).sum()} body pixels")
+disagree = (masks.true_mask(kit["coverage"]) != masks.true_mask(paper["coverage"])).sum()
 print(f"the two ground truths differ at {disagree} pixels, all on the outline")
 
 # %%
@@ -270,7 +271,7 @@ fig = figures.panels_figure(
     [
         ('kit: area mean ("kit")', kit["image"]),
         ('authors: nearest ("paper")', paper["image"]),
-        ("body mask (paper)", paper["coverage"] >= 0.5),
+        ("body mask (paper)", masks.true_mask(paper["coverage"])),
         ("coverage (kit)", kit["coverage"]),
     ],
     window=window,
@@ -331,10 +332,10 @@ fig = figures.legible(figures.background_stats_figure(stack))
 fig = figures.legible(figures.dataset_figure(train_ds, dataset.drawn_backgrounds(train_ds, 6)))
 
 # %%
-visible = train_ds.body_mask().any((1, 2))
+visible = train_ds.true_mask().any((1, 2))
 print(
     f"{len(train_ds)} samples; arm visible in {percent(visible.mean(), 0)}; "
-    f"body covers {percent(train_ds.body_mask()[visible].mean())} of the image when visible"
+    f"body covers {percent(train_ds.true_mask()[visible].mean())} of the image when visible"
 )
 
 # %%

@@ -287,7 +287,7 @@ fig = figures.error_histograms_figure({**errors_at, "pretrained, iteration 50,00
 your_net, _ = runs.load_model(result.model_file)
 your_T = threshold.threshold_for_model(your_net, small_ds.motor, lessons.LENIENT)[0].threshold
 print(f"your run's T = {your_T:.3f}; the pretrained model's T = {T:.3f}")
-idx = np.flatnonzero(train_ds.body_mask().mean((1, 2)) > 0.05)[:4]
+idx = np.flatnonzero(train_ds.true_mask().mean((1, 2)) > 0.05)[:4]
 yours_s, yours_e = inference.predict(your_net, train_ds.motor[idx])
 pre_s, pre_e = inference.predict(net, train_ds.motor[idx])
 fig = figures.legible(

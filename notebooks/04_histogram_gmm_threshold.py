@@ -232,7 +232,7 @@ for method in ("gmm", "gmm-log"):
 n_scored = 100 if lessons.is_fast() else 500
 idx = random_subset(len(train_ds), n_scored, 1)
 _, e_train = inference.predict(net, train_ds.motor[idx])
-curve = metrics.mask_match_vs_threshold(e_train, train_ds.body_mask()[idx], np.linspace(0, 0.2, 41))
+curve = metrics.mask_match_vs_threshold(e_train, train_ds.true_mask()[idx], np.linspace(0, 0.2, 41))
 fig = figures.threshold_curve_figure(
     curve,
     {"your GMM": T, "paper": PAPER_RESULTS["threshold"]},
@@ -299,7 +299,7 @@ fig = figures.legible(figures.results_figure(train_ds.images[idx8], s_hat, e_hat
 # (`variance.knn_abs_deviation`), at the six postures lesson 1 used, beside the network's $\hat e$.
 
 # %%
-true_all = train_ds.body_mask()
+true_all = train_ds.true_mask()
 idx6 = np.flatnonzero(true_all.mean((1, 2)) > 0.05)[:6]
 knn_dev = variance.knn_abs_deviation(train_ds.motor, train_ds.images, 5, query=idx6, ranges=ARM.joint_ranges)
 _, e6 = inference.predict(net, train_ds.motor[idx6])

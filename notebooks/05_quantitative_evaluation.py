@@ -40,7 +40,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Markdown, display
 
-from bodyimage_lite import analysis, checks, evaluation, figures, inference, lessons, metrics, report
+from bodyimage_lite import analysis, checks, evaluation, figures, inference, lessons, masks, metrics, report
 from bodyimage_lite.formatting import mean_std, percent
 from bodyimage_lite.subsets import random_subset
 
@@ -153,8 +153,8 @@ checks.appearance_match(appearance_match)
 
 # %%
 s_hat, e_hat = inference.predict(net, test_ds.motor)
-pred_mask = e_hat <= T  # the paper's mask, component by component
-true_mask = test_ds.body_mask()  # pixels at least half covered by the arm
+pred_mask = masks.body_mask(e_hat, T)  # the paper's mask, component by component
+true_mask = test_ds.true_mask()  # pixels at least half covered by the arm
 clean = test_ds.clean / 255.0  # the arm over green, in [0, 1]
 my_mask_match = mask_match(pred_mask, true_mask)
 my_appearance_match = appearance_match(s_hat, clean, pred_mask, true_mask)

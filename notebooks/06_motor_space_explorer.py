@@ -38,11 +38,10 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-from bodyimage_lite import analysis, checks, figures, inference, lessons, metrics
+from bodyimage_lite import analysis, checks, figures, inference, lessons, masks, metrics
 from bodyimage_lite.config import ARM
 from bodyimage_lite.explorer import MotorExplorer
 from bodyimage_lite.formatting import percent
-from bodyimage_lite.pixels import area_downsample
 from bodyimage_lite.scene import PepperScene
 
 lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
@@ -138,21 +137,21 @@ checks.sweep_postures(sweep_postures)
 # ## 3. A sweep against the truth
 #
 # *About 10 min; about 20 of 21 min by the end of this section.*
-# The simulator knows the true image of every posture (Sec. III-A). For one posture of your sweep, by hand: render it
-# (240x320 and the body's segmentation), make the 60x80 ground truth as the data set does (lesson 2: a pixel is body
-# when at least half of it is covered), predict, and score with Eq. 5.
+# The simulator knows the true image of every posture (Sec. III-A). For one posture of your sweep, step by step: render
+# it (240x320 and the body's segmentation), make the 60x80 ground truth as the data set does (`masks.segment_true_mask`,
+# lesson 2's rule: a pixel is body when at least half of it is covered), predict, and score with Eq. 5.
 
 # %%
 base = ARM.denormalise(np.zeros(4))  # the reference posture, in radians
 motor = sweep_postures(base, 0, N_STEPS)[1]  # RShoulderPitch, one step from the low end
 render, body = scene.render(motor)  # (240, 320, 3) uint8, (240, 320) bool
-coverage = area_downsample(body.astype(np.float32), (60, 80))
-true_one = coverage >= 0.5
+true_one = masks.segment_true_mask(body, (60, 80))  # (60, 80) bool, the data set's ground truth
 s_one, e_one = inference.predict(net, motor[None])
-iou_one = metrics.mask_match(e_one <= T, true_one[None])[0]
+pred_one = masks.body_mask(e_one, T)  # (1, 60, 80, 3) bool, the paper's mask
+iou_one = metrics.mask_match(pred_one, true_one[None])[0]
 print(f"posture [{', '.join(f'{a:+.2f}' for a in motor)}] rad:")
 print(
-    f"the true arm covers {percent(true_one.mean())} of the image, the predicted {percent((e_one <= T).mean())}; IoU {percent(iou_one)}"
+    f"the true arm covers {percent(true_one.mean())} of the image, the predicted {percent(pred_one.mean())}; IoU {percent(iou_one)}"
 )
 
 # %% [markdown]
@@ -163,7 +162,7 @@ truth = {
     name: analysis.sweep_against_truth(net, T, scene, sweep_postures(base, j, N_STEPS))
     for j, name in enumerate(ARM.joint_names)
 }
-assert np.isclose(truth["RShoulderPitch"]["iou"][1], iou_one)  # the same as by hand
+assert np.isclose(truth["RShoulderPitch"]["iou"][1], iou_one)  # the same as step by step
 fig = figures.sweep_truth_figure(truth)
 
 # %% [markdown]

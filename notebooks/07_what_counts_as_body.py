@@ -80,7 +80,8 @@ dis_net, dis_T, dis_ds = lessons.scenario_lesson("distractor")
 # %%
 scores = evaluation.score_model(tool_net, tool_T, tool_ds)
 in_view = np.argsort(-tool_ds.extra_coverage["tool"].sum((1, 2)))[:6]  # the six with the most tool in view
-tool_pixels = np.repeat((tool_ds.extra_coverage["tool"][in_view] >= 0.5)[..., None], 3, -1).astype(np.float32)
+tool_in_view = masks.object_pixels(tool_ds.extra_coverage["tool"][in_view])  # (6, 60, 80) bool
+tool_pixels = np.repeat(tool_in_view[..., None], 3, -1).astype(np.float32)
 fig = figures.image_grid(
     [
         ("image", tool_ds.images[in_view]),
@@ -137,7 +138,7 @@ stick_cov = tool_ds.extra_coverage["tool"]
 
 def stick_in_mask(pred_mask, coverage):
     """An RGB image: the body mask in grey, the stick's pixels green where it takes them, red where not."""
-    body, stick = pred_mask.any(-1), coverage >= 0.5
+    body, stick = pred_mask.any(-1), masks.object_pixels(coverage)
     rgb = np.repeat(0.35 * body[..., None], 3, -1).astype(np.float32)
     rgb[stick & body] = (0.2, 0.9, 0.2)
     rgb[stick & ~body] = (0.9, 0.2, 0.2)
@@ -159,8 +160,8 @@ plt.show()
 
 image = tool_ds.images.astype(np.float32) / 255
 places = {
-    "stick": stick_cov >= 0.99,
-    "arm": tool_ds.coverage >= 0.99,
+    "stick": masks.fully_covered(stick_cov),
+    "arm": masks.fully_covered(tool_ds.coverage),
     "world": (tool_ds.coverage == 0) & (stick_cov == 0),
 }
 print(f"T = {tool_T:.3f}")
@@ -260,7 +261,8 @@ apart = ~touch & dscores.arm_visible
 print(f"mask match where it touches: {percent(dscores.mask_match[touch].mean())}")
 print(f"mask match, arm in view and untouched: {percent(dscores.mask_match[apart].mean())}")
 pick = np.argsort(-(touch * dis_cov.sum((1, 2))))[:6]  # touching samples first, most distractor first
-hidden = (dscores.pred_mask.any(-1) & (dis_cov >= 0.5))[pick]  # predicted body where the distractor is
+# predicted body where the distractor is
+hidden = (dscores.pred_mask.any(-1) & masks.object_pixels(dis_cov))[pick]
 fig = figures.image_grid(
     [
         ("image", dis_ds.images[pick]),
@@ -311,7 +313,7 @@ lit = [
 scene.close()
 same_mask = all(np.array_equal(s["mask"], lit[0]["mask"]) for s in lit)
 print(f"the same mask under all six lights: {same_mask}")
-arm = lit[0]["coverage"] >= 0.5
+arm = masks.true_mask(lit[0]["coverage"])
 spread = np.std([s["clean"][arm].astype(float) / 255 for s in lit], axis=0).mean()
 print(f"spread of the arm's components across the lights: {spread:.3f} (the paper's scene: 0.000)")
 fig = figures.image_grid([("one posture,\nsix lights", np.stack([s["clean"] for s in lit]))], cell=(1.8, 1.4))
@@ -339,7 +341,7 @@ fig, axes = plt.subplots(1, 2, figsize=(9, 3), sharey=True)
 for ax, (label, ds, sc, t) in zip(
     axes, [("lighting", light_ds, lscores, light_T), ("distractor (paper light)", dis_ds, dscores, dis_T)]
 ):
-    arm3 = np.broadcast_to((ds.coverage >= 0.99)[..., None], sc.e_hat.shape)
+    arm3 = np.broadcast_to(masks.fully_covered(ds.coverage)[..., None], sc.e_hat.shape)
     world3 = np.broadcast_to((ds.coverage == 0)[..., None], sc.e_hat.shape)
     for name, where in (("arm", arm3), ("world", world3)):
         e = sc.e_hat[where]

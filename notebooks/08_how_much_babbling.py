@@ -169,7 +169,7 @@ checks.knn_body_mask(knn_body_mask)
 # the kNN estimate's best case. The test images are only scored.
 
 # %%
-true_all = test_ds.body_mask()
+true_all = test_ds.true_mask()
 arm_share = true_all.mean((1, 2))
 show = np.flatnonzero((arm_share > 0.05) & (arm_share < 0.25))[:6]  # arms that fill 5-25 % of the view
 ranges = train_ds.arm.joint_ranges

@@ -658,3 +658,154 @@ def test_test_files_are_named_for_what_they_test():
         if "_extra" in p.stem or re.search(r"_\d+$", p.stem)
     ]
     assert not named, "name these for what they test: " + ", ".join(named)
+
+
+# --- one home: mask rules ---------------------------------------------------------------------------
+# The paper's mask (e_hat <= T), the ground truth (coverage >= 0.5, and of one render's segmentation at
+# h x w), an object's pixels (its coverage >= 0.5) and "fully covered" (coverage 1) are functions of
+# masks.py; every module and every lesson's cell calls them. The exercises spell the rules out on purpose:
+# the checks/ package (it compares a student's code with them) and the lessons' cells tagged "solution"
+# (the exercises' worked solutions, notebooks/editions.py) are not read.
+
+NOTEBOOKS = PACKAGE.parent / "notebooks"
+_CELL_MARK = re.compile(r"# %%(?P<markdown> \[markdown\])?(?: tags=(?P<tags>\[.*\]))?")
+# what a threshold and a predicted error (or a variance estimate) are called where the mask is made
+_THRESHOLD_NAME = re.compile(r"^(t|T|thr\w*|\w*threshold\w*|\w*_T|T_\w*)$")
+_ERROR_NAME = re.compile(r"^(e|e_[a-z]+|\w*e_hat\w*|var|var_\w+|\w*variance\w*|errors?)$")
+
+
+def _lesson_code_cells() -> list[tuple[str, int, str]]:
+    """(where, line of the cell's first line of code, source) of every code cell of the lessons'
+    sources (notebooks/0N_*.py, percent format) but the exercises' solutions (tag "solution")."""
+    cells = []
+    for path in sorted(NOTEBOOKS.glob("0[0-9]_*.py")):
+        lines = path.read_text().splitlines(keepends=True)
+        marks = [i for i, line in enumerate(lines) if _CELL_MARK.match(line)]
+        for start, end in zip(marks, marks[1:] + [len(lines)]):
+            mark = _CELL_MARK.match(lines[start])
+            tags = json.loads(mark["tags"]) if mark["tags"] else []
+            if mark["markdown"] or "solution" in tags:
+                continue
+            cells.append((f"notebooks/{path.name}", start + 2, "".join(lines[start + 1 : end])))
+    return cells
+
+
+def _mask_rule_code() -> list[tuple[str, int, str, ast.AST]]:
+    """(file, line offset, source, tree) of the package's modules but masks.py (the rules' home) and
+    checks/, and of the lessons' code cells but the exercises'."""
+    out = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        if path.parent.name == "checks" or path.name == "masks.py":
+            continue
+        text = path.read_text()
+        out.append((str(path.relative_to(PACKAGE.parent)), 1, text, ast.parse(text)))
+    for where, first, text in _lesson_code_cells():
+        out.append((where, first, text, ast.parse(text)))
+    return out
+
+
+def _name(node: ast.AST) -> str:
+    """The name a value is read from: ``e_hat`` of ``e_hat``, ``sc.e_hat``, ``e_hat[i]``, ``e_hat.mean()``."""
+    while isinstance(node, (ast.Subscript, ast.Call)) or (
+        isinstance(node, ast.Attribute) and node.attr in ("mean", "any", "all")
+    ):
+        node = node.value if not isinstance(node, ast.Call) else node.func
+    return node.id if isinstance(node, ast.Name) else node.attr if isinstance(node, ast.Attribute) else ""
+
+
+def _comparisons():
+    """(file:line, its source, op, left node, right node) of every comparison, a chain in pairs."""
+    for where, first, text, tree in _mask_rule_code():
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Compare):
+                left = node.left
+                for op, right in zip(node.ops, node.comparators):
+                    yield f"{where}:{first + node.lineno - 1}", text, op, left, right
+                    left = right
+
+
+def _coverage_against(constant) -> list[str]:
+    """Where a coverage (a name with "cov" in it) is compared with a number for which ``constant`` holds."""
+    found = []
+    for where, text, op, left, right in _comparisons():
+        for side, number in ((left, right), (right, left)):
+            if (
+                isinstance(number, ast.Constant)
+                and type(number.value) in (int, float)
+                and constant(number.value)
+                and not isinstance(op, (ast.Is, ast.IsNot, ast.In, ast.NotIn))
+                and "cov" in (ast.get_source_segment(text, side) or "").lower()
+            ):
+                found.append(f"{where}: {ast.get_source_segment(text, side)} vs {number.value}")
+    return found
+
+
+def test_the_body_mask_is_made_only_by_masks_body_mask():
+    by_hand = [
+        f"{where}: {ast.get_source_segment(text, low)} <= {ast.get_source_segment(text, high)}"
+        for where, text, op, left, right in _comparisons()
+        if isinstance(op, (ast.LtE, ast.GtE))
+        for low, high in [(left, right) if isinstance(op, ast.LtE) else (right, left)]
+        if _THRESHOLD_NAME.match(_name(high))
+        or (_ERROR_NAME.match(_name(low)) and not (isinstance(high, ast.Constant) and high.value == 0))
+    ]
+    assert not by_hand, "the body mask by hand: call masks.body_mask(e_hat, threshold):\n" + "\n".join(
+        by_hand
+    )
+
+
+def test_fully_covered_is_only_masks_fully_covered():
+    by_hand = _coverage_against(lambda c: 0.9 <= c <= 1)
+    assert not by_hand, (
+        "'fully covered' by hand: call masks.fully_covered(coverage) (its complement: "
+        "~masks.fully_covered):\n" + "\n".join(by_hand)
+    )
+
+
+def test_the_truth_and_an_objects_pixels_are_only_masks_functions():
+    by_hand = _coverage_against(lambda c: c == 0.5)
+    assert not by_hand, (
+        "coverage against one half by hand: call masks.true_mask(coverage) (the arm) or "
+        "masks.object_pixels(coverage) (a scenario's object):\n" + "\n".join(by_hand)
+    )
+
+
+def test_the_truth_of_a_render_is_only_masks_segment_true_mask():
+    # a segmentation made into coverage by hand: pixels.area_coverage, or the area average of a mask
+    # made float, outside masks.py (and pixels.py, the resizes' home)
+    by_hand = []
+    for where, first, text, tree in _mask_rule_code():
+        if where.endswith("bodyimage_lite/pixels.py"):
+            continue
+        for node in ast.walk(tree):
+            if not isinstance(node, ast.Call) or _name(node.func) not in ("area_coverage", "area_downsample"):
+                continue
+            arg = ast.get_source_segment(text, node.args[0]) if node.args else ""
+            if _name(node.func) == "area_coverage" or ".astype(" in arg:
+                by_hand.append(f"{where}:{first + node.lineno - 1}: {ast.get_source_segment(text, node)}")
+    assert not by_hand, (
+        "a render's segmentation made into the truth by hand: call masks.segment_true_mask(segment, size) "
+        "(or masks.segment_coverage for the coverage):\n" + "\n".join(by_hand)
+    )
+
+
+def test_a_data_sets_truth_is_called_true_mask():
+    # Dataset.body_mask() returned the truth while masks.body_mask is the prediction: no method of that
+    # name, and no call of one without arguments (a data set's), in the package or the lessons
+    found = []
+    for where, first, text, tree in _mask_rule_code():
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ClassDef):
+                found += [
+                    f"{where}:{first + f.lineno - 1}: {node.name}.body_mask"
+                    for f in node.body
+                    if isinstance(f, ast.FunctionDef) and f.name == "body_mask"
+                ]
+            if (
+                isinstance(node, ast.Call)
+                and isinstance(node.func, ast.Attribute)
+                and node.func.attr == "body_mask"
+                and not node.args
+            ):
+                found.append(f"{where}:{first + node.lineno - 1}: {ast.get_source_segment(text, node)}")
+    assert not found, "a data set's truth is Dataset.true_mask(), not body_mask():\n" + "\n".join(found)

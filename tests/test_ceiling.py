@@ -33,7 +33,7 @@ def test_nearest_neighbour_data_allow_a_perfect_mask(paper_pipeline):
     ds, median, e_star = paper_pipeline
     curve = ceiling.ceiling_curve(ds, median, e_star, [1e-6, 10.0])
     assert curve["mean"][0] == 1.0  # no mixed pixels: e* <= 0 is exactly the body
-    everything = (~ds.body_mask()).sum((1, 2)) / ds.body_mask()[0].size
+    everything = (~ds.true_mask()).sum((1, 2)) / ds.true_mask()[0].size
     assert curve["mean"][1] == pytest.approx(np.mean(1 - everything))  # T huge: all is "body"
 
 

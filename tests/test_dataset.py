@@ -253,6 +253,6 @@ def test_halved_averages_each_two_by_two_block():
     assert half.images[1, 1, 2].tolist() == [191, 191, 191]  # 765 / 4 = 191.25
     assert half.images[1, 0, 0].tolist() == [0, 0, 0] and half.clean.dtype == np.uint8
     assert half.coverage[0, 0, 0] == 0.5 and half.coverage.sum() == 0.5
-    assert half.body_mask()[0, 0, 0] and half.body_mask().sum() == 1  # ground truth: coverage >= 0.5
+    assert half.true_mask()[0, 0, 0] and half.true_mask().sum() == 1  # ground truth: coverage >= 0.5
     with pytest.raises(ValueError, match="only an even image size can be halved; this data set's is 3x6"):
         Dataset(ds.motor, images[:, :3], images[:, :3], coverage[:, :3], {}).halved()

@@ -44,7 +44,7 @@ def test_authors_protocol_on_a_hand_checkable_case():
     green = (0, 153, 0)
     clean = np.array([[[255, 255, 255], [60, 150, 60]], [green, green]], np.uint8)[None]  # (1, 2, 2, 3)
     coverage = np.array([[[1.0, 0.25], [0.0, 0.0]]], np.float32)
-    ds = SimpleNamespace(clean=clean, coverage=coverage, body_mask=lambda: coverage >= 0.5)
+    ds = SimpleNamespace(clean=clean, coverage=coverage, true_mask=lambda: coverage >= 0.5)
     np.testing.assert_array_equal(authors_ground_truth(ds), [[[True, True], [False, False]]])
     e_hat = np.full((1, 2, 2, 3), 0.5, np.float32)
     e_hat[0, 0, 0] = 0.01  # only the arm pixel is predicted body, in all three channels

@@ -20,7 +20,7 @@ from bodyimage_lite import figures
 from bodyimage_lite.backgrounds import make_backgrounds
 from bodyimage_lite.config import ARM, PAPER_THRESHOLD, ArmConfig
 from bodyimage_lite.dataset import PIPELINES, Dataset, sample_rng, synthesize
-from bodyimage_lite.masks import body_mask
+from bodyimage_lite.masks import body_mask, fully_covered
 from bodyimage_lite.metrics import score_predictions
 from bodyimage_lite.runs import write_json
 from bodyimage_lite.scene import PepperScene
@@ -131,7 +131,7 @@ def predictable_world_map(ds: Dataset, e_star, threshold: float) -> np.ndarray:
     """Where the world is predictable: per pixel, the share of postures whose world component has
     e* <= T (any of R, G, B), among the postures where that pixel is world. (h, w) float, NaN where a
     pixel is never world."""
-    world = ~ds.body_mask()
+    world = ~ds.true_mask()
     below = body_mask(e_star, threshold).any(-1) & world
     n = world.sum(0)
     return np.where(n > 0, below.sum(0) / np.maximum(n, 1), np.nan)
@@ -165,6 +165,7 @@ def run_ceiling(
     if model_threshold is not None:
         marks["model's GMM"] = float(model_threshold)
     table_t = sorted({*TABLE_THRESHOLDS, *marks.values()})
+    interior = fully_covered(ds.coverage)  # the pixels the arm covers wholly
     result = {
         "settings": {
             "postures": n_postures,
@@ -174,8 +175,8 @@ def run_ceiling(
             "seed": seed,
         },
         "marks": marks,
-        "world_e_star_mean": float(e_star[~ds.body_mask()].mean()),
-        "body_e_star_mean": float(e_star[ds.coverage >= 1.0].mean()) if (ds.coverage >= 1.0).any() else None,
+        "world_e_star_mean": float(e_star[~ds.true_mask()].mean()),
+        "body_e_star_mean": float(e_star[interior].mean()) if interior.any() else None,
     }
     for protocol in ("kit", "authors"):
         curve = ceiling_curve(ds, median, e_star, grid, protocol)

@@ -28,7 +28,7 @@ from bodyimage_lite.config import arm_for
 from bodyimage_lite.experiments.ceiling import ceiling_samples
 from bodyimage_lite.formatting import percent
 from bodyimage_lite.inference import predict
-from bodyimage_lite.masks import body_mask, true_mask
+from bodyimage_lite.masks import body_mask, fully_covered, true_mask
 from bodyimage_lite.metrics import appearance_match, mask_match
 from bodyimage_lite.runs import open_model, recorded_path, write_json, write_text
 
@@ -45,8 +45,8 @@ def classify(coverage: np.ndarray, pred: np.ndarray) -> dict[str, np.ndarray]:
     cov = np.broadcast_to(np.asarray(coverage)[..., None], pred.shape)
     truth = true_mask(cov)
     return {
-        "body interior": truth & ~pred & (cov >= 1.0),
-        "body outline": truth & ~pred & (cov < 1.0),
+        "body interior": truth & ~pred & fully_covered(cov),
+        "body outline": truth & ~pred & ~fully_covered(cov),
         "world outline": ~truth & pred & (cov > 0.0),
         "world": ~truth & pred & (cov == 0.0),
     }
@@ -113,7 +113,7 @@ def appearance_split(coverage, clean, s_hat, e_hat, threshold: float) -> dict:
     diff = np.abs(np.asarray(s_hat, np.float64) - np.asarray(clean, np.float64))
     total = float(diff[inter].sum())
     out = {"appearance_match": float(appearance_match(s_hat, clean, pred, truth).mean())}
-    for name, where in (("interior", inter & (cov >= 1.0)), ("outline", inter & (cov < 1.0))):
+    for name, where in (("interior", inter & fully_covered(cov)), ("outline", inter & ~fully_covered(cov))):
         n = int(where.sum())
         out[name] = {
             "share": n / max(int(inter.sum()), 1),

@@ -26,6 +26,7 @@ from bodyimage_lite.dataset import parse_size
 from bodyimage_lite.experiments.sweep import DataSpec, RunSpec, run_sweep, seed_cell, seed_summary
 from bodyimage_lite.figures import sample_efficiency_figure, save_figure
 from bodyimage_lite.formatting import mean_std
+from bodyimage_lite.masks import body_mask
 from bodyimage_lite.metrics import mask_match, summarise
 from bodyimage_lite.runs import PRETRAINED, read_json, write_json, write_text
 from bodyimage_lite.subsets import random_subset
@@ -63,11 +64,11 @@ def knn_scores(train_ds, test_ds, k: int = 10, cfg: ThresholdConfig = ThresholdC
         choice = fit_threshold(_knn_variance_at(train_ds, k, states), cfg)
     except ThresholdError as e:
         return {"failed": str(e)}
-    pred = _knn_variance_at(train_ds, k, test_ds.motor) <= choice.threshold
+    pred = body_mask(_knn_variance_at(train_ds, k, test_ds.motor), choice.threshold)
     return {
         "threshold": choice.threshold,
         "method": choice.method,
-        "mask_match": summarise(mask_match(pred, test_ds.body_mask())),
+        "mask_match": summarise(mask_match(pred, test_ds.true_mask())),
     }
 
 
@@ -82,11 +83,14 @@ def knn_scores_truth_t(train_ds, test_ds, k: int = 10, n_fit: int = 300, seed: i
     ranges = train_ds.arm.joint_ranges
     fit = random_subset(len(train_ds), n_fit, seed)
     var = knn_conditional_variance(train_ds.motor, train_ds.images, k, query=fit, ranges=ranges)
-    truth = train_ds.body_mask()[fit]
+    truth = train_ds.true_mask()[fit]
     grid = np.geomspace(1e-4, 0.1, 25)
-    best = float(grid[np.argmax([mask_match(var <= t, truth).mean() for t in grid])])
+    best = float(grid[np.argmax([mask_match(body_mask(var, t), truth).mean() for t in grid])])
     var_test = _knn_variance_at(train_ds, k, test_ds.motor)
-    return {"threshold": best, "mask_match": summarise(mask_match(var_test <= best, test_ds.body_mask()))}
+    return {
+        "threshold": best,
+        "mask_match": summarise(mask_match(body_mask(var_test, best), test_ds.true_mask())),
+    }
 
 
 def babbling_sweep(
@@ -210,7 +214,7 @@ def run_sample_efficiency(
     for d in dims:
         # the score of predicting no body anywhere: the test images without the arm (IoU 1 each)
         test_ds = next(s.score_on for s in specs if s.name.startswith(f"{d}d_")).ensure(workers)
-        results.setdefault("empty_mask", {})[str(d)] = float(np.mean(~test_ds.body_mask().any((1, 2))))
+        results.setdefault("empty_mask", {})[str(d)] = float(np.mean(~test_ds.true_mask().any((1, 2))))
     write_json(out / "babbling.json", results)
     write_text(out / "babbling.md", babbling_table(results))
 

@@ -1,8 +1,8 @@
 """What the explorer compares the network with: the true image of a posture, and the kit's data.
 
 - :class:`SceneTruth`: the simulator's render of the posture (:class:`bodyimage_lite.scene.PepperScene`)
-  and its exact mask, made into the 60x80 ground truth exactly as :func:`bodyimage_lite.dataset.synthesize`
-  does (area-average, body where at least half the pixel is body).
+  and its exact mask, made into the 60x80 ground truth as a data set's (:func:`bodyimage_lite.masks.segment_true_mask`:
+  area-average, body where at least half the pixel is body).
 - :class:`NearestSampleTruth`: when Pepper's meshes are not installed, the nearest sample of a test
   set (its ``clean`` image and ``coverage``), with a note that says so and how far away it is.
 - :class:`NoTruth`: neither; its note says what is missing and how to get it.
@@ -27,9 +27,9 @@ from bodyimage_lite import meshes, runfiles, simulator
 from bodyimage_lite.config import ARM, PAPER_JOINTS, TEST_SEED, ArmConfig, arm_for
 from bodyimage_lite.datafile import Dataset, DatasetError, load_dataset, sample_rng
 from bodyimage_lite.explorer import renderer
-from bodyimage_lite.masks import true_mask
+from bodyimage_lite.masks import segment_true_mask
 from bodyimage_lite.numpy_net import as_numpy_net, read_model_file
-from bodyimage_lite.pixels import area_coverage, area_downsample
+from bodyimage_lite.pixels import area_downsample
 from bodyimage_lite.scenarios import SCENARIOS, make_scenario
 from bodyimage_lite.scene import PepperScene
 from bodyimage_lite.simulator import PepperSetupError
@@ -82,8 +82,9 @@ class SceneTruth:
 
     def __call__(self, motor) -> Truth:
         render, body = self.scene.render(motor)
-        mask = true_mask(area_coverage(body, self.size))
-        return Truth(image=render, clean=area_downsample(render, self.size), mask=mask)
+        return Truth(
+            image=render, clean=area_downsample(render, self.size), mask=segment_true_mask(body, self.size)
+        )
 
 
 class NearestSampleTruth:
@@ -107,7 +108,7 @@ class NearestSampleTruth:
         self.arm = own if arm is None else arm
         self.dataset, self.reason = dataset, reason
         self._nearest = NearestPosture(dataset.motor, label="data set", arm=self.arm)
-        self._mask = dataset.body_mask()
+        self._mask = dataset.true_mask()
         name = dataset.path.name if getattr(dataset, "path", None) else "the test set"
         self.note = f"{reason}: the truth panels show the nearest sample of {name} instead"
 

@@ -10,6 +10,7 @@ from matplotlib.gridspec import GridSpec
 
 from bodyimage_lite.config import PAPER_THRESHOLD
 from bodyimage_lite.figures.common import legible
+from bodyimage_lite.masks import fully_covered
 from bodyimage_lite.subsets import random_subset
 
 
@@ -102,8 +103,8 @@ def error_vs_ceiling_figure(e_hat, e_star, coverage, threshold: float, bins: int
     cov = np.broadcast_to(np.asarray(coverage)[..., None], np.shape(e_hat)).ravel()
     x, y = np.asarray(e_star).ravel(), np.asarray(e_hat).ravel()
     groups = (
-        ("body (coverage 1)", cov >= 1),
-        ("outline (0 < coverage < 1)", (cov > 0) & (cov < 1)),
+        ("body (coverage 1)", fully_covered(cov)),
+        ("outline (0 < coverage < 1)", (cov > 0) & ~fully_covered(cov)),
         ("world (coverage 0)", cov == 0),
     )
     fig, axes = plt.subplots(1, 3, figsize=(12, 4.2), sharex=True, sharey=True)

@@ -206,7 +206,7 @@ def error_histograms_figure(
         ax.set_yscale("log")
         ax.set_xlim(0, high)
         ax.set_title(
-            f"{label}\n{percent((e <= paper_threshold).mean())} of ê ≤ {paper_threshold}", fontsize=10
+            f"{label}\n{percent(body_mask(e, paper_threshold).mean())} of ê ≤ {paper_threshold}", fontsize=10
         )
         ax.set_xlabel("predicted error ê")
     axes[0, 0].set_ylabel("density (log)")
