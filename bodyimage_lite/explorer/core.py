@@ -7,9 +7,10 @@ masked image), the true render and mask (one render per change of posture, cache
 joints move its camera), the mask and appearance match, the agreement of the two masks (Fig. 6's
 colours), the distance to the nearest training posture, a two-joint map, a joint's sweep and the
 worst test postures. :meth:`MotorExplorer.widget` wraps it in ipywidgets
-(:mod:`bodyimage_lite.explorer.ui`); everything here is plain numpy, tested from Python. The network
-runs in numpy too (:mod:`bodyimage_lite.numpy_net`): the explorer's modules import no torch, so a
-page's kernel holds none (docs/explorer.md, "Kernels on a shared machine").
+(:mod:`bodyimage_lite.explorer.ui`); the logic here is numpy (Pillow encodes the PNGs, threadpoolctl
+holds numpy's BLAS to one thread), tested from Python. The network runs in numpy too
+(:mod:`bodyimage_lite.numpy_net`): the explorer's modules import no torch, so a page's kernel holds
+none (docs/explorer.md, "Kernels on a shared machine").
 """
 
 from __future__ import annotations

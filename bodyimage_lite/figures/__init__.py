@@ -1,7 +1,9 @@
 """Every figure of the kit: the paper's Figs. 3-7 and the kit's own diagnostics, split by idea.
 
-Each function takes arrays (or plain results), never a model, and returns a matplotlib Figure;
-:func:`save_figure` writes one atomically. The notebooks call them as ``figures.NAME``.
+Each function takes arrays (or plain results) and returns a matplotlib Figure; the one that takes a
+model, :func:`architecture_figure`, reads its layer table (``model.layer_table``: one forward pass of
+one motor state, for the shapes). No figure trains or imports training. :func:`save_figure` writes one
+atomically. The notebooks call them as ``figures.NAME``.
 
 - :mod:`.common`: saving, the image grid, legible fonts, legends, the agreement colours;
 - :mod:`.data`: Fig. 3, background statistics, variance maps, images with a zoomed window;
