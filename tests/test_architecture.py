@@ -667,40 +667,23 @@ def test_test_files_are_named_for_what_they_test():
 # the checks/ package (it compares a student's code with them) and the lessons' cells tagged "solution"
 # (the exercises' worked solutions, notebooks/editions.py) are not read.
 
-NOTEBOOKS = PACKAGE.parent / "notebooks"
-_CELL_MARK = re.compile(r"# %%(?P<markdown> \[markdown\])?(?: tags=(?P<tags>\[.*\]))?")
 # what a threshold and a predicted error (or a variance estimate) are called where the mask is made
 _THRESHOLD_NAME = re.compile(r"^(t|T|thr\w*|\w*threshold\w*|\w*_T|T_\w*)$")
 _ERROR_NAME = re.compile(r"^(e|e_[a-z]+|\w*e_hat\w*|var|var_\w+|\w*variance\w*|errors?)$")
 
 
-def _lesson_code_cells() -> list[tuple[str, int, str]]:
-    """(where, line of the cell's first line of code, source) of every code cell of the lessons'
-    sources (notebooks/0N_*.py, percent format) but the exercises' solutions (tag "solution")."""
-    cells = []
-    for path in sorted(NOTEBOOKS.glob("0[0-9]_*.py")):
-        lines = path.read_text().splitlines(keepends=True)
-        marks = [i for i, line in enumerate(lines) if _CELL_MARK.match(line)]
-        for start, end in zip(marks, marks[1:] + [len(lines)]):
-            mark = _CELL_MARK.match(lines[start])
-            tags = json.loads(mark["tags"]) if mark["tags"] else []
-            if mark["markdown"] or "solution" in tags:
-                continue
-            cells.append((f"notebooks/{path.name}", start + 2, "".join(lines[start + 1 : end])))
-    return cells
-
-
 def _mask_rule_code() -> list[tuple[str, int, str, ast.AST]]:
     """(file, line offset, source, tree) of the package's modules but masks.py (the rules' home) and
-    checks/, and of the lessons' code cells but the exercises'."""
+    checks/, and of the lessons' sources with their exercise cells blanked (part A's ``_lesson_code``)."""
     out = []
     for path in sorted(PACKAGE.rglob("*.py")):
         if path.parent.name == "checks" or path.name == "masks.py":
             continue
         text = path.read_text()
         out.append((str(path.relative_to(PACKAGE.parent)), 1, text, ast.parse(text)))
-    for where, first, text in _lesson_code_cells():
-        out.append((where, first, text, ast.parse(text)))
+    for path in sorted(LESSON_DIR.glob("0[0-9]_*.py")):
+        text = _lesson_code(path)
+        out.append((str(path.relative_to(PACKAGE.parent)), 1, text, ast.parse(text)))
     return out
 
 
