@@ -434,9 +434,6 @@ def test_a_network_is_run_on_motor_states_only_by_inference_predict():
 
 LESSON_DIR = PACKAGE.parent / "notebooks"  # notebooks/0N_*.py
 MODEL_HOMES = {"runs.py", "runfiles.py"}
-# error_branch trains to each probe with train(resume=has_checkpoint(...)): not yet folded onto
-# training.train_or_resume (issue 36 part A's report names it); the only one left
-NOT_YET_FOLDED = "bodyimage_lite/experiments/error_branch.py"
 
 
 def _lesson_code(path: Path) -> str:
@@ -526,7 +523,7 @@ def test_checkpoint_or_model_is_answered_once():
             if calls & CHECKPOINT_READERS and calls & MODEL_READERS:
                 both = sorted(calls & (CHECKPOINT_READERS | MODEL_READERS))
                 where.append(f"{f}: {scope} reads a checkpoint and a model file ({', '.join(both)})")
-    for f, tree in _outside(*MODEL_HOMES, "training.py", NOT_YET_FOLDED).items():
+    for f, tree in _outside(*MODEL_HOMES, "training.py").items():
         for n in ast.walk(tree):
             if _called(n) == "has_checkpoint":
                 where.append(f"{f}:{n.lineno} asks has_checkpoint itself")
@@ -573,7 +570,7 @@ def test_data_and_training_are_made_if_missing_in_one_place():
     """Making a data set only when its file is missing is dataset.ensure_dataset's, training or resuming
     a run training.train_or_resume's: no code elsewhere checks a file and then makes it or resumes."""
     where = []
-    for f, tree in _outside("dataset.py", "training.py", NOT_YET_FOLDED).items():
+    for f, tree in _outside("dataset.py", "training.py").items():
         for scope, nodes in _scopes(tree):
             calls = {_called(n) for n in nodes}
             if "generate_dataset" in calls and calls & {"exists", "is_file"}:

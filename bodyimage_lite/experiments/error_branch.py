@@ -25,10 +25,10 @@ import numpy as np
 import torch
 
 from bodyimage_lite.figures import error_branch_figure, save_figure
-from bodyimage_lite.runs import has_checkpoint, load_checkpoint, read_json, write_json
+from bodyimage_lite.runs import load_checkpoint, read_json, write_json
 from bodyimage_lite.schedules import lr_at
 from bodyimage_lite.subsets import random_subset
-from bodyimage_lite.training import DeadErrorBranchError, train
+from bodyimage_lite.training import DeadErrorBranchError, train_or_resume
 
 # The branch counts as dead from the first probe where fewer than this share of its final outputs are
 # above 0: what the ReLU lets through, and so the share of components that still get a gradient.
@@ -110,7 +110,7 @@ def watch_error_branch(data, out, cfg, until: int, every: int = 50, n_probe: int
     done = record["iteration"][-1] if record["iteration"] else 0
     for stop in range(done + every, min(until, cfg.iterations) + 1, every):
         try:
-            train(data, out, cfg, resume=has_checkpoint(out), progress=False, until=stop)
+            train_or_resume(data, out, cfg, fit_threshold=False, progress=False, until=stop)
         except DeadErrorBranchError as e:
             record["died"] = str(e)
             break
