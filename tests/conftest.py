@@ -8,6 +8,7 @@ import pytest
 from bodyimage_lite import dataset
 from bodyimage_lite.checks import reset_hints
 from bodyimage_lite.dataset import generate_dataset, load_dataset
+from bodyimage_lite.scene import PepperScene
 
 
 @pytest.fixture(scope="session")
@@ -24,8 +25,6 @@ def small_dataset(small_dataset_path):
 
 @pytest.fixture(scope="session")
 def scene():
-    from bodyimage_lite.scene import PepperScene
-
     s = PepperScene()
     yield s
     s.close()

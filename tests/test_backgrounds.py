@@ -75,7 +75,6 @@ def test_unknown_source_name():
 def test_varied_rooms_keep_the_default_and_widen_the_floor():
     """`rooms-varied` draws the same kinds of rooms with floors and horizons from wider ranges (the
     fidelity candidate); the default rooms are drawn exactly as before."""
-    from bodyimage_lite.backgrounds import MixedBackgrounds, RoomBackgrounds, make_backgrounds
 
     a, b = RoomBackgrounds(), RoomBackgrounds(floor=(0.1, 0.5), horizon=(0.35, 0.85))
     assert a.name == b.name == "rooms"

@@ -46,7 +46,7 @@ def browser():
         chromium = B.find_chromium(install=True)
     except B.BrowserUnavailable as e:
         pytest.skip(f"no headless browser here: {e}")
-    from playwright.sync_api import sync_playwright
+    from playwright.sync_api import sync_playwright  # optional: the test skips without a browser
 
     OUT.mkdir(parents=True, exist_ok=True)
     with sync_playwright() as p:

@@ -8,16 +8,21 @@ import time
 import numpy as np
 import pytest
 
+from bodyimage_lite.backgrounds import make_backgrounds
+from bodyimage_lite.config import SettingError
 from bodyimage_lite.dataset import (
     Dataset,
     DatasetError,
+    composite,
     generate_arrays,
     generate_dataset,
     load_dataset,
     parse_size,
+    sample_rng,
     save_dataset,
+    synthesize,
 )
-from bodyimage_lite.pixels import area_downsample
+from bodyimage_lite.pixels import area_coverage, area_downsample, nearest_downsample
 
 
 def test_contents_shapes_and_metadata(small_dataset):
@@ -170,7 +175,6 @@ def test_cli_generate_small_set_and_errors(tmp_path):
 def test_nearest_downsample_picks_pixels_as_cv2_inter_nearest():
     """cv2.resize(frame, (80, 60), interpolation=cv2.INTER_NEAREST) takes rows 0, 4, ..., 236 and
     columns 0, 4, ..., 316 of a 240x320 frame (checked against cv2 once; cv2 is not a dependency)."""
-    from bodyimage_lite.pixels import nearest_downsample
 
     frame = np.arange(240 * 320).reshape(240, 320)
     small = nearest_downsample(frame, (60, 80))
@@ -197,16 +201,12 @@ def test_paper_pipeline_has_no_mixed_pixel_and_its_mask_is_the_non_green_pixels(
 
 
 def test_unknown_pipeline_is_refused():
-    from bodyimage_lite.config import SettingError
-
     with pytest.raises(SettingError, match="pipeline must be one of kit, paper"):
         generate_arrays(2, pipeline="cv2")
 
 
 def test_the_fast_composite_and_downsample_are_the_plain_ones(scene):
     """synthesize works on pybullet's 4-byte pixels for speed; the bytes must be the plain path's."""
-    from bodyimage_lite.backgrounds import make_backgrounds
-    from bodyimage_lite.dataset import composite, sample_rng, synthesize
 
     mixed = make_backgrounds("mixed")  # views of 4-byte pixels: composited a pixel at a time
 
@@ -226,7 +226,6 @@ def test_the_fast_composite_and_downsample_are_the_plain_ones(scene):
 
 def test_area_coverage_is_the_float_box_filter_at_every_size():
     """The fast 8-bit count (blocks of powers of two) and the float path give the same numbers."""
-    from bodyimage_lite.pixels import area_coverage
 
     rng = np.random.default_rng(0)
     for size in [(60, 80), (120, 160), (30, 40), (48, 64), (80, 80)]:  # the last two: the float path

@@ -1,13 +1,17 @@
 """evaluate, predict and reproduce, as a user runs them, with the shipped pretrained model."""
 
 import json
+import pathlib
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
+from bodyimage_lite import report
 from bodyimage_lite.config import profile
 from bodyimage_lite.dataset import load_dataset
 from bodyimage_lite.evaluation import evaluate
@@ -155,10 +159,6 @@ def test_train_evaluate_cli_on_the_ci_profile(small_dataset_path, tmp_path):
 
 
 def test_a_file_that_is_not_a_model_is_refused_without_unpickling(tmp_path):
-    import pathlib
-
-    import torch
-
     torch.save({"x": pathlib.PurePosixPath("a")}, tmp_path / "junk.pt")  # a class weights_only refuses
     np.save(tmp_path / "m.npy", np.zeros((1, 4)) + [0, -0.5, 0.5, 0])
     r = subprocess.run(
@@ -219,10 +219,6 @@ def test_a_run_still_training_is_evaluated_from_its_checkpoint(small_dataset, tm
 def test_reproduce_says_how_long_training_will_take_before_it_trains(
     small_dataset_path, tmp_path, capsys, monkeypatch
 ):
-    import shutil
-
-    from bodyimage_lite import report
-
     data = tmp_path / "data"
     data.mkdir()
     for name in ("train", "test"):  # the session's small set stands in for both

@@ -25,6 +25,7 @@ from bodyimage_lite.explorer.ui import PLAYING
 from bodyimage_lite.inference import predict, sweep_views
 from bodyimage_lite.model import BodyImageNet
 from bodyimage_lite.scenarios import make_scenario
+from bodyimage_lite.scene import PepperScene
 
 HEAD_JOINTS = HEAD_ARM.joint_names
 REFERENCE_6 = [0.0, -0.5, 0.5, 0.0, -0.7, -0.25]  # the middle of every range (rad)
@@ -46,7 +47,6 @@ def net4():
 @pytest.fixture(scope="module")
 def head_scene():
     """The simulator babbling the head too: its camera moves with HeadYaw and HeadPitch."""
-    from bodyimage_lite.scene import PepperScene
 
     s = PepperScene(arm=HEAD_ARM)
     yield s
@@ -193,7 +193,6 @@ def test_a_four_joint_model_takes_the_papers_path_unchanged(net4):
 
 
 def test_a_head_test_set_stands_in_for_the_truth_without_meshes(net6, net4, tmp_path, monkeypatch):
-
     ds = load_dataset(
         save_dataset(
             generate_arrays(6, seed=4, workers=1, progress=False, scenario="head"), tmp_path / "h.npz"

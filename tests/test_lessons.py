@@ -1,9 +1,12 @@
 """The lessons' helpers: small data sets generated once and reused; analyses the notebooks show."""
 
+import json
+import shutil
+
 import numpy as np
 import pytest
 
-from bodyimage_lite import lessons
+from bodyimage_lite import figures, lessons, runs, scenarios
 
 
 @pytest.fixture
@@ -46,8 +49,6 @@ def test_a_broken_cache_file_is_made_again(tmp_path, tiny_sizes, capsys):
 
 
 def test_a_scenario_set_of_another_geometry_is_made_again(tmp_path, tiny_sizes, monkeypatch, capsys):
-    from bodyimage_lite import scenarios
-
     _model, _, tool = lessons.scenario_lesson("tool", fast=True, cache_dir=tmp_path, progress=False)
     assert (
         tool.meta["scenario_params"]["tool_radius"] == scenarios.TOOL_RADIUS
@@ -94,11 +95,6 @@ def test_lesson_model_trains_once_then_reuses(ci_run, small_dataset):
 def test_lesson_model_prefers_the_pretrained_model_and_its_threshold(
     tmp_path, small_dataset, ci_run, monkeypatch, capsys
 ):
-    import json
-    import shutil
-
-    from bodyimage_lite import runs
-
     trained = ci_run[1]
     shipped = tmp_path / "pretrained"
     shipped.mkdir()
@@ -116,10 +112,6 @@ def test_lesson_model_prefers_the_pretrained_model_and_its_threshold(
 
 
 def test_the_tool_models_training_stages_are_read_in_order_from_the_shipped_files():
-    import json
-
-    from bodyimage_lite import figures, runs
-
     stages = lessons.training_stages("tool")
     assert [r["stage"] for r in stages][-1] == "final" and len(stages) >= 2
     images = [r["images"] for r in stages]

@@ -1,8 +1,17 @@
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
 from bodyimage_lite.masks import body_mask
-from bodyimage_lite.metrics import appearance_match, mask_match, mask_match_vs_threshold, summarise
+from bodyimage_lite.metrics import (
+    appearance_match,
+    authors_ground_truth,
+    mask_match,
+    mask_match_vs_threshold,
+    score_predictions,
+    summarise,
+)
 
 
 def test_mask_match_on_hand_made_masks():
@@ -37,9 +46,6 @@ def test_shapes_must_agree_and_summary():
 def test_authors_protocol_on_a_hand_checkable_case():
     """Two pixels of four: one all arm, one that the arm grazes (25 %): under the authors' rule (not
     exact green) both are body; under the kit's (at least half covered) only the first."""
-    from types import SimpleNamespace
-
-    from bodyimage_lite.metrics import authors_ground_truth, score_predictions
 
     green = (0, 153, 0)
     clean = np.array([[[255, 255, 255], [60, 150, 60]], [green, green]], np.uint8)[None]  # (1, 2, 2, 3)

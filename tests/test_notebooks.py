@@ -18,6 +18,7 @@ from pathlib import Path
 
 import nbformat
 import pytest
+from nbclient.exceptions import CellExecutionError
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = ROOT / "notebooks"
@@ -166,7 +167,6 @@ def test_every_think_links_to_its_answer_and_the_student_edition_hides_the_links
 def _run_until_error(nb, cwd):
     """Execute ``nb`` (BODYIMAGE_FAST=1) expecting a failure: (failing cell index, its error text,
     nbclient's message), ANSI colours removed."""
-    from nbclient.exceptions import CellExecutionError
 
     with pytest.raises(CellExecutionError) as info:
         editions.execute(nb, cwd=cwd, fast=True, timeout=RUN_TIMEOUT)

@@ -50,6 +50,7 @@ def test_projector_png_raises_every_text_and_draws_at_120_dpi():
 
 
 def test_in_a_notebook_every_figure_is_shown_through_the_projector_hook():
+    # IPython: a notebook front-end, which only this test needs (the package imports it lazily too)
     from IPython.core.interactiveshell import InteractiveShell
 
     shell = InteractiveShell.instance()

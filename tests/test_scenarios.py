@@ -1,11 +1,22 @@
 """Scenarios beyond the paper: the geometry each one promises."""
 
+import json
+
 import numpy as np
 import pytest
 
-from bodyimage_lite.config import ARM, SettingError
+from bodyimage_lite.analysis import object_in_mask
+from bodyimage_lite.config import ARM, HEAD_ARM, SettingError, ThresholdConfig, profile
 from bodyimage_lite.dataset import generate_arrays, load_dataset, save_dataset, synthesize
+from bodyimage_lite.evaluation import evaluate
+from bodyimage_lite.figures import sweep_figure
+from bodyimage_lite.inference import joint_sweeps, predict
+from bodyimage_lite.report import results_table
+from bodyimage_lite.runs import PRETRAINED, load_model, load_threshold
 from bodyimage_lite.scenarios import make_scenario
+from bodyimage_lite.scene import PepperScene
+from bodyimage_lite.threshold import threshold_for_model
+from bodyimage_lite.training import train
 
 
 @pytest.fixture(scope="module")
@@ -74,9 +85,6 @@ def test_scenario_data_sets_store_a_coverage_per_object(tmp_path):
 
 
 def test_the_head_joints_move_the_camera():
-    from bodyimage_lite.config import HEAD_ARM
-    from bodyimage_lite.scene import PepperScene
-
     scene = PepperScene(arm=HEAD_ARM)
     try:
         arm = [0.0, -0.5, 0.5, 0.0]
@@ -92,12 +100,6 @@ def test_the_head_joints_move_the_camera():
 def test_six_dimensions_through_train_predict_and_evaluate(tmp_path):
     """A ``head`` data set has 6 motor dimensions; the model records its joints and predict,
     evaluate and the figures take the motor dimension from it."""
-    from bodyimage_lite.config import ThresholdConfig, profile
-    from bodyimage_lite.figures import sweep_figure
-    from bodyimage_lite.inference import joint_sweeps, predict
-    from bodyimage_lite.runs import load_model
-    from bodyimage_lite.threshold import threshold_for_model
-    from bodyimage_lite.training import train
 
     ds = load_dataset(
         save_dataset(
@@ -120,8 +122,6 @@ def test_six_dimensions_through_train_predict_and_evaluate(tmp_path):
 
 
 def test_object_in_mask_counts_the_objects_components():
-    from bodyimage_lite.analysis import object_in_mask
-
     cov = np.zeros((2, 4, 4), np.float32)
     cov[0, 0, :2] = 1.0  # two object pixels in sample 0, none in sample 1
     pred = np.zeros((2, 4, 4, 3), bool)
@@ -133,9 +133,6 @@ def test_object_in_mask_counts_the_objects_components():
 
 
 def test_evaluate_reports_how_much_of_the_tool_the_mask_takes(tmp_path):
-    from bodyimage_lite.evaluation import evaluate
-    from bodyimage_lite.report import results_table
-
     ds = load_dataset(
         save_dataset(
             generate_arrays(24, seed=8, workers=1, progress=False, scenario="tool"), tmp_path / "tool.npz"
@@ -149,10 +146,6 @@ def test_evaluate_reports_how_much_of_the_tool_the_mask_takes(tmp_path):
 
 @pytest.mark.parametrize("name", ["tool", "distractor"])
 def test_the_shipped_scenario_models_load_with_their_threshold_and_metrics(name):
-    import json
-
-    from bodyimage_lite.runs import PRETRAINED, load_model, load_threshold
-
     folder = PRETRAINED / "scenarios" / name
     model, _ = load_model(folder / "model.pt")
     assert model.config.joints == ARM.joint_names

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from bodyimage_lite.config import ARM
+from bodyimage_lite.scene import PepperScene
 
 ARM_LINK_PREFIXES = ("RShoulder", "RBicep", "RElbow", "RForeArm", "r_wrist", "RHand", "RFinger", "RThumb")
 
@@ -57,8 +58,6 @@ def test_bad_posture_is_refused(scene):
 
 
 def test_two_scenes_side_by_side():
-    from bodyimage_lite.scene import PepperScene
-
     with PepperScene() as a, PepperScene() as b:
         assert a.client != b.client
         ra, _ = a.render([0.0, -0.5, 0.5, 0.0])

@@ -11,6 +11,7 @@ from bodyimage_lite.config import SettingError, profile
 from bodyimage_lite.experiments import sweep
 from bodyimage_lite.experiments import time_to_quality as ttq
 from bodyimage_lite.schedules import lr_at
+from bodyimage_lite.training import train
 
 
 def test_warmup_rises_to_the_peak_then_falls_as_before():
@@ -46,8 +47,6 @@ def test_curves_are_written_scored_on_validation_and_continue(small_dataset_path
 
 
 def test_a_warmup_fraction_outside_the_run_is_refused(small_dataset, tmp_path):
-    from bodyimage_lite.training import train
-
     with pytest.raises(SettingError, match="warmup_fraction"):
         train(small_dataset, tmp_path / "r", profile("ci", warmup_fraction=1.0), progress=False)
 

@@ -1,4 +1,9 @@
 import json
+import os
+import socket
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -133,8 +138,6 @@ def test_bad_settings(small_dataset, tmp_path):
 
 def test_a_dead_error_branch_stops_the_run_with_advice(small_dataset, tmp_path, monkeypatch):
     """If the error branch's final ReLU dies (e_hat == 0 everywhere), training says so and stops."""
-    from bodyimage_lite import training
-    from bodyimage_lite.model import BodyImageNet
 
     class DeadOnArrival(BodyImageNet):
         def __init__(self, config):
@@ -236,12 +239,6 @@ def test_one_chunk_is_the_plain_step_bit_for_bit():
 def test_a_second_trainer_into_a_locked_folder_is_refused_and_a_killed_ones_lock_is_stale(
     small_dataset, small_dataset_path, tmp_path, capsys
 ):
-    import os
-    import socket
-    import subprocess
-    import sys
-    import time
-
     run = tmp_path / "run"
     first = subprocess.Popen(
         [
@@ -279,10 +276,6 @@ def test_a_second_trainer_into_a_locked_folder_is_refused_and_a_killed_ones_lock
 
 
 def test_the_lock_works_without_hard_links(small_dataset, tmp_path, monkeypatch):
-    import os
-
-    from bodyimage_lite import runs
-
     def no_links(src, dst):
         raise PermissionError("this file system has no hard links")
 

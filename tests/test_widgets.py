@@ -21,9 +21,9 @@ from bodyimage_lite.config import ARM, ModelConfig
 from bodyimage_lite.dataset import generate_arrays, synthesize
 from bodyimage_lite.explorer import MotorExplorer, app, draw, kinematics, truth
 from bodyimage_lite.explorer.ui import PANELS, PLAYING
-from bodyimage_lite.explorer.views import MIN_ARM_SHARE
+from bodyimage_lite.explorer.views import MIN_ARM_SHARE, parse_angle
 from bodyimage_lite.formatting import percent
-from bodyimage_lite.inference import sweep_views
+from bodyimage_lite.inference import predict, sweep_views
 from bodyimage_lite.masks import pixel_agreement
 from bodyimage_lite.metrics import appearance_match, mask_match
 from bodyimage_lite.model import BodyImageNet
@@ -231,7 +231,6 @@ def test_the_sweep_against_truth_of_lesson_06_agrees_with_the_explorer(with_trut
 
 
 def test_without_meshes_the_truth_is_the_nearest_test_sample_and_says_so(net, small_dataset, monkeypatch):
-
     monkeypatch.setattr(meshes, "meshes_installed", lambda: False)
     ex = MotorExplorer(net, 0.1, test_set=small_dataset)
     ex.widget()
@@ -249,7 +248,6 @@ def test_without_meshes_the_truth_is_the_nearest_test_sample_and_says_so(net, sm
 
 
 def test_without_meshes_or_test_set_there_are_no_truth_panels_and_it_says_how_to_get_them(net, monkeypatch):
-
     monkeypatch.setattr(meshes, "meshes_installed", lambda: False)
     ex = MotorExplorer(net, 0.1, test_set=None)
     ex.widget()
@@ -320,7 +318,6 @@ def test_two_joint_map_is_the_body_fraction_over_the_grid(with_truth, net):
     jm = with_truth.compute_map("RShoulderPitch", "RElbowRoll", steps=4)
     assert jm.values.shape == (4, 4) and np.allclose(jm.x_values, np.linspace(-1, 1, 4))
     assert np.allclose(jm.y_values, np.linspace(0, 1, 4))
-    from bodyimage_lite.inference import predict
 
     _, e = predict(net, jm.motors[2, 1][None])
     assert jm.values[2, 1] == pytest.approx((e <= 0.1).mean(), abs=1e-6)
@@ -527,8 +524,6 @@ def test_app_build_serves_the_shipped_model_with_its_data(pretrained):
 
 
 def test_a_typed_angle_is_a_number_in_the_joints_range_and_a_comma_is_a_decimal_point():
-    from bodyimage_lite.explorer.views import parse_angle
-
     assert parse_angle("0.5", "RShoulderPitch") == 0.5
     assert parse_angle(" -0,25 ", "RShoulderPitch") == -0.25
     assert parse_angle("\u22120.3", "RShoulderPitch") == pytest.approx(-0.3)  # a typographic minus
