@@ -4,7 +4,7 @@ A 6-joint model (the paper's arm joints, HeadYaw, HeadPitch) gets a slider per j
 sweep player, the worst-sample button and the nearest training posture are in its joints; the true
 render moves the camera with the head, as the ``head`` data set does, and the stick figure's camera
 follows it as pybullet's does; errors list the model's joints; the Voila app serves such a model
-when told to. A 4-joint model goes the paper's way, unchanged (tests/test_widgets.py has the rest).
+when told to. A 4-joint model goes the paper's way, unchanged (tests/test_explorer.py has the rest).
 """
 
 from __future__ import annotations
