@@ -13,7 +13,7 @@ from matplotlib.text import Text
 from bodyimage_lite import figures, schedules, threshold
 from bodyimage_lite.analysis import mask_match_by_arm_size
 from bodyimage_lite.config import ModelConfig, profile
-from bodyimage_lite.masks import AGREEMENT, pixel_agreement
+from bodyimage_lite.masks import AGREEMENT
 from bodyimage_lite.metrics import Scores, appearance_match, mask_match
 from bodyimage_lite.model import BodyImageNet, layer_table
 
@@ -207,17 +207,6 @@ def test_error_histograms_figure_reports_the_share_below_the_paper_threshold():
     assert titles == ["a\n50.0 % of ê ≤ 0.056", "b\n0.0 % of ê ≤ 0.056"]
     assert _smallest_font(fig) >= 10
     matplotlib.pyplot.close(fig)
-
-
-def test_pixel_agreement_codes_right_missed_and_extra():
-    true = np.array([[[True, True, False, False]]])
-    pred = np.zeros((1, 1, 4, 3), bool)
-    pred[0, 0, 0] = True  # body, all three: right
-    pred[0, 0, 1, :2] = True  # body, B missed
-    pred[0, 0, 3, 2] = True  # world, B extra
-    code = pixel_agreement(true, pred)
-    assert code.dtype == np.uint8 and code.shape == (1, 1, 4)
-    assert [AGREEMENT[c] for c in code[0, 0]] == ["correct: body", "missed", "correct: world", "extra"]
 
 
 def test_components_figure_counts_the_six_sevenths_case():

@@ -82,7 +82,7 @@ def test_pixel_agreement_codes_four_hand_made_pixels():
         [[[[False] * 3, [True] * 3, [True, False, True], [False, True, False]]]]
     )  # world right, body right, body with one channel missed, world with one channel extra
     code = pixel_agreement(true, pred)
-    assert code.tolist() == [[[0, 1, 2, 3]]]
+    assert code.dtype == np.uint8 and code.tolist() == [[[0, 1, 2, 3]]]
     assert [AGREEMENT[c] for c in code.ravel()] == ["correct: world", "correct: body", "missed", "extra"]
 
 

@@ -70,7 +70,7 @@ def test_each_seed_is_its_own_curve_and_folder(small_dataset_path, tmp_path):
 def test_a_curve_interrupted_between_points_keeps_its_minutes(small_dataset, tmp_path, monkeypatch):
     spec = sweep.RunSpec("plain", 0, str(tmp_path / "r"), None, None, {"profile": "ci"}, stops=(10, 20))
     cfg = spec.config()
-    real_train, calls = sweep.train, []
+    real_train, calls = sweep.train_or_resume, []
 
     def interrupted_once(*args, **kw):
         calls.append(kw["until"])
@@ -82,7 +82,7 @@ def test_a_curve_interrupted_between_points_keeps_its_minutes(small_dataset, tmp
             raise KeyboardInterrupt
         return real_train(*args, **kw)
 
-    monkeypatch.setattr(sweep, "train", interrupted_once)
+    monkeypatch.setattr(sweep, "train_or_resume", interrupted_once)
     with pytest.raises(KeyboardInterrupt):
         sweep._curve(spec, cfg, small_dataset, small_dataset)
     carried = json.loads((tmp_path / "r" / "curve.json").read_text())["carried_minutes"]
