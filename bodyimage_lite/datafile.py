@@ -1,5 +1,5 @@
-"""A data set file as the kit reads it: the format, the loaded :class:`Dataset`, :func:`load_dataset`
-(checked), and :func:`sample_rng`, the random stream each sample draws from.
+"""A data set file as the kit writes and reads it: the format, :func:`save_dataset`, the loaded
+:class:`Dataset`, :func:`load_dataset` (checked), and :func:`sample_rng`, the random stream each sample draws from.
 
 :mod:`bodyimage_lite.dataset` makes data sets (the simulator, the backgrounds, the workers) and
 re-exports these names; they live here, with numpy alone, so that what only reads a data set or
@@ -15,6 +15,7 @@ backgrounds' libraries. The arrays of a sample (module docstring of :mod:`bodyim
 from __future__ import annotations
 
 import json
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -22,6 +23,7 @@ import numpy as np
 
 from bodyimage_lite.config import ARM, ArmConfig, SettingError, arm_for
 from bodyimage_lite.masks import true_mask
+from bodyimage_lite.runfiles import atomic_path
 
 FORMAT = "bodyimage_lite.dataset/1"
 KEYS = ("motor", "images", "clean", "coverage", "meta")
@@ -171,3 +173,32 @@ def load_dataset(path, arm: ArmConfig | None = None) -> Dataset:
     except ValueError as e:  # a NaN, an angle outside its range: not what the kit wrote
         raise DatasetError(f"{path}: {e}; the file is damaged or was not made by the kit: {hint}") from None
     return Dataset(arrays["motor"], arrays["images"], arrays["clean"], arrays["coverage"], meta, path, extra)
+
+
+# Entries written without deflate (see save_dataset).
+_STORED = ("images",)
+
+
+def save_dataset(arrays: dict, path) -> Path:
+    """Write a data set atomically (temporary name, then rename) as an uncompressed-metadata .npz.
+
+    The zip entries carry a fixed timestamp so that the same data give the same bytes. Every array
+    but the composites is deflated: ``images`` (the varied backgrounds) would shrink by only a third
+    for half the time of the whole save, so it is stored as it is (np.load reads both alike).
+    """
+    path = Path(path)
+    if path.suffix != ".npz":
+        raise ValueError(f"data sets are .npz files; got {path}")
+    with atomic_path(path) as tmp:
+        with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
+            for key in KEYS + tuple(sorted(k for k in arrays if k.endswith("_coverage"))):
+                value = arrays[key]
+                if key == "meta":
+                    value = np.array(json.dumps(value, sort_keys=True))
+                info = zipfile.ZipInfo(f"{key}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+                info.compress_type = zipfile.ZIP_STORED if key in _STORED else zipfile.ZIP_DEFLATED
+                with zf.open(info, "w", force_zip64=True) as f:
+                    np.lib.format.write_array(
+                        f, value if value.ndim == 0 else np.ascontiguousarray(value), allow_pickle=False
+                    )
+    return path

@@ -17,13 +17,11 @@ from __future__ import annotations
 
 import contextlib
 import importlib.metadata as md
-import json
 import multiprocessing as mp
 import os
 import platform
 import signal
 import sys
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -34,14 +32,13 @@ from bodyimage_lite.backgrounds import make_backgrounds, rgbx_frame
 from bodyimage_lite.config import SettingError
 from bodyimage_lite.datafile import (  # their home: datafile, which needs no torch
     FORMAT,
-    KEYS,
     Dataset,
     DatasetError,
     load_dataset,
     sample_rng,
+    save_dataset,
 )
 from bodyimage_lite.masks import segment_coverage
-from bodyimage_lite.runs import atomic_path
 from bodyimage_lite.scenarios import make_scenario
 from bodyimage_lite.scene import PepperScene
 from bodyimage_lite.simulator import require_simulator
@@ -300,35 +297,6 @@ def generate_arrays(
     if kind.params:
         out["meta"]["scenario_params"] = dict(kind.params)
     return out
-
-
-# Entries written without deflate (see save_dataset).
-_STORED = ("images",)
-
-
-def save_dataset(arrays: dict, path) -> Path:
-    """Write a data set atomically (temporary name, then rename) as an uncompressed-metadata .npz.
-
-    The zip entries carry a fixed timestamp so that the same data give the same bytes. Every array
-    but the composites is deflated: ``images`` (the varied backgrounds) would shrink by only a third
-    for half the time of the whole save, so it is stored as it is (np.load reads both alike).
-    """
-    path = Path(path)
-    if path.suffix != ".npz":
-        raise ValueError(f"data sets are .npz files; got {path}")
-    with atomic_path(path) as tmp:
-        with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
-            for key in KEYS + tuple(sorted(k for k in arrays if k.endswith("_coverage"))):
-                value = arrays[key]
-                if key == "meta":
-                    value = np.array(json.dumps(value, sort_keys=True))
-                info = zipfile.ZipInfo(f"{key}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-                info.compress_type = zipfile.ZIP_STORED if key in _STORED else zipfile.ZIP_DEFLATED
-                with zf.open(info, "w", force_zip64=True) as f:
-                    np.lib.format.write_array(
-                        f, value if value.ndim == 0 else np.ascontiguousarray(value), allow_pickle=False
-                    )
-    return path
 
 
 def generate_dataset(out, n: int, seed: int = 0, **options) -> Path:

@@ -9,10 +9,15 @@ models with torch) has the same names, and ``tests/test_numpy_net.py`` checks th
 
 from __future__ import annotations
 
+import contextlib
+import csv
 import json
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from bodyimage_lite.config import ModelConfig, SettingError
 
@@ -156,3 +161,51 @@ def model_config_of(path, payload) -> ModelConfig:
         return ModelConfig(**payload["model_config"])
     except TypeError as e:
         raise ModelFileError(f"{path}: unknown model settings: {e}") from None
+
+
+# Writing a run's files: atomically (a temporary name beside the file, renamed once written), so that a
+# stopped process never leaves half a file where a reader expects a whole one.
+@contextlib.contextmanager
+def atomic_path(path):
+    """Yield a temporary path beside ``path``; rename it to ``path`` when the block succeeds.
+
+    The temporary name keeps the suffix (``.png``, ``.npz``: writers pick the format from it).
+    On any exception, Ctrl-C included, the temporary file is removed and ``path`` is untouched.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.partial-{os.getpid()}{path.suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+
+
+def write_text(path, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically; return the path."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+    return Path(path)
+
+
+def write_json(path, obj) -> Path:
+    """Write ``obj`` as indented, key-sorted JSON, atomically; return the path."""
+    return write_text(path, json.dumps(obj, indent=2, sort_keys=True))
+
+
+def write_csv(path, header, rows) -> Path:
+    """Write a CSV file (one header row, then ``rows``) atomically; return the path."""
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(header)
+        writer.writerows(rows)
+    return Path(path)
+
+
+def save_npz(path, **arrays) -> Path:
+    """Write arrays to an uncompressed ``.npz`` atomically; return the path."""
+    with atomic_path(path) as tmp:
+        np.savez(tmp, **arrays)
+    return Path(path)

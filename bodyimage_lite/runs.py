@@ -19,7 +19,6 @@ renamed into place only once complete, so an interrupted command never leaves ha
 from __future__ import annotations
 
 import contextlib
-import csv
 import dataclasses
 import json
 import os
@@ -45,15 +44,20 @@ from bodyimage_lite.runfiles import (  # noqa: F401
     ModelFileError,
     NoThresholdError,
     OpenModel,
+    atomic_path,
     is_finished,
     load_threshold,
     model_config_of,
     model_path,
     open_with,
     read_json,
+    save_npz,
     stored_threshold,
     threshold_file,
     unreadable_model,
+    write_csv,
+    write_json,
+    write_text,
 )
 
 CHECKPOINT_FORMAT = "bodyimage_lite.checkpoint/1"
@@ -181,52 +185,6 @@ def run_lock(folder):
         with contextlib.suppress(FileNotFoundError):
             if (read_json(lock) or {}).get("pid") == me["pid"]:
                 lock.unlink()
-
-
-@contextlib.contextmanager
-def atomic_path(path):
-    """Yield a temporary path beside ``path``; rename it to ``path`` when the block succeeds.
-
-    The temporary name keeps the suffix (``.png``, ``.npz``: writers pick the format from it).
-    On any exception, Ctrl-C included, the temporary file is removed and ``path`` is untouched.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.partial-{os.getpid()}{path.suffix}")
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-
-
-def write_text(path, text: str) -> Path:
-    """Write ``text`` to ``path`` atomically; return the path."""
-    with atomic_path(path) as tmp:
-        tmp.write_text(text)
-    return Path(path)
-
-
-def write_json(path, obj) -> Path:
-    """Write ``obj`` as indented, key-sorted JSON, atomically; return the path."""
-    return write_text(path, json.dumps(obj, indent=2, sort_keys=True))
-
-
-def write_csv(path, header, rows) -> Path:
-    """Write a CSV file (one header row, then ``rows``) atomically; return the path."""
-    with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(header)
-        writer.writerows(rows)
-    return Path(path)
-
-
-def save_npz(path, **arrays) -> Path:
-    """Write arrays to an uncompressed ``.npz`` atomically; return the path."""
-    with atomic_path(path) as tmp:
-        np.savez(tmp, **arrays)
-    return Path(path)
 
 
 def save_torch(path, payload) -> Path:

@@ -129,8 +129,11 @@ def test_the_explorers_kernel_imports_no_torch():
 
 
 def test_the_torch_free_homes_are_the_ones_runs_and_dataset_use(tmp_path):
-    for name in ("REPO_ROOT", "PRETRAINED", "MODEL_FORMAT", "ModelFileError", "read_json", "model_path"):
+    for name in (
+        *("REPO_ROOT", "PRETRAINED", "MODEL_FORMAT", "ModelFileError", "read_json", "model_path"),
+        *("atomic_path", "write_text", "write_json", "write_csv", "save_npz"),
+    ):
         assert getattr(runfiles, name) is getattr(runs, name), name
     assert runfiles.load_threshold is runs.load_threshold
-    for name in ("Dataset", "DatasetError", "load_dataset", "sample_rng", "FORMAT", "KEYS"):
+    for name in ("Dataset", "DatasetError", "load_dataset", "sample_rng", "FORMAT", "save_dataset"):
         assert getattr(dataset, name) is getattr(datafile, name), name
