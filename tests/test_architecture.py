@@ -204,7 +204,7 @@ def test_every_module_imports(name):
     importlib.import_module(name)
 
 
-# --- one home: formatting and small rules (issue 36, part C) ---------------------------------------
+# --- one home: formatting and small rules
 # A share is written for a reader by formatting.percent / formatting.mean_std ("89.3 %", "89.3 ± 16.3 %"),
 # losses.csv is read by runs.read_losses (beside its writer), a random n of N is subsets.random_subset,
 # the nearest posture is explorer.truth.NearestPosture (one return order: distance, index), the motor
@@ -425,7 +425,7 @@ def test_a_network_is_run_on_motor_states_only_by_inference_predict():
     )
 
 
-# --- one home: opening a model and its T (issue 36, part A) ---------------------------------------
+# --- one home: opening a model and its T
 # runs.open_model (runfiles.open_with without torch) opens a model with its T and threshold.json in one
 # call, with one error when T is missing; runs.latest_weights answers "checkpoint or model.pt?";
 # runs.changed_settings "same settings as the saved run?"; training.train_or_resume "train or resume?"
@@ -585,7 +585,7 @@ def test_data_and_training_are_made_if_missing_in_one_place():
     assert not where, "\n".join(where)
 
 
-# --- names and places (issue 36, part D) ----------------------------------------------------------
+# --- names and places
 # A module is named for one idea and lives where its users can reach it: no re-export shim (the
 # widgets module was one), no tool or benchmark reaching into tests/ (the browser harness lives in
 # explorer.browser), and test files named for the module or behaviour they test, not for when
@@ -657,7 +657,7 @@ def test_test_files_are_named_for_what_they_test():
     assert not named, "name these for what they test: " + ", ".join(named)
 
 
-# --- one home: mask rules ---------------------------------------------------------------------------
+# --- one home: mask rules
 # The paper's mask (e_hat <= T), the ground truth (coverage >= 0.5, and of one render's segmentation at
 # h x w), an object's pixels (its coverage >= 0.5) and "fully covered" (coverage 1) are functions of
 # masks.py; every module and every lesson's cell calls them. The exercises spell the rules out on purpose:
@@ -671,7 +671,7 @@ _ERROR_NAME = re.compile(r"^(e|e_[a-z]+|\w*e_hat\w*|var|var_\w+|\w*variance\w*|e
 
 def _mask_rule_code() -> list[tuple[str, int, str, ast.AST]]:
     """(file, line offset, source, tree) of the package's modules but masks.py (the rules' home) and
-    checks/, and of the lessons' sources with their exercise cells blanked (part A's ``_lesson_code``)."""
+    checks/, and of the lessons' sources with their exercise cells blanked (``_lesson_code``)."""
     out = []
     for path in sorted(PACKAGE.rglob("*.py")):
         if path.parent.name == "checks" or path.name == "masks.py":
