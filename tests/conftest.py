@@ -30,6 +30,21 @@ def scene():
     s.close()
 
 
+@pytest.fixture(scope="session")
+def link_frame():
+    """``frame(scene, link) -> (position (3,), rotation (3, 3))``: a link's pose in the world, as pybullet
+    computes it for the scene's present posture (what the explorer's stick figure must agree with)."""
+
+    def frame(scene, name):
+        links = {n: j.getIndex() for n, j in scene.robot.link_dict.items()}
+        st = scene.pb.getLinkState(
+            scene.robot_id, links[name], computeForwardKinematics=True, physicsClientId=scene.client
+        )
+        return np.array(st[4]), np.array(scene.pb.getMatrixFromQuaternion(st[5])).reshape(3, 3)
+
+    return frame
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(0)

@@ -259,15 +259,9 @@ def test_without_meshes_or_test_set_there_are_no_truth_panels_and_it_says_how_to
 
 
 # --- the posture and the training set --------------------------------------------------------------
-def test_stick_figure_kinematics_are_pybullets(scene):
-    pb = scene.pb
-    links = {name: j.getIndex() for name, j in scene.robot.link_dict.items()}
-
+def test_stick_figure_kinematics_are_pybullets(scene, link_frame):
     def frame(name):
-        st = pb.getLinkState(
-            scene.robot_id, links[name], computeForwardKinematics=True, physicsClientId=scene.client
-        )
-        return np.array(st[4]), np.array(pb.getMatrixFromQuaternion(st[5])).reshape(3, 3)
+        return link_frame(scene, name)
 
     rng = np.random.default_rng(3)
     for motor in [np.array(REFERENCE), *ARM.sample(rng, 3)]:

@@ -153,15 +153,9 @@ def test_map_play_worst_and_nearest_are_in_the_models_joints(head_explorer, net6
         _ = MotorExplorer(net6, 0.1, truth=None, test_scores=four).test_scores
 
 
-def test_the_stick_figures_camera_follows_the_head_as_pybullets_does(head_scene):
-    pb = head_scene.pb
-    links = {name: j.getIndex() for name, j in head_scene.robot.link_dict.items()}
-
+def test_the_stick_figures_camera_follows_the_head_as_pybullets_does(head_scene, link_frame):
     def frame(name):
-        st = pb.getLinkState(
-            head_scene.robot_id, links[name], computeForwardKinematics=True, physicsClientId=head_scene.client
-        )
-        return np.array(st[4]), np.array(pb.getMatrixFromQuaternion(st[5])).reshape(3, 3)
+        return link_frame(head_scene, name)
 
     for motor in HEAD_ARM.sample(np.random.default_rng(5), 3):
         head_scene.set_posture(motor)
