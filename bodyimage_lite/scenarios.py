@@ -40,7 +40,7 @@ class Scenario:
     name = "paper"
     arm = ARM  # the babbled joints
     # What a data set records of the scenario's geometry, so that a cached set of an older
-    # geometry is not mistaken for today's (``lessons``); empty for the paper's scene.
+    # geometry is not mistaken for today's (``lesson_setup``); empty for the paper's scene.
     params: ClassVar[dict] = {}
 
     def __init__(self):

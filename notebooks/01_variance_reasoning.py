@@ -39,12 +39,12 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-from bodyimage_lite import checks, figures, lessons, metrics, variance
+from bodyimage_lite import checks, figures, lesson_setup, metrics, variance
 from bodyimage_lite.config import ARM
 from bodyimage_lite.experiments import ceiling
 
-lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
-train_ds, test_ds = lessons.lesson_data()
+lesson_setup.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
+train_ds, test_ds = lesson_setup.lesson_data()
 
 # %% [markdown]
 # ## 1. The hypothesis (Sec. II-A, Eq. 1)
@@ -214,7 +214,7 @@ print(f"{len(train_ds)} training samples, k = 5: mean kNN variance body {body:.3
 # posture). The row "exact variance" is on the same colour scale as the kNN row above it.
 
 # %%
-exact = ceiling.revisit(train_ds.motor[idx], k=16 if lessons.is_fast() else 64, progress=False)
+exact = ceiling.revisit(train_ds.motor[idx], k=16 if lesson_setup.is_fast() else 64, progress=False)
 fig = figures.variance_maps_figure(
     train_ds.images[idx], var_maps, true_mask, vmax=0.08, exact_maps=exact["variance"]
 )

@@ -38,7 +38,7 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-from bodyimage_lite import analysis, backgrounds, checks, dataset, figures, lessons, masks
+from bodyimage_lite import analysis, backgrounds, checks, dataset, figures, lesson_setup, masks
 from bodyimage_lite.config import ARM, SCENE
 from bodyimage_lite.formatting import percent
 from bodyimage_lite.scene import PepperScene
@@ -46,8 +46,8 @@ from bodyimage_lite.simulator import require_simulator
 
 require_simulator("Lesson 02 (it renders Pepper)")  # where pybullet has no wheel: says what to do instead
 
-lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
-train_ds, test_ds = lessons.lesson_data()
+lesson_setup.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
+train_ds, test_ds = lesson_setup.lesson_data()
 
 # %% [markdown]
 # ## 1. Motor babbling (Sec. III-A)
@@ -307,7 +307,7 @@ fig = figures.legible(figures.image_grid([("backgrounds", samples)], cell=(1.6, 
 # component over many backgrounds at 60×80:
 
 # %%
-n_bg = 100 if lessons.is_fast() else 400
+n_bg = 100 if lesson_setup.is_fast() else 400
 stack = backgrounds.background_samples("mixed", n=n_bg, seed=2)
 fig = figures.legible(figures.background_stats_figure(stack))
 

@@ -44,13 +44,13 @@ import matplotlib.pyplot as plt
 import numpy as np
 import torch
 
-from bodyimage_lite import checks, figures, inference, lessons, masks, runs, threshold, training
+from bodyimage_lite import checks, figures, inference, lesson_setup, masks, runs, threshold, training
 from bodyimage_lite.config import ModelConfig, profile
 from bodyimage_lite.model import BodyImageNet, count_parameters, format_layer_table, layer_table
 
-train_ds, test_ds = lessons.lesson_data()
-net, T, source = lessons.lesson_model(train_ds)
-lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
+train_ds, test_ds = lesson_setup.lesson_data()
+net, T, source = lesson_setup.lesson_model(train_ds)
+lesson_setup.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
 
 # %% [markdown]
 # ## 1. The architecture (Sec. II-B, Fig. 2)
@@ -244,7 +244,7 @@ fig = figures.schedules_figure(
 
 # %%
 small_ds = train_ds.halved()  # 30 x 40: a quarter of the pixels
-cfg_live = profile("ci") if lessons.is_fast() else profile("lesson")
+cfg_live = profile("ci") if lesson_setup.is_fast() else profile("lesson")
 stops = [cfg_live.iterations // 3, 2 * cfg_live.iterations // 3, cfg_live.iterations]
 run_dir = Path(tempfile.mkdtemp(prefix="lesson03_")) / "run"
 states = threshold.threshold_states(train_ds.motor, n_states=100, seed=0)
@@ -285,7 +285,7 @@ fig = figures.error_histograms_figure({**errors_at, "pretrained, iteration 50,00
 
 # %%
 your_net, _ = runs.load_model(result.model_file)
-your_T = threshold.threshold_for_model(your_net, small_ds.motor, lessons.LENIENT)[0].threshold
+your_T = threshold.threshold_for_model(your_net, small_ds.motor, lesson_setup.LENIENT)[0].threshold
 print(f"your run's T = {your_T:.3f}; the pretrained model's T = {T:.3f}")
 idx = np.flatnonzero(train_ds.true_mask().mean((1, 2)) > 0.05)[:4]
 yours_s, yours_e = inference.predict(your_net, train_ds.motor[idx])

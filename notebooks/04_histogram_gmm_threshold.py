@@ -39,14 +39,14 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-from bodyimage_lite import analysis, checks, figures, inference, lessons, metrics, threshold, variance
+from bodyimage_lite import analysis, checks, figures, inference, lesson_setup, metrics, threshold, variance
 from bodyimage_lite.config import ARM, PAPER_RESULTS
 from bodyimage_lite.formatting import percent
 from bodyimage_lite.subsets import random_subset
 
-train_ds, test_ds = lessons.lesson_data()
-net, T_stored, source = lessons.lesson_model(train_ds)
-lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
+train_ds, test_ds = lesson_setup.lesson_data()
+net, T_stored, source = lesson_setup.lesson_model(train_ds)
+lesson_setup.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
 
 # %% [markdown]
 # ## 1. The predicted errors (Sec. IV, Fig. 5)
@@ -229,7 +229,7 @@ for method in ("gmm", "gmm-log"):
 # this way.** It scores training samples (never choose anything with the test set), for a range of T.
 
 # %%
-n_scored = 100 if lessons.is_fast() else 500
+n_scored = 100 if lesson_setup.is_fast() else 500
 idx = random_subset(len(train_ds), n_scored, 1)
 _, e_train = inference.predict(net, train_ds.motor[idx])
 curve = metrics.mask_match_vs_threshold(e_train, train_ds.true_mask()[idx], np.linspace(0, 0.2, 41))

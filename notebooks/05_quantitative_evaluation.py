@@ -40,13 +40,23 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Markdown, display
 
-from bodyimage_lite import analysis, checks, evaluation, figures, inference, lessons, masks, metrics, report
+from bodyimage_lite import (
+    analysis,
+    checks,
+    evaluation,
+    figures,
+    inference,
+    lesson_setup,
+    masks,
+    metrics,
+    report,
+)
 from bodyimage_lite.formatting import mean_std, percent
 from bodyimage_lite.subsets import random_subset
 
-lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
-train_ds, test_ds = lessons.lesson_data()
-net, T, source = lessons.lesson_model(train_ds)
+lesson_setup.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
+train_ds, test_ds = lesson_setup.lesson_data()
+net, T, source = lesson_setup.lesson_model(train_ds)
 
 # %% [markdown]
 # ## 1. Two measures, component by component (Sec. IV, Eqs. 5-6)
@@ -285,7 +295,7 @@ fig = figures.agreement_figure(scores.true_mask[worst], scores.pred_mask[worst],
 # mask match on the test set against T, with the ceiling's beside it:
 
 # %%
-fid = lessons.shipped_fidelity()
+fid = lesson_setup.shipped_fidelity()
 best = {k: np.asarray(v) for k, v in fid["ceiling"]["kit"]["curve"].items()}
 mine = metrics.mask_match_vs_threshold(scores.e_hat, scores.true_mask, best["threshold"])
 fig = figures.threshold_curve_figure(

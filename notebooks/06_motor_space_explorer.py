@@ -38,17 +38,17 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-from bodyimage_lite import analysis, checks, figures, inference, lessons, masks, metrics
+from bodyimage_lite import analysis, checks, figures, inference, lesson_setup, masks, metrics
 from bodyimage_lite.config import ARM
 from bodyimage_lite.explorer import MotorExplorer
 from bodyimage_lite.formatting import percent
 from bodyimage_lite.scene import PepperScene
 
-lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
-train_ds, test_ds = lessons.lesson_data()
-net, T, source = lessons.lesson_model(train_ds)
+lesson_setup.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
+train_ds, test_ds = lesson_setup.lesson_data()
+net, T, source = lesson_setup.lesson_model(train_ds)
 scene = PepperScene()
-N_STEPS = 5 if lessons.is_fast() else 15  # postures per joint when scoring against the render
+N_STEPS = 5 if lesson_setup.is_fast() else 15  # postures per joint when scoring against the render
 
 # %% [markdown]
 # ## 1. The explorer (Sec. IV: "a (deterministic) conditional generative model")

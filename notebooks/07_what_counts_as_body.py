@@ -46,12 +46,12 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-from bodyimage_lite import checks, evaluation, figures, lessons, masks, metrics, threshold
+from bodyimage_lite import checks, evaluation, figures, lesson_setup, masks, metrics, threshold
 from bodyimage_lite.formatting import mean_std, percent
 
-lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
-tool_net, tool_T, tool_ds = lessons.scenario_lesson("tool")
-dis_net, dis_T, dis_ds = lessons.scenario_lesson("distractor")
+lesson_setup.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
+tool_net, tool_T, tool_ds = lesson_setup.scenario_lesson("tool")
+dis_net, dis_T, dis_ds = lesson_setup.scenario_lesson("distractor")
 
 # %% [markdown]
 # ## 1. Think first
@@ -185,7 +185,7 @@ for name, where in places.items():
 # training nor the test seed). Here they are:
 
 # %%
-stages = lessons.training_stages("tool")
+stages = lesson_setup.training_stages("tool")
 for row in stages:
     print(
         f"{row['stage']:>8}: {row['images'] // 1000} k images, T = {row['threshold']:.3f}, stick in the mask "
@@ -335,7 +335,7 @@ plt.show()
 # each model's T dotted, then the share of each in the body mask.
 
 # %%
-light_net, light_T, light_ds = lessons.scenario_lesson("lighting")
+light_net, light_T, light_ds = lesson_setup.scenario_lesson("lighting")
 lscores = evaluation.score_model(light_net, light_T, light_ds)
 fig, axes = plt.subplots(1, 2, figsize=(9, 3), sharey=True)
 for ax, (label, ds, sc, t) in zip(

@@ -56,16 +56,16 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Markdown, display
 
-from bodyimage_lite import checks, evaluation, figures, lessons, metrics, training, variance
+from bodyimage_lite import checks, evaluation, figures, lesson_setup, metrics, training, variance
 from bodyimage_lite.config import profile
 from bodyimage_lite.experiments import sample_efficiency
 from bodyimage_lite.formatting import percent
 from bodyimage_lite.threshold import ThresholdError
 
-lessons.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
+lesson_setup.use_projector_style()  # 120 dpi, 12 pt: figures for a projector (figures/lesson.mplstyle)
 results = sample_efficiency.load_results()
 size = results.get("size", "60x80")
-train_ds, test_ds = lessons.lesson_data(size=None if size == "60x80" else size)
+train_ds, test_ds = lesson_setup.lesson_data(size=None if size == "60x80" else size)
 curves = sample_efficiency.curves(results)
 k = results["k"]
 sizes = sorted({row["n"] for row in results["rows"].values()})
@@ -334,14 +334,14 @@ for n in sizes:
 MY_SAMPLES = 500  # the first MY_SAMPLES training samples; try 250 or 1000
 MY_ITERATIONS = results["iterations"]  # the experiment's number of optimiser steps
 minutes = np.median([row["minutes"] for row in results["rows"].values() if row["dims"] == 4])
-if lessons.is_fast():  # CI: the kit's tiny "ci" profile, seconds; it has barely learnt anything
+if lesson_setup.is_fast():  # CI: the kit's tiny "ci" profile, seconds; it has barely learnt anything
     cfg = profile("ci")
 else:
     cfg = profile("quick", iterations=MY_ITERATIONS, checkpoint_every=500)
     print(f"the experiment's 4-D runs took about {minutes:.0f} min each on the machine that made them")
 mine = train_ds.subset(min(MY_SAMPLES, len(train_ds)))
 run_dir = Path(tempfile.mkdtemp(prefix="lesson08_")) / "run"
-training.train(mine, run_dir, cfg, progress=not lessons.is_fast())
+training.train(mine, run_dir, cfg, progress=not lesson_setup.is_fast())
 print(f"trained: {cfg.iterations:,} iterations of {cfg.batch_size} on {len(mine):,} samples")
 
 # %%
@@ -380,7 +380,7 @@ ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1))
 fig.set_size_inches(9.5, 4.0)
 fig.tight_layout()
 plt.show()
-if lessons.is_fast():
+if lesson_setup.is_fast():
     print("BODYIMAGE_FAST=1: this run used the tiny 'ci' profile, so it does not belong on these curves.")
 
 # %% [markdown]

@@ -47,7 +47,7 @@ LAYERS = [
     # questions asked of the method
     ["experiments"],
     # teaching and the explorer
-    ["lessons", "checks", "explorer"],
+    ["lesson_setup", "checks", "explorer"],
     # the command line
     ["cli"],
 ]
@@ -63,7 +63,7 @@ LAZY = (
     "jupyter_server",  # these three: the explorer's server only (explorer/app.py)
     "tornado",
     "traitlets",
-    "IPython",  # a notebook front-end only (lessons.use_projector_style)
+    "IPython",  # a notebook front-end only (lesson_setup.use_projector_style)
 )
 
 

@@ -15,7 +15,7 @@ from bodyimage_lite import checks
 ROOT = Path(__file__).resolve().parents[1]
 GUIDE = ROOT / "docs" / "teaching.md"
 LESSONS = sorted((ROOT / "notebooks").glob("0[1-8]_*.py"))
-DATA = "bodyimage_lite.lessons.lesson_data"
+DATA = "bodyimage_lite.lesson_setup.lesson_data"
 RENDERER = "bodyimage_lite.scene.PepperScene"
 SHIPPED = "bodyimage_lite.runs.PRETRAINED"
 
@@ -119,8 +119,8 @@ def test_the_derivation_finds_the_renderer_behind_the_kits_calls():
     """Lesson 01 renders through ceiling.revisit, lesson 07 through its scenarios' test samples."""
     renders = _reaching(_graph(), RENDERER, stop=frozenset({DATA}))
     assert "bodyimage_lite.experiments.ceiling.revisit" in renders
-    assert "bodyimage_lite.lessons.scenario_lesson" in renders
-    assert DATA not in renders and "bodyimage_lite.lessons.lesson_model" not in renders
+    assert "bodyimage_lite.lesson_setup.scenario_lesson" in renders
+    assert DATA not in renders and "bodyimage_lite.lesson_setup.lesson_model" not in renders
 
 
 HARD = {"1.1", "4.1", "8.1", "8.2"}  # 10-20 minutes each after one ML course; the others 3-7

@@ -14,7 +14,7 @@ from matplotlib.figure import Figure
 from matplotlib.text import Text
 from PIL import Image
 
-from bodyimage_lite import figures, lessons
+from bodyimage_lite import figures, lesson_setup
 
 LESSONS = sorted((Path(__file__).resolve().parent.parent / "notebooks").glob("0*.py"))
 
@@ -56,7 +56,7 @@ def test_in_a_notebook_every_figure_is_shown_through_the_projector_hook():
     shell = InteractiveShell.instance()
     before = dict(plt.rcParams)
     try:
-        assert lessons.use_projector_style() is None  # a setup cell ending with it shows no bare value
+        assert lesson_setup.use_projector_style() is None  # a setup cell ending with it shows no bare value
         assert shell.display_formatter.formatters["image/png"].lookup_by_type(Figure) is figures.projector_png
         assert plt.rcParams["figure.dpi"] == 120 and plt.rcParams["font.size"] == 12
         fig = _small_figure()
@@ -72,7 +72,7 @@ def test_in_a_notebook_every_figure_is_shown_through_the_projector_hook():
 @pytest.mark.parametrize("lesson", LESSONS, ids=lambda p: p.stem)
 def test_every_lesson_uses_the_projector_style_and_sets_no_smaller_sizes(lesson):
     text = lesson.read_text()
-    assert "lessons.use_projector_style()" in text
+    assert "lesson_setup.use_projector_style()" in text
     for m in re.finditer(r"(?:fontsize=|\"font\.size\": |figure\.dpi\"\]? ?[=:] ?)(\d+(?:\.\d+)?)", text):
         floor = figures.PROJECTOR_DPI if "dpi" in m.group(0) else figures.PROJECTOR_MIN_FONT
         assert float(m.group(1)) >= floor, f"{lesson.name}: {m.group(0)}"

@@ -16,7 +16,7 @@ def _run(code: str, *args: str):
 
 def test_the_package_imports_and_knows_the_simulator_is_missing():
     r = _run(
-        "import bodyimage_lite.cli, bodyimage_lite.lessons, bodyimage_lite.explorer.app\n"
+        "import bodyimage_lite.cli, bodyimage_lite.lesson_setup, bodyimage_lite.explorer.app\n"
         "from bodyimage_lite.meshes import meshes_installed\n"
         "from bodyimage_lite.simulator import simulator_missing\n"
         "print(simulator_missing(), meshes_installed())"

@@ -246,7 +246,7 @@ def losses_figure(history, title: str = "", window: int = 25):
 
 def training_stages_figure(stages: list[dict], object_name: str = "tool"):
     """The object's share in the body mask and the arm's mask match against the training images seen,
-    one point per stage. ``stages``: :func:`bodyimage_lite.lessons.training_stages`'s rows."""
+    one point per stage. ``stages``: :func:`bodyimage_lite.lesson_setup.training_stages`'s rows."""
     fig, ax = plt.subplots(figsize=(6.0, 3.8))
     k = [r["images"] / 1000 for r in stages]
     ax.plot(k, [100 * r["mask_match"] for r in stages], "-o", label="the arm's mask match")

@@ -6,16 +6,16 @@ import shutil
 import numpy as np
 import pytest
 
-from bodyimage_lite import figures, lessons, runs, scenarios
+from bodyimage_lite import figures, lesson_setup, runs, scenarios
 
 
 @pytest.fixture
 def tiny_sizes(monkeypatch):
-    monkeypatch.setattr(lessons, "FAST_SIZES", (12, 6))
+    monkeypatch.setattr(lesson_setup, "FAST_SIZES", (12, 6))
 
 
 def test_fast_data_are_generated_then_reused(tmp_path, tiny_sizes, capsys):
-    train, test = lessons.lesson_data(fast=True, cache_dir=tmp_path, progress=False)
+    train, test = lesson_setup.lesson_data(fast=True, cache_dir=tmp_path, progress=False)
     first = capsys.readouterr().out
     assert "generated now" in first and str(tmp_path) in first
     assert (len(train), len(test)) == (12, 6)
@@ -24,15 +24,15 @@ def test_fast_data_are_generated_then_reused(tmp_path, tiny_sizes, capsys):
     assert files == ["test_n6_seed1.npz", "train_n12_seed0.npz"]
     stamps = {p: p.stat().st_mtime_ns for p in tmp_path.iterdir()}
 
-    train2, test2 = lessons.lesson_data(fast=True, cache_dir=tmp_path, progress=False)
+    train2, test2 = lesson_setup.lesson_data(fast=True, cache_dir=tmp_path, progress=False)
     assert "reused" in capsys.readouterr().out
     assert {p: p.stat().st_mtime_ns for p in tmp_path.iterdir()} == stamps  # not written again
     assert np.array_equal(train2.images, train.images) and np.array_equal(test2.motor, test.motor)
 
 
 def test_sets_of_another_size_are_their_own(tmp_path, tiny_sizes, monkeypatch, capsys):
-    monkeypatch.setattr(lessons, "SIZED_SIZES", (10, 5))
-    train, test = lessons.lesson_data(fast=False, cache_dir=tmp_path, progress=False, size="30x40")
+    monkeypatch.setattr(lesson_setup, "SIZED_SIZES", (10, 5))
+    train, test = lesson_setup.lesson_data(fast=False, cache_dir=tmp_path, progress=False, size="30x40")
     assert "of 30x40" in capsys.readouterr().out
     assert train.images.shape == (10, 30, 40, 3) and len(test) == 5 and test.meta["seed"] == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == [
@@ -43,37 +43,37 @@ def test_sets_of_another_size_are_their_own(tmp_path, tiny_sizes, monkeypatch, c
 
 def test_a_broken_cache_file_is_made_again(tmp_path, tiny_sizes, capsys):
     (tmp_path / "train_n12_seed0.npz").write_bytes(b"not a zip")
-    train, _ = lessons.lesson_data(fast=True, cache_dir=tmp_path, progress=False)
+    train, _ = lesson_setup.lesson_data(fast=True, cache_dir=tmp_path, progress=False)
     assert len(train) == 12
     assert "generated now" in capsys.readouterr().out
 
 
 def test_a_scenario_set_of_another_geometry_is_made_again(tmp_path, tiny_sizes, monkeypatch, capsys):
-    _model, _, tool = lessons.scenario_lesson("tool", fast=True, cache_dir=tmp_path, progress=False)
+    _model, _, tool = lesson_setup.scenario_lesson("tool", fast=True, cache_dir=tmp_path, progress=False)
     assert (
         tool.meta["scenario_params"]["tool_radius"] == scenarios.TOOL_RADIUS
         and "made" in capsys.readouterr().out
     )
-    lessons.scenario_lesson("tool", fast=True, cache_dir=tmp_path, progress=False)
+    lesson_setup.scenario_lesson("tool", fast=True, cache_dir=tmp_path, progress=False)
     assert "reused" in capsys.readouterr().out
     # the stick changes (as it did from 1.2 to 2.5 cm): the cached set is stale and made again
     monkeypatch.setattr(scenarios.ToolScenario, "params", {"tool_length": 0.25, "tool_radius": 0.03})
-    lessons.scenario_lesson("tool", fast=True, cache_dir=tmp_path, progress=False)
+    lesson_setup.scenario_lesson("tool", fast=True, cache_dir=tmp_path, progress=False)
     assert "made" in capsys.readouterr().out
 
 
 def test_fast_follows_the_environment(monkeypatch):
     monkeypatch.setenv("BODYIMAGE_FAST", "1")
-    assert lessons.is_fast()
+    assert lesson_setup.is_fast()
     monkeypatch.setenv("BODYIMAGE_FAST", "0")
-    assert not lessons.is_fast()
+    assert not lesson_setup.is_fast()
 
 
 @pytest.fixture(scope="module")
 def ci_run(tmp_path_factory, small_dataset):
     """One 'ci' lesson model, trained once for this module."""
     run = tmp_path_factory.mktemp("lesson_run") / "run"
-    return run, lessons.lesson_model(
+    return run, lesson_setup.lesson_model(
         small_dataset, fast=True, run_dir=run, prefer_pretrained=False, progress=False
     )
 
@@ -85,7 +85,7 @@ def test_lesson_model_trains_once_then_reuses(ci_run, small_dataset):
     assert np.isfinite(T) and T >= 0
     assert (run / "lesson_threshold.json").exists() or lm.threshold_record.get("threshold") is not None
     stamp = (run / "model.pt").stat().st_mtime_ns
-    again = lessons.lesson_model(
+    again = lesson_setup.lesson_model(
         small_dataset, fast=True, run_dir=run, prefer_pretrained=False, progress=False
     )
     assert "reused" in again.source and again.threshold == T
@@ -102,17 +102,17 @@ def test_lesson_model_prefers_the_pretrained_model_and_its_threshold(
     (shipped / "threshold.json").write_text(json.dumps({"threshold": 0.07, "method": "gmm"}))
     monkeypatch.setattr(runs, "PRETRAINED", shipped)
     capsys.readouterr()
-    _model, T, source = lessons.lesson_model(small_dataset, fast=True, run_dir=tmp_path / "unused")
+    _model, T, source = lesson_setup.lesson_model(small_dataset, fast=True, run_dir=tmp_path / "unused")
     assert T == 0.07 and "pretrained" in source and "pretrained" in capsys.readouterr().out
     assert not (tmp_path / "unused").exists()  # nothing was trained
     (shipped / "threshold.json").unlink()  # no stored threshold: fitted from the training motor states
-    _, T2, _ = lessons.lesson_model(small_dataset, fast=True)
+    _, T2, _ = lesson_setup.lesson_model(small_dataset, fast=True)
     assert np.isfinite(T2) and T2 >= 0
     assert not (shipped / "lesson_threshold.json").exists()  # the shipped folder is never written to
 
 
 def test_the_tool_models_training_stages_are_read_in_order_from_the_shipped_files():
-    stages = lessons.training_stages("tool")
+    stages = lesson_setup.training_stages("tool")
     assert [r["stage"] for r in stages][-1] == "final" and len(stages) >= 2
     images = [r["images"] for r in stages]
     assert images == sorted(images) and images[0] == 11_000 * 32  # the quick profile first
@@ -122,6 +122,6 @@ def test_the_tool_models_training_stages_are_read_in_order_from_the_shipped_file
     assert stages[-1]["object_share"] > stages[0]["object_share"]  # longer training took in more of the stick
     fig = figures.training_stages_figure(stages, "stick")
     assert len(fig.axes[0].lines) == 2
-    assert lessons.training_stages("distractor") == []  # no stages scored on a validation set
+    assert lesson_setup.training_stages("distractor") == []  # no stages scored on a validation set
     with pytest.raises(FileNotFoundError, match="no shipped model of the 'juggling' scenario"):
-        lessons.training_stages("juggling")
+        lesson_setup.training_stages("juggling")
