@@ -26,7 +26,7 @@ def dataset_figure(ds, backgrounds: np.ndarray):
             ("arm on green\n(qibullet)", ds.clean[:n]),
             ("background", np.asarray(backgrounds)),
             ("composite", ds.images[:n]),
-            ("body mask", ds.true_mask()[:n].astype(np.float32)),
+            ("true body mask\n(segmentation)", ds.true_mask()[:n].astype(np.float32)),
         ]
     )
 
