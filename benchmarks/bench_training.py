@@ -1,6 +1,7 @@
 """Training speed: the kit's step against a plain reference, measured in the same run.
 
-Run:  .venv/bin/python benchmarks/bench_training.py [--images 320] [--rounds 3] [--batch 100|32] [--no-compile] [--quick-run]
+Run:  .venv/bin/python benchmarks/bench_training.py [--images 320] [--rounds 3] [--batch 100 32 ...] [--threads N]
+      [--no-compile] [--quick-run]
 
 The plain reference is the same network as anyone would first write it: eager fp32, NCHW,
 out-of-place SELU, the whole batch at once. Against it, on the same batch of the same network:
@@ -12,7 +13,10 @@ out-of-place SELU, the whole batch at once. Against it, on the same batch of the
 - ``kit + torch.compile``: the kit's step with the network compiled by inductor (tried, reported;
   the kit keeps it off unless it measures faster here). Its compile time is printed.
 - ``kit in fp32`` (only where the kit chose bf16): the kit's step as ``--precision fp32`` runs it
-  (micro-batches of at most 16), so the choice of bf16 is measured on each CPU, not assumed.
+  (micro-batches of at most 16), so the choice of bf16 is measured on each CPU, not assumed;
+- ``chunks of N``: the kit's step in other micro-batch sizes (near-equal chunks of at most 8, 16, 32
+  and 64 images), so that the rule is measured at each batch on each CPU. The last line of each batch
+  compares the kit's choice with the fastest simpler variant (channels_last and every other chunking).
 
 Every variant runs ``--rounds`` times, interleaved (shared machines drift), and its median is
 reported, at batch 100 (the paper's) and at the quick profile's 32. Then the quick profile's
@@ -24,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import statistics
 import tempfile
 import time
@@ -128,6 +133,13 @@ def _peak(peaks: dict, precision: str) -> float:
     return peaks["clock"].get(precision, (None,))[0] or peaks["matmul"]
 
 
+def chunkings(batch: int) -> list[int]:
+    """Micro-batch sizes worth timing at ``batch``: near-equal chunks of at most 8, 16, 32 and 64 images,
+    as ``devices.resolve_micro_batch`` would cut them (the whole batch is the channels_last variant)."""
+    sizes = {math.ceil(batch / math.ceil(batch / limit)) for limit in (8, 16, 32, 64)}
+    return sorted(s for s in sizes if s < batch)
+
+
 def bench_batch(batch: int, filters: int, args, precision: str, peaks: dict, target: float | None) -> dict:
     micro = resolve_micro_batch(0, batch, CPU, precision)
     step = flops.training_step_flops(BodyImageNet(ModelConfig(filters=filters)), batch, paper_losses)
@@ -148,6 +160,8 @@ def bench_batch(batch: int, filters: int, args, precision: str, peaks: dict, tar
             variants.append(
                 Variant("kit in fp32", batch, filters, kit=True, micro_batch=fp32_micro, precision="fp32")
             )
+        others = [c for c in chunkings(batch) if c != micro]
+        variants += [Variant(f"chunks of {c}", batch, filters, kit=True, micro_batch=c) for c in others]
         for _ in range(args.rounds):
             for v in variants:
                 v.time(args.images)
@@ -165,6 +179,13 @@ def bench_batch(batch: int, filters: int, args, precision: str, peaks: dict, tar
             f"{v.precision} peak{extra}{setup}"
         )
     kit = variants[2].rate
+    simpler = [v for v in variants if v.name == "channels_last" or v.name.startswith("chunks of")]
+    best = max(simpler, key=lambda v: v.rate)
+    print(
+        f"    the kit's choice ({'the whole batch' if micro == batch else f'micro-batches of {micro}'}) against "
+        f"the fastest simpler variant ({best.name}): {kit / best.rate:.2f}x"
+        + ("" if kit >= best.rate else "  <- the kit's rule loses here")
+    )
     ceiling = _peak(peaks, precision) / per_image
     if target:
         verdict = "met" if kit / plain >= target else "NOT met"
@@ -174,7 +195,12 @@ def bench_batch(batch: int, filters: int, args, precision: str, peaks: dict, tar
             f"{percent(plain * per_image / _peak(peaks, 'fp32'), 0)} of the fp32 peak, and {target:.1f}x needs the kit at "
             f"{percent(target * plain / ceiling, 0)} of the {precision} peak"
         )
-    return {"batch": batch, **{v.name: v.rate for v in variants}, "ceiling": ceiling}
+    return {
+        "batch": batch,
+        **{v.name: v.rate for v in variants},
+        "ceiling": ceiling,
+        "kit_micro_batch": micro,
+    }
 
 
 def quick_profile(args) -> None:
@@ -213,17 +239,27 @@ def main() -> None:
     ap.add_argument("--images", type=int, default=320, help="images a timed round trains (at least 3 steps)")
     ap.add_argument("--rounds", type=int, default=3, help="timed rounds per variant; the median is reported")
     ap.add_argument("--no-compile", action="store_true", help="skip the torch.compile variant")
-    ap.add_argument("--batch", type=int, choices=(100, 32), help="only this batch (default: both)")
+    ap.add_argument(
+        "--batch",
+        type=int,
+        nargs="+",
+        help="these batches (default: 100, the paper's, and the quick profile's)",
+    )
+    ap.add_argument("--threads", type=int, help="torch's threads (default: torch's choice, one a core)")
     ap.add_argument("--quick-run", action="store_true")
     args = ap.parse_args()
+    if args.threads:
+        torch.set_num_threads(args.threads)
     threads = torch.get_num_threads()
     info, precision, peaks = describe_machine(threads)
     kind = "AMX-BF16" if "AMX-BF16" in info.features else "AVX2" if "AVX2" in info.features else None
     targets = TARGETS.get(kind, (None, None))
     quick = profile("quick")
-    for (batch, filters), target in zip(((100, 32), (quick.batch_size, quick.filters)), targets):
-        if args.batch in (None, batch):
-            bench_batch(batch, filters, args, precision, peaks, target)
+    paper = ModelConfig().filters
+    known = {100: (paper, targets[0]), quick.batch_size: (quick.filters, targets[1])}
+    for batch in args.batch or (100, quick.batch_size):
+        filters, target = known.get(batch, (quick.filters, None))
+        bench_batch(batch, filters, args, precision, peaks, target)
     quick_profile(args)
 
 
