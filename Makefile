@@ -92,13 +92,11 @@ bench: setup
 # checkpoints and continues with --resume), then evaluated on the test set.
 PRETRAINED_RUN := runs/paper5m
 pretrained: setup
-	@test -f data/pepper_train.npz || $(BIN)/bodyimage generate --n 8000 --seed 0 --out data/pepper_train.npz
-	@test -f data/pepper_test.npz || $(BIN)/bodyimage generate --n 2000 --seed 1 --out data/pepper_test.npz
+	$(BIN)/bodyimage generate --if-missing --n 8000 --seed 0 --out data/pepper_train.npz
+	$(BIN)/bodyimage generate --if-missing --n 2000 --seed 1 --out data/pepper_test.npz
 	@# trained once: a finished run (its model.pt) is kept, a stopped one continues
-	test -f $(PRETRAINED_RUN)/model.pt || $(BIN)/bodyimage train --data data/pepper_train.npz \
-	  --out $(PRETRAINED_RUN) --profile paper \
-	  --checkpoint-every 500 --figure-every 10000 \
-	  $(if $(wildcard $(PRETRAINED_RUN)/checkpoint.pt),--resume,)
+	$(BIN)/bodyimage train --if-unfinished --data data/pepper_train.npz --out $(PRETRAINED_RUN) \
+	  --profile paper --checkpoint-every 500 --figure-every 10000
 	mkdir -p data/pretrained
 	cp $(PRETRAINED_RUN)/model.pt $(PRETRAINED_RUN)/threshold.json $(PRETRAINED_RUN)/config.json \
 	  $(PRETRAINED_RUN)/environment.json $(PRETRAINED_RUN)/losses.csv data/pretrained/

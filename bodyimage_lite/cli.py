@@ -55,11 +55,19 @@ from bodyimage_lite.meshes import setup_pepper
 from bodyimage_lite.metrics import PROTOCOLS
 from bodyimage_lite.render_check import check_renders, summary
 from bodyimage_lite.report import reproduce, results_table
-from bodyimage_lite.runs import ModelFileError, model_path, open_model, stored_threshold
+from bodyimage_lite.runs import (
+    MODEL_FILE,
+    ModelFileError,
+    is_finished,
+    model_path,
+    open_model,
+    run_settings_changed,
+    stored_threshold,
+)
 from bodyimage_lite.scenarios import SCENARIOS
 from bodyimage_lite.simulator import PepperSetupError
 from bodyimage_lite.threshold import METHODS, ThresholdError, component_fits, threshold_states
-from bodyimage_lite.training import run_training
+from bodyimage_lite.training import run_training, train_or_resume
 
 
 def _cmd_setup_pepper(args) -> None:
@@ -118,15 +126,14 @@ def _cmd_check_render(args) -> None:
 
 
 def _cmd_generate(args) -> None:
+    options = dict(backgrounds=args.backgrounds, pipeline=args.pipeline, scenario=args.scenario)
+    if args.if_missing:
+        # the file is kept when it is this set; one that holds another set is an error naming what it holds
+        ds = ensure_dataset(args.out, args.n, args.seed, size=args.size, workers=args.workers, **options)
+        print(f"using {ds.path} ({len(ds)} samples, seed {args.seed}: the set asked for)")
+        return
     path = generate_dataset(
-        args.out,
-        n=args.n,
-        seed=args.seed,
-        backgrounds=args.backgrounds,
-        size=parse_size(args.size),
-        workers=args.workers,
-        pipeline=args.pipeline,
-        scenario=args.scenario,
+        args.out, n=args.n, seed=args.seed, size=parse_size(args.size), workers=args.workers, **options
     )
     print(
         f"wrote {path} ({args.n} samples, seed {args.seed}, backgrounds {args.backgrounds}, "
@@ -155,8 +162,31 @@ def _cmd_train(args) -> None:
     overrides = {f.name: getattr(args, f.name) for f in dataclasses.fields(TrainConfig)}
     ds = load_dataset(args.data)
     ds = ds.subset(args.samples) if args.samples is not None else ds  # --samples 0 is refused, not "all"
-    result = run_training(ds, args.out, profile(args.profile, **overrides), resume=args.resume)
+    cfg = profile(args.profile, **overrides)
+    if args.if_unfinished:
+        _train_if_unfinished(ds, Path(args.out), cfg)
+        return
+    result = run_training(ds, args.out, cfg, resume=args.resume)
     print(f"wrote {result.model_file}")
+
+
+def _train_if_unfinished(ds, out: Path, cfg) -> None:
+    """``train --if-unfinished``: a finished run of these settings is kept, a stopped one continues from
+    its checkpoint, else training starts (``training.train_or_resume``)."""
+    if is_finished(out):
+        changed = run_settings_changed(out, cfg)
+        if changed:
+            raise SettingError(
+                f"{out} holds a finished run of other settings ({', '.join(changed)} differ); "
+                "use another --out, or move that folder away to train again"
+            )
+        print(
+            f"kept {out}: its model.pt is there, trained with these settings (move the folder away to train again)"
+        )
+        return
+    print(f"training {out} (continuing from its checkpoint when it has one)")
+    train_or_resume(ds, out, cfg)
+    print(f"wrote {out / MODEL_FILE}")
 
 
 def _cmd_error_branch(args) -> None:
@@ -367,6 +397,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0; use another for a test set)")
     p.add_argument("--out", required=True, help="output .npz, e.g. data/pepper_train.npz")
+    p.add_argument(
+        "--if-missing",
+        action="store_true",
+        help="keep the file when it is this set (an error when it holds another), else make it",
+    )
     p.add_argument("--backgrounds", default="mixed", help=BACKGROUNDS_HELP)
     p.add_argument("--size", default="60x80", help="output HEIGHTxWIDTH (default 60x80, as the paper)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
@@ -409,7 +444,15 @@ def build_parser() -> argparse.ArgumentParser:
         choices=sorted(PROFILES),
         help="paper (50k x 100), quick (a class's CPU, default) or ci (seconds)",
     )
-    p.add_argument("--resume", action="store_true", help="continue a stopped run exactly where it stopped")
+    again = p.add_mutually_exclusive_group()
+    again.add_argument(
+        "--resume", action="store_true", help="continue a stopped run exactly where it stopped"
+    )
+    again.add_argument(
+        "--if-unfinished",
+        action="store_true",
+        help="keep a finished run of these settings, continue a stopped one, else start (for scripts)",
+    )
     p.add_argument(
         "--samples", type=int, default=None, help="train on the first N samples only (default all)"
     )

@@ -582,6 +582,10 @@ def test_data_and_training_are_made_if_missing_in_one_place():
                 for kw in n.keywords:
                     if kw.arg == "resume" and any(_called(c) == "has_checkpoint" for c in ast.walk(kw.value)):
                         where.append(f"{f}:{n.lineno} trains or resumes itself (training.train_or_resume)")
+    # the Makefile's recipes go through the same two: `generate --if-missing`, `train --if-unfinished`
+    for i, line in enumerate((PACKAGE.parent / "Makefile").read_text().splitlines(), 1):
+        if re.search(r"\btest -[ef]\b.*\|\|.*bodyimage (generate|train)|wildcard [^)]*checkpoint", line):
+            where.append(f"Makefile:{i} makes data or resumes a run itself (--if-missing, --if-unfinished)")
     assert not where, "\n".join(where)
 
 

@@ -137,6 +137,22 @@ def test_generate(bodyimage, sets, tmp_path):
     assert code == 0 and len(load_dataset(tmp_path / "g.npz")) == 1
 
 
+def test_generate_if_missing(bodyimage, tmp_path):
+    """--if-missing (the Makefile's): makes a missing set, keeps the same set untouched, refuses another."""
+    g = tmp_path / "g.npz"
+    code, out, _ = bodyimage("generate", "--if-missing", "--n", 2, "--seed", 3, "--workers", 1, "--out", g)
+    assert code == 0 and len(load_dataset(g)) == 2 and "using" in out
+    made = g.stat().st_mtime_ns
+    code, out, _ = bodyimage("generate", "--if-missing", "--n", 2, "--seed", 3, "--out", g)
+    assert code == 0 and g.stat().st_mtime_ns == made and "the set asked for" in out
+    refused(
+        bodyimage("generate", "--if-missing", "--n", 2, "--seed", 4, "--out", g),
+        "is not the data set asked for",
+        "its seed is 3, not 4",
+    )
+    assert g.stat().st_mtime_ns == made and load_dataset(g).meta["seed"] == 3
+
+
 def test_figure_data(bodyimage, sets, tmp_path):
     png = tmp_path / "f.png"
     refused(bodyimage("figure-data", "--data", sets["empty"], "--out", png), "holds no samples")
@@ -171,6 +187,26 @@ def test_train(bodyimage, sets, tmp_path):
     for name in ("one", "posture"):  # one sample; many samples of one posture
         assert bodyimage("train", "--data", sets[name], "--out", tmp_path / name, *ci)[0] == 0
         assert (tmp_path / name / "model.pt").exists()
+
+
+def test_train_if_unfinished(bodyimage, sets, tmp_path):
+    """--if-unfinished (the Makefile's): continues a stopped run, keeps a finished one of the same settings,
+    refuses a finished one of other settings; --resume with it is refused by the parser."""
+    run, ci = tmp_path / "r", ("--data", sets["small"], "--profile", "ci")
+    assert bodyimage("train", *ci, "--out", run, "--iterations", 10)[0] == 0  # a shorter run, finished
+    refused(bodyimage("train", *ci, "--out", run, "--if-unfinished"), "other settings", "iterations")
+    stopped = tmp_path / "s"
+    assert bodyimage("train", *ci, "--out", stopped)[0] == 0
+    (stopped / "model.pt").unlink()  # as if stopped after its last checkpoint
+    code, out, _ = bodyimage("train", *ci, "--out", stopped, "--if-unfinished")
+    assert code == 0 and "training" in out and (stopped / "model.pt").exists()
+    assert "resumed" in json.loads((stopped / "environment.json").read_text())  # continued, not restarted
+    made = (stopped / "model.pt").stat().st_mtime_ns
+    code, out, _ = bodyimage("train", *ci, "--out", stopped, "--if-unfinished")
+    assert code == 0 and "kept" in out and (stopped / "model.pt").stat().st_mtime_ns == made
+    with pytest.raises(SystemExit) as stop:  # argparse's own refusal, its usage line on stderr
+        bodyimage("train", *ci, "--out", stopped, "--if-unfinished", "--resume")
+    assert stop.value.code == 2
 
 
 def test_evaluate(bodyimage, sets, tmp_path):
