@@ -2,10 +2,10 @@
 # BIN is Linux and macOS's layout; on Windows use kit.py (README).
 VENV   ?= .venv
 # The Python: PYTHON=... when given; else the one $(VENV) was made with; else the newest supported on
-# PATH (python3.13, python3.12, python3.11).
+# PATH (python3.13, python3.12, python3.11) that runs: a pyenv shim of a version not active is on PATH yet fails.
 PYTHON ?= $(shell v=$$(sed -n 's/^version *= *\([0-9]*\.[0-9]*\).*/\1/p' $(VENV)/pyvenv.cfg 2>/dev/null); \
   for p in $${v:+python$$v} python3.13 python3.12 python3.11; do \
-  command -v $$p >/dev/null 2>&1 && { echo $$p; break; }; done)
+  $$p -c '' >/dev/null 2>&1 && { echo $$p; break; }; done)
 ifeq ($(strip $(PYTHON)),)
 $(error no supported Python on PATH: the kit needs Python 3.13, 3.12 or 3.11 (python3.13 ...). Install one \
   (python.org, Homebrew: brew install python@3.13, Debian/Ubuntu: apt install python3.13-venv), or name it: \

@@ -113,12 +113,16 @@ def test_an_unreachable_cpu_index_falls_back_to_pypi_with_a_note(tmp_path, capsy
         kit.install_cpu_torch(*args, required=True, **kw)
 
 
-def _make_with(tmp_path, *pythons):
-    """``make which-python`` with a PATH of only these Pythons (links to real interpreters)."""
+def _make_with(tmp_path, *pythons, broken=()):
+    """``make which-python`` with a PATH of only these Pythons (links to real interpreters), and
+    ``broken`` ones that fail as a pyenv shim of a version not active does (exit 127)."""
     bin_dir = tmp_path / "bin"
     bin_dir.mkdir(parents=True)
     for name in pythons:
         (bin_dir / name).symlink_to(sys.executable)
+    for name in broken:
+        (bin_dir / name).write_text("#!/bin/sh\necho 'pyenv: command not found' >&2\nexit 127\n")
+        (bin_dir / name).chmod(0o755)
     env = {"PATH": str(bin_dir), "HOME": str(tmp_path)}
     return subprocess.run(
         ["/usr/bin/make", "-s", "-C", str(ROOT), "which-python", f"VENV={tmp_path / 'no-venv'}"],
@@ -132,6 +136,8 @@ def _make_with(tmp_path, *pythons):
 def test_make_picks_the_newest_supported_python_on_path_or_says_what_to_install(tmp_path):
     assert _make_with(tmp_path, "python3.11", "python3.13", "python3.12").stdout.strip() == "python3.13"
     assert _make_with(tmp_path / "b", "python3.11", "python3.10").stdout.strip() == "python3.11"
+    shim = _make_with(tmp_path / "s", "python3.11", broken=["python3.13"])
+    assert shim.stdout.strip() == "python3.11", shim.stderr
     none = _make_with(tmp_path / "c", "python3.10")
     assert none.returncode != 0 and "no supported Python on PATH" in none.stderr
     assert "brew install python@3.13" in none.stderr
