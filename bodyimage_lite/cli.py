@@ -17,7 +17,11 @@ import numpy as np
 
 from bodyimage_lite.backgrounds import SOURCES, background_samples
 from bodyimage_lite.config import (
+    N_TEST,
+    N_TRAIN,
+    N_VALIDATION,
     PROFILES,
+    TRAIN_SEED,
     VALIDATION_SEED,
     SettingError,
     ThresholdConfig,
@@ -291,10 +295,15 @@ def _cmd_babbling(args) -> None:
 
 
 def _cmd_time_to_quality(args) -> None:
-    check_engine(args.engine, args.address)  # before the validation set is made
-    if not Path(args.val).exists():
-        print(f"{args.val} is missing: generating the validation set (500 samples, seed {VALIDATION_SEED})")
-    ensure_dataset(args.val, 500, VALIDATION_SEED, workers=args.workers)
+    check_engine(args.engine, args.address)  # before the data sets are made
+    # Either set is made when missing (the kit's sizes and seeds); one that exists is used as it is.
+    for path, what, n, seed in (
+        (args.data, "training", N_TRAIN, TRAIN_SEED),
+        (args.val, "validation", N_VALIDATION, VALIDATION_SEED),
+    ):
+        if not Path(path).exists():
+            print(f"{path} is missing: generating the {what} set ({n} samples, seed {seed})")
+            ensure_dataset(path, n, seed, workers=args.workers)
     only = [s for s in SCHEDULES if s.key in args.only] if args.only else SCHEDULES
     run_time_to_quality(
         args.data, args.val, args.out, args.images, args.points, only, seeds=args.seeds, **_sweep_kwargs(args)
@@ -511,8 +520,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--profile", default="quick", choices=sorted(PROFILES))
     p.add_argument("--data-dir", default="data", help="where the data sets are (default data/)")
     p.add_argument("--runs-dir", default="runs", help="where the run goes (default runs/)")
-    p.add_argument("--n-train", type=int, default=8000)
-    p.add_argument("--n-test", type=int, default=2000)
+    p.add_argument("--n-train", type=int, default=N_TRAIN)
+    p.add_argument("--n-test", type=int, default=N_TEST)
     p.add_argument("--workers", type=int, default=None)
     p.set_defaults(func=_cmd_reproduce)
 
@@ -524,7 +533,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=int, default=1, help="training seeds a variant (default 1)")
     _sweep_arguments(p)
     p.add_argument("--data-dir", default="data/ablation", help="where the variants' data sets go")
-    p.add_argument("--n-train", type=int, default=8000)
+    p.add_argument("--n-train", type=int, default=N_TRAIN)
     p.add_argument(
         "--n-val", type=int, default=2000, help="validation samples (seed 2) each run is scored on"
     )
@@ -572,7 +581,9 @@ def build_parser() -> argparse.ArgumentParser:
         "time-to-quality", help="validation mask match against CPU minutes for a few schedules"
     )
     p.add_argument(
-        "--data", default="data/pepper_train.npz", help="training set (default data/pepper_train.npz)"
+        "--data",
+        default="data/pepper_train.npz",
+        help="training set (default data/pepper_train.npz; made if missing)",
     )
     p.add_argument("--val", default="data/pepper_val.npz", help="validation set, seed 2 (made if missing)")
     p.add_argument("--out", default="runs/time_to_quality", help="where runs, curves and plot go")

@@ -249,6 +249,8 @@ def arm_for(joint_names) -> ArmConfig:
 # The kit's data sets (docs/data.md): the training set is seed 0, the test set seed 1, the validation set
 # (for choosing, never the test set) seed 2; sample i of seed s draws from dataset.sample_rng(s, i).
 TRAIN_SEED, TEST_SEED, VALIDATION_SEED = 0, 1, 2
+# Their sizes in samples (the paper's 8000 and 2000, Sec. IV; the validation set is the kit's).
+N_TRAIN, N_TEST, N_VALIDATION = 8000, 2000, 500
 
 # The paper's threshold T on the predicted error (Sec. IV), for the kit's comparisons at a fixed T.
 PAPER_THRESHOLD = 0.056

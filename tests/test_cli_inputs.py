@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from bodyimage_lite import cli, meshes
-from bodyimage_lite.dataset import load_dataset, save_dataset
+from bodyimage_lite.dataset import DatasetError, load_dataset, save_dataset
 
 
 def _write(path, ds, motor, reps: int = 1):
@@ -274,4 +274,25 @@ def test_time_to_quality(bodyimage, sets, tmp_path, monkeypatch):
     refused(
         bodyimage("time-to-quality", "--data", sets["one"], *where, "--images", 10, "--points", 4),
         "(command line: --images)",
+    )
+
+
+def test_time_to_quality_makes_the_kit_s_training_set_when_it_is_missing(
+    bodyimage, sets, tmp_path, monkeypatch
+):
+    made = []
+
+    def ensure(path, n, seed, **kw):
+        made.append((n, seed))
+        raise DatasetError("stopped here by the test")
+
+    monkeypatch.setattr(cli, "ensure_dataset", ensure)
+    missing = tmp_path / "train.npz"
+    code, out, err = bodyimage(
+        "time-to-quality", "--data", missing, "--val", sets["small"], "--out", tmp_path / "t"
+    )
+    assert code == 2 and "stopped here by the test" in err
+    assert (
+        made == [(8000, 0)]
+        and f"{missing} is missing: generating the training set (8000 samples, seed 0)" in out
     )
