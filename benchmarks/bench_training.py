@@ -8,15 +8,17 @@ out-of-place SELU, the whole batch at once. Against it, on the same batch of the
 
 - ``channels_last``: the kit's memory layout and precision (bf16 autocast where the CPU has
   AVX512_BF16 or AMX-BF16), in-place SELU, the whole batch;
-- ``kit``: what training chooses on this machine (``devices.resolve_micro_batch``; on a CPU in
-  fp32 the batch also goes through in chunks of at most 16 images): the step ``train`` runs;
+- ``kit``: what a long run chooses on this machine: on a CPU in fp32 it times the whole batch and
+  near-equal chunks of at most 8, 16, 32 and 64 images at its start and keeps the fastest
+  (``training.choose_micro_batch``; the benchmark makes the choice the same way, then times it afresh
+  in the rounds); with bf16 or on a GPU, the whole batch: the step ``train`` runs;
 - ``kit + torch.compile``: the kit's step with the network compiled by inductor (tried, reported;
   the kit keeps it off unless it measures faster here). Its compile time is printed.
 - ``kit in fp32`` (only where the kit chose bf16): the kit's step as ``--precision fp32`` runs it
   (micro-batches of at most 16), so the choice of bf16 is measured on each CPU, not assumed;
-- ``chunks of N``: the kit's step in other micro-batch sizes (near-equal chunks of at most 8, 16, 32
-  and 64 images), so that the rule is measured at each batch on each CPU. The last line of each batch
-  compares the kit's choice with the fastest simpler variant (channels_last and every other chunking).
+- ``chunks of N``: the kit's step in the micro-batch sizes it did not choose, so that the choice is
+  checked at each batch on each CPU. The last line of each batch compares the kit's choice with the
+  fastest simpler variant (channels_last and every other chunking).
 
 Every variant runs ``--rounds`` times, interleaved (shared machines drift), and its median is
 reported, at batch 100 (the paper's) and at the quick profile's 32. Then the quick profile's
@@ -28,7 +30,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import statistics
 import tempfile
 import time
@@ -40,12 +41,17 @@ import torch
 from bodyimage_lite import flops, hardware
 from bodyimage_lite.config import ModelConfig, profile
 from bodyimage_lite.dataset import load_dataset
-from bodyimage_lite.devices import prepare_model, resolve_micro_batch, resolve_precision
+from bodyimage_lite.devices import (
+    micro_batch_candidates,
+    prepare_model,
+    resolve_micro_batch,
+    resolve_precision,
+)
 from bodyimage_lite.evaluation import evaluate
 from bodyimage_lite.formatting import mean_std, percent
 from bodyimage_lite.losses import paper_losses
 from bodyimage_lite.model import BodyImageNet
-from bodyimage_lite.training import run_training, training_step
+from bodyimage_lite.training import run_training, time_micro_batches, training_step
 
 CPU = torch.device("cpu")
 # The issue's targets (kit / plain, each a median of three): (batch 100, batch 32)
@@ -133,23 +139,29 @@ def _peak(peaks: dict, precision: str) -> float:
     return peaks["clock"].get(precision, (None,))[0] or peaks["matmul"]
 
 
-def chunkings(batch: int) -> list[int]:
-    """Micro-batch sizes worth timing at ``batch``: near-equal chunks of at most 8, 16, 32 and 64 images,
-    as ``devices.resolve_micro_batch`` would cut them (the whole batch is the channels_last variant)."""
-    sizes = {math.ceil(batch / math.ceil(batch / limit)) for limit in (8, 16, 32, 64)}
-    return sorted(s for s in sizes if s < batch)
-
-
 def bench_batch(batch: int, filters: int, args, precision: str, peaks: dict, target: float | None) -> dict:
-    micro = resolve_micro_batch(0, batch, CPU, precision)
     step = flops.training_step_flops(BodyImageNet(ModelConfig(filters=filters)), batch, paper_losses)
     per_image = step["total"] / batch
+    # the kit's choice, made as a long run makes it at its start (training.choose_micro_batch): each
+    # candidate timed on a network of its own, the fastest kept; the rounds below time it afresh
+    candidates = micro_batch_candidates(batch, CPU, precision)
+    kit = Variant("kit", batch, filters, kit=True, micro_batch=batch)
+    chosen_by = time_micro_batches(kit.net, kit.opt, kit.m, kit.x, CPU, precision, candidates)
+    micro = kit.micro_batch = max(candidates, key=chosen_by.__getitem__)
+    if len(candidates) > 1:
+        print(
+            f"batch {batch:3d}: the kit's own timing at a run's start, images/s: "
+            + ", ".join(
+                f"{'whole batch' if c == batch else f'chunks of {c}'} {r:.1f}" for c, r in chosen_by.items()
+            )
+            + f" -> {'the whole batch' if micro == batch else f'chunks of {micro}'}"
+        )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # inductor's notes on this CPU
         variants = [
             Variant("plain", batch, filters, kit=False, micro_batch=batch),
             Variant("channels_last", batch, filters, kit=True, micro_batch=batch),
-            Variant("kit", batch, filters, kit=True, micro_batch=micro),
+            kit,
         ]
         if not args.no_compile:
             variants.append(
@@ -160,7 +172,7 @@ def bench_batch(batch: int, filters: int, args, precision: str, peaks: dict, tar
             variants.append(
                 Variant("kit in fp32", batch, filters, kit=True, micro_batch=fp32_micro, precision="fp32")
             )
-        others = [c for c in chunkings(batch) if c != micro]
+        others = [c for c in candidates if c not in (micro, batch)]
         variants += [Variant(f"chunks of {c}", batch, filters, kit=True, micro_batch=c) for c in others]
         for _ in range(args.rounds):
             for v in variants:

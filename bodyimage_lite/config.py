@@ -158,7 +158,8 @@ class TrainConfig:
     device: str = "auto"
     precision: str = "auto"
     # Images a forward/backward pass takes at a time, the gradients summed (the same step up to
-    # rounding); 0 chooses for the machine (devices.resolve_micro_batch: chunks of <= 16 on a CPU in fp32).
+    # rounding); 0 chooses for the machine: on a CPU in fp32 a long run times the chunkings at its start
+    # (training.choose_micro_batch, MEASURE_MICRO_BATCH_FROM), a short one takes chunks of <= 16.
     micro_batch: int = 0
     init: str = "pytorch"  # or "glorot", the authors' (ModelConfig.init)
     # Not in the paper: a run folder or model.pt whose weights start this run (a second schedule

@@ -21,6 +21,10 @@ from bodyimage_lite.config import SettingError
 # 1.1-1.4x faster at batch 100 and 1.3x at batch 32 on a 2-core AVX2 EPYC (benchmarks/bench_training.py,
 # docs/speed.md). The same step up to float rounding.
 CPU_FP32_CHUNK = 16
+# Which chunking is fastest at a batch differs between CPUs and, on a shared VM, between runs by more
+# than the chunkings differ (docs/speed.md): a long run on a CPU in fp32 times these (and the whole
+# batch) at its start and keeps the fastest.
+MICRO_BATCH_LIMITS = (8, 16, 32, 64)
 
 
 def _cpu_has_bf16() -> bool:
@@ -57,12 +61,28 @@ def autocast(device: torch.device, precision: str):
     return contextlib.nullcontext()
 
 
+def near_equal_chunk(batch_size: int, limit: int) -> int:
+    """The size of near-equal chunks of at most ``limit`` images that cut a batch (32, 16 -> 16;
+    100, 16 -> 15: 6 x 15 + 10)."""
+    return math.ceil(batch_size / math.ceil(batch_size / limit))
+
+
+def micro_batch_candidates(batch_size: int, device: torch.device, precision: str) -> list[int]:
+    """The micro-batch sizes a run may choose between on this device, smallest first: on a CPU in fp32,
+    near-equal chunks of at most each of :data:`MICRO_BATCH_LIMITS` images and the whole batch (32 ->
+    8, 16, 32; 100 -> 8, 15, 25, 50, 100); with bf16 or on a GPU, the whole batch alone."""
+    if device.type == "cpu" and precision == "fp32":
+        return sorted({near_equal_chunk(batch_size, limit) for limit in MICRO_BATCH_LIMITS} | {batch_size})
+    return [batch_size]
+
+
 def resolve_micro_batch(micro_batch: int, batch_size: int, device: torch.device, precision: str) -> int:
-    """Images a forward and backward pass takes at a time (the batch's gradient is their sum).
+    """Images a forward and backward pass takes at a time (the batch's gradient is their sum), by rule.
 
     ``micro_batch`` > 0: that many (at most the batch). 0 (``auto``): on a CPU in fp32, near-equal
     chunks of at most :data:`CPU_FP32_CHUNK` (32 -> 2 x 16, 100 -> 6 x 15 + 10); with bf16 (AMX, where
-    the whole batch measured fastest) and on a GPU, the whole batch.
+    the whole batch measured fastest) and on a GPU, the whole batch. A long run on a CPU in fp32
+    measures its choice instead (``training.choose_micro_batch``); this rule is the short runs' choice.
     """
     if micro_batch < 0:
         raise SettingError(
@@ -72,7 +92,7 @@ def resolve_micro_batch(micro_batch: int, batch_size: int, device: torch.device,
     if micro_batch:
         return min(micro_batch, batch_size)
     if device.type == "cpu" and precision == "fp32":
-        return math.ceil(batch_size / math.ceil(batch_size / CPU_FP32_CHUNK))
+        return near_equal_chunk(batch_size, CPU_FP32_CHUNK)
     return batch_size
 
 

@@ -14,6 +14,7 @@ import functools
 import importlib.metadata as md
 import io
 import platform
+import statistics
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +27,7 @@ from bodyimage_lite import hardware
 from bodyimage_lite.config import ModelConfig, SettingError, ThresholdConfig, TrainConfig
 from bodyimage_lite.devices import (
     autocast,
+    micro_batch_candidates,
     prepare_model,
     resolve_device,
     resolve_micro_batch,
@@ -58,6 +60,9 @@ from bodyimage_lite.runs import (
 from bodyimage_lite.schedules import alpha_at, lr_at
 from bodyimage_lite.threshold import ThresholdError, threshold_for_model
 
+# A run of this many iterations or more on a CPU in fp32 times its micro-batch choices at its start
+# (choose_micro_batch: seconds, against the minutes such a run trains); a shorter one takes the rule.
+MEASURE_MICRO_BATCH_FROM = 1000
 DEAD_ROWS = 30  # logged rows (10 iterations each) of e_hat == 0 everywhere before we call it dead
 
 
@@ -145,18 +150,25 @@ def _model_config(data, cfg: TrainConfig) -> ModelConfig:
     )
 
 
-def measure_speed(data, cfg: TrainConfig, seconds: float = 10.0) -> float:
-    """This machine's training speed for ``cfg`` on ``data``, in images/s: a throwaway network of the
-    run's size trained for about ``seconds`` (after two untimed steps, which set the kernels up) on
-    the path :func:`train` takes. Leaves torch's random state as it was."""
-    device = resolve_device(cfg.device)
-    precision = resolve_precision(cfg.precision, device)
-    micro_batch = resolve_micro_batch(cfg.micro_batch, cfg.batch_size, device, precision)
+@contextlib.contextmanager
+def _throwaway_network(data, cfg: TrainConfig, device):
+    """A fresh network of ``cfg``'s size for ``data`` and its optimiser, to time steps on; torch's random
+    state is as it was afterwards."""
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(cfg.seed)
         model = prepare_model(BodyImageNet(_model_config(data, cfg)), device)
-        opt = make_optimizer(model, cfg)
-        tensors = TrainingData(data, device)
+        yield model, make_optimizer(model, cfg), TrainingData(data, device)
+
+
+def measure_speed(data, cfg: TrainConfig, seconds: float = 10.0) -> float:
+    """This machine's training speed for ``cfg`` on ``data``, in images/s: a throwaway network of the
+    run's size trained for about ``seconds`` (after two untimed steps, which set the kernels up) on
+    the path :func:`train` takes (micro-batches by ``devices.resolve_micro_batch``'s rule, within a
+    few per cent of what a long run measures for itself). Leaves torch's random state as it was."""
+    device = resolve_device(cfg.device)
+    precision = resolve_precision(cfg.precision, device)
+    micro_batch = resolve_micro_batch(cfg.micro_batch, cfg.batch_size, device, precision)
+    with _throwaway_network(data, cfg, device) as (model, opt, tensors):
         steps, t0 = 0, None
         while t0 is None or time.perf_counter() - t0 < seconds or steps < 3:
             m, x = tensors.batch(torch.randint(tensors.n, (cfg.batch_size,)).to(device))
@@ -168,6 +180,72 @@ def measure_speed(data, cfg: TrainConfig, seconds: float = 10.0) -> float:
             if steps == 2 and t0 is None:
                 t0, steps = time.perf_counter(), 0
     return steps * cfg.batch_size / (time.perf_counter() - t0)
+
+
+def time_micro_batches(
+    model, opt, m, x, device, precision: str, candidates: list[int], rounds: int = 3, grad_clip: float = 0.0
+) -> dict[int, float]:
+    """Images/s of the training step on the batch (``m``, ``x``) in each micro-batch size of
+    ``candidates``: one untimed step each (kernels set up), then ``rounds`` rounds that time each in
+    turn (at least 64 images a time), interleaved because a shared machine drifts; the median of each.
+    The model's weights take these steps: give it a throwaway network."""
+
+    def step(micro_batch):
+        loss, _, _ = training_step(
+            model, opt, m, x, 0.5, paper_losses, device, precision, micro_batch, grad_clip
+        )
+        loss.item()  # waits for a GPU
+
+    batch = len(m)
+    steps = max(1, round(64 / batch))
+    rates: dict[int, list[float]] = {c: [] for c in candidates}
+    for c in candidates:
+        step(c)
+    for _ in range(rounds):
+        for c in candidates:
+            t = time.perf_counter()
+            for _ in range(steps):
+                step(c)
+            rates[c].append(steps * batch / (time.perf_counter() - t))
+    return {c: statistics.median(r) for c, r in rates.items()}
+
+
+def choose_micro_batch(data, cfg: TrainConfig, device, precision: str) -> tuple[int, dict[int, float]]:
+    """The fastest micro-batch for ``cfg`` on this machine, measured: each of
+    ``devices.micro_batch_candidates`` timed on a throwaway network (:func:`time_micro_batches`; about
+    10 s at batch 32 and 20 s at batch 100 on a 2-core AVX2 CPU). Returns (the fastest, images/s of
+    each); with one candidate (bf16, a GPU) it, untimed, and ``{}``. Leaves torch's random state as it was."""
+    candidates = micro_batch_candidates(cfg.batch_size, device, precision)
+    if len(candidates) == 1:
+        return candidates[0], {}
+    with _throwaway_network(data, cfg, device) as (model, opt, tensors):
+        m, x = tensors.batch(torch.randint(tensors.n, (cfg.batch_size,)).to(device))
+        rates = time_micro_batches(model, opt, m, x, device, precision, candidates, grad_clip=cfg.grad_clip)
+    return max(candidates, key=rates.__getitem__), rates
+
+
+def _run_micro_batch(data, out: Path, cfg: TrainConfig, resume: bool, device, precision: str):
+    """The micro-batch this run trains with, and the rates it was chosen by (or None): ``--micro-batch``
+    when set; on resume, the one the run's last sitting on this kind of device and precision used
+    (``environment.json``), so a continued run takes the same arithmetic; a run of at least
+    :data:`MEASURE_MICRO_BATCH_FROM` iterations measures it (:func:`choose_micro_batch`); a shorter one
+    takes ``devices.resolve_micro_batch``'s rule."""
+    rule = resolve_micro_batch(cfg.micro_batch, cfg.batch_size, device, precision)
+    if cfg.micro_batch or len(micro_batch_candidates(cfg.batch_size, device, precision)) == 1:
+        return rule, None
+    if resume:
+        env = read_json(out / "environment.json") or {}
+        sittings = [env, *env.get("resumed", [])]
+        same = [
+            s["micro_batch"]
+            for s in sittings
+            if s.get("device") == str(device) and s.get("precision") == precision and s.get("micro_batch")
+        ]
+        if same:
+            return same[-1], None
+    if cfg.iterations < MEASURE_MICRO_BATCH_FROM:
+        return rule, None
+    return choose_micro_batch(data, cfg, device, precision)
 
 
 class TrainingData:
@@ -185,7 +263,7 @@ class TrainingData:
         return m, x
 
 
-def _environment(device, precision, micro_batch: int) -> dict:
+def _environment(device, precision, micro_batch: int, rates: dict[int, float] | None = None) -> dict:
     env = {
         "python": platform.python_version(),
         "torch": torch.__version__,
@@ -193,6 +271,8 @@ def _environment(device, precision, micro_batch: int) -> dict:
         "precision": precision,
         # the fast path chosen for this machine (resolve_micro_batch, prepare_model)
         "micro_batch": micro_batch,
+        # images/s of each micro-batch size, timed at this sitting's start (choose_micro_batch), if it was
+        **({"micro_batch_rates": {str(c): round(r, 1) for c, r in rates.items()}} if rates else {}),
         "memory_format": "channels_last" if device.type == "cpu" else "contiguous",
         "threads": torch.get_num_threads(),
         "platform": platform.platform(),
@@ -344,7 +424,7 @@ def train(
 
 
 def _begin(
-    data, out: Path, cfg: TrainConfig, resume: bool, mcfg: ModelConfig, device, precision, micro_batch
+    data, out: Path, cfg: TrainConfig, resume: bool, mcfg: ModelConfig, device, precision, micro_batch, rates
 ):
     """A run's starting state: (model, optimiser, batch sampler, weight average or None, iteration,
     loss history), fresh (its config.json and environment.json written) or from its checkpoint."""
@@ -364,7 +444,7 @@ def _begin(
         # a run continued on another machine says so: each sitting's machine, from the iteration it began at
         env = read_json(out / "environment.json") or {}
         env.setdefault("resumed", []).append(
-            {"at_iteration": start, **_environment(device, precision, micro_batch)}
+            {"at_iteration": start, **_environment(device, precision, micro_batch, rates)}
         )
         write_json(out / "environment.json", env)
     else:
@@ -378,7 +458,7 @@ def _begin(
                 data_record[derived] = data.meta[derived]
         record = {"train": dataclasses.asdict(cfg), "model": dataclasses.asdict(mcfg), "data": data_record}
         write_json(out / "config.json", record)
-        write_json(out / "environment.json", _environment(device, precision, micro_batch))
+        write_json(out / "environment.json", _environment(device, precision, micro_batch, rates))
     average = WeightAverage(model, cfg.ema_decay) if cfg.ema_decay > 0 else None  # from the start weights
     if average is not None and resume:
         average.load_state_dict(ck["ema"], ck["ema_steps"])
@@ -389,14 +469,14 @@ def _train(
     data, out, cfg, resume, progress, progress_sample, until, loss_fn, device, precision
 ) -> TrainingResult:
     """:func:`train`'s work, done while the run folder is locked."""
-    micro_batch = resolve_micro_batch(cfg.micro_batch, cfg.batch_size, device, precision)
+    micro_batch, rates = _run_micro_batch(data, out, cfg, resume, device, precision)
     mcfg = _model_config(data, cfg)
     ckpt_path = out / CHECKPOINT
     loss_fn = loss_fn or functools.partial(paper_losses, detach_error_target=cfg.detach_error_target)
 
     # 1. the model, the optimiser, the batch sampler and the weight average, fresh or from the checkpoint
     model, opt, gen, average, start, history = _begin(
-        data, out, cfg, resume, mcfg, device, precision, micro_batch
+        data, out, cfg, resume, mcfg, device, precision, micro_batch, rates
     )
 
     tensors = TrainingData(data, device)

@@ -11,7 +11,7 @@ import torch
 
 from bodyimage_lite import inference, runs, training
 from bodyimage_lite.config import SettingError, profile
-from bodyimage_lite.devices import prepare_model, resolve_micro_batch
+from bodyimage_lite.devices import micro_batch_candidates, prepare_model, resolve_micro_batch
 from bodyimage_lite.losses import paper_losses
 from bodyimage_lite.model import BodyImageNet, ModelConfig
 from bodyimage_lite.runs import ModelFileError, read_losses
@@ -302,3 +302,49 @@ def test_run_errors_reads_a_run_half_way_and_at_the_end(tmp_path, small_dataset)
     model, _ = runs.load_model(done.model_file)
     assert np.allclose(inference.run_errors(run, motor), inference.predict(model, motor)[1], atol=1e-6)
     assert not np.allclose(e_half, inference.predict(model, motor)[1])  # 10 more iterations changed it
+
+
+def test_micro_batch_candidates_are_near_equal_chunkings_and_the_whole_batch():
+    cpu = torch.device("cpu")
+    assert micro_batch_candidates(32, cpu, "fp32") == [8, 16, 32]  # 4 x 8, 2 x 16, 1 x 32 (<= 32 and 64)
+    assert micro_batch_candidates(100, cpu, "fp32") == [8, 15, 25, 50, 100]  # 13, 7, 4 and 2 chunks, or 1
+    assert micro_batch_candidates(8, cpu, "fp32") == [8]
+    assert micro_batch_candidates(100, cpu, "bf16") == [100]
+    assert micro_batch_candidates(32, torch.device("cuda"), "fp32") == [32]
+
+
+def _refuse_to_measure(*args, **kwargs):
+    raise AssertionError("the micro-batch was measured, where the run should have reused or ruled it")
+
+
+def test_a_long_run_measures_its_micro_batch_and_a_resume_keeps_it(small_dataset, tmp_path, monkeypatch):
+    monkeypatch.setattr(
+        training, "MEASURE_MICRO_BATCH_FROM", 30
+    )  # the ci profile's 30 iterations count as long
+    cfg = profile("ci", batch_size=32, device="cpu", precision="fp32")
+    train(small_dataset, tmp_path / "measured", cfg, progress=False, until=20)
+    env = json.loads((tmp_path / "measured" / "environment.json").read_text())
+    rates = {int(k): v for k, v in env["micro_batch_rates"].items()}
+    assert sorted(rates) == [8, 16, 32] and all(r > 0 for r in rates.values())
+    assert env["micro_batch"] == max(rates, key=rates.get)
+
+    # resumed, it keeps the first sitting's choice untimed: another chunking would change the rounding
+    monkeypatch.setattr(training, "choose_micro_batch", _refuse_to_measure)
+    train(small_dataset, tmp_path / "measured", cfg, resume=True, progress=False)
+    env = json.loads((tmp_path / "measured" / "environment.json").read_text())
+    assert env["resumed"][-1]["micro_batch"] == env["micro_batch"]
+    assert "micro_batch_rates" not in env["resumed"][-1]
+
+    # timing the candidates on a throwaway network leaves the run as it would be with that chunking set
+    chosen = profile("ci", batch_size=32, device="cpu", precision="fp32", micro_batch=env["micro_batch"])
+    train(small_dataset, tmp_path / "set", chosen, progress=False)
+    assert np.array_equal(read_losses(tmp_path / "measured"), read_losses(tmp_path / "set"))
+
+
+def test_a_short_run_takes_the_rule_untimed(small_dataset, tmp_path, monkeypatch):
+    monkeypatch.setattr(training, "choose_micro_batch", _refuse_to_measure)
+    train(
+        small_dataset, tmp_path, profile("ci", batch_size=32, device="cpu", precision="fp32"), progress=False
+    )
+    env = json.loads((tmp_path / "environment.json").read_text())
+    assert env["micro_batch"] == 16 and "micro_batch_rates" not in env
