@@ -212,8 +212,8 @@ def time_micro_batches(
 
 def choose_micro_batch(data, cfg: TrainConfig, device, precision: str) -> tuple[int, dict[int, float]]:
     """The fastest micro-batch for ``cfg`` on this machine, measured: each of
-    ``devices.micro_batch_candidates`` timed on a throwaway network (:func:`time_micro_batches`; about
-    10 s at batch 32 and 20 s at batch 100 on a 2-core AVX2 CPU). Returns (the fastest, images/s of
+    ``devices.micro_batch_candidates`` timed on a throwaway network (:func:`time_micro_batches`; 11-13 s
+    at batch 32 and 29-35 s at batch 100 on a 2-core AVX2 EPYC, docs/speed.md). Returns (the fastest, images/s of
     each); with one candidate (bf16, a GPU) it, untimed, and ``{}``. Leaves torch's random state as it was."""
     candidates = micro_batch_candidates(cfg.batch_size, device, precision)
     if len(candidates) == 1:
