@@ -255,3 +255,42 @@ def test_where_fail_and_agreement_figures_have_colour_bar_and_legend():
     fig = figures.agreement_figure(true, pred, titles=list("abcd"))
     legend = fig.legends[0]
     assert [t.get_text() for t in legend.get_texts()] == list(AGREEMENT)
+
+
+def test_time_to_quality_figure_plots_both_measures_against_images_and_minutes():
+    results = {
+        "images": 3000,
+        "points": 3,
+        "curves": {
+            "quick": {
+                "iteration": [10, 20, 30],
+                "minutes": [1.0, 2.0, 3.0],
+                "mask_match": [None, 0.7, 0.8],  # no body mode at the first point
+                "appearance_match": [None, 0.96, 0.97],
+                "died": None,
+            },
+            "lr 4e-3": {
+                "iteration": [10],
+                "minutes": [1.5],
+                "mask_match": [0.5],
+                "appearance_match": [0.95],
+                "died": "x",
+            },
+        },
+    }
+    fig = figures.time_to_quality_figure(results)
+    (mask_images, mask_minutes), (app_images, app_minutes) = np.reshape(fig.axes, (2, 2))
+    quick = mask_images.lines[0]
+    assert list(quick.get_xdata()) == [2.0, 3.0] and list(quick.get_ydata()) == pytest.approx(
+        [70, 80]
+    )  # k images
+    assert list(mask_minutes.lines[0].get_xdata()) == [2.0, 3.0]  # minutes
+    assert list(app_minutes.lines[0].get_ydata()) == pytest.approx([96, 97])
+    assert list(app_images.lines[0].get_xdata()) == [2.0, 3.0]
+    died = [ln for ln in mask_images.lines if ln.get_marker() == "x"]
+    assert len(died) == 1 and list(died[0].get_xdata()) == [1.0]  # the schedule that died ends in an x
+    assert mask_images.get_xlabel() == "" and "images" in app_images.get_xlabel()
+    assert "minutes" in app_minutes.get_xlabel()
+    paper = [ln for ln in mask_minutes.lines if ln.get_linestyle() == ":"]
+    assert paper and paper[0].get_ydata()[0] == pytest.approx(88.8)
+    plt.close(fig)

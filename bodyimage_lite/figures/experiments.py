@@ -5,6 +5,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
+from bodyimage_lite.config import PAPER_RESULTS
 from bodyimage_lite.figures.common import (
     legends_below,
     legible,
@@ -81,31 +82,57 @@ def sample_efficiency_figure(curves: dict, results: dict):
 
 
 def time_to_quality_figure(results: dict):
-    """Validation mask match against CPU minutes of training, one line per schedule; a schedule whose
-    error branch died ends in an x. ``results``: :func:`bodyimage_lite.experiments.time_to_quality.run_time_to_quality`'s."""
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    for name, c in results["curves"].items():
-        pts = [(t, 100 * m) for t, m in zip(c["minutes"], c["mask_match"]) if m is not None]
+    """Validation mask match (top) and appearance match (bottom) of each schedule, one colour each,
+    against the images it has seen (left) and its training CPU minutes (right); a schedule whose
+    error branch died ends in an x; dotted, the paper's numbers (its test set, after 5 M images).
+    Points without a body mode are left out. ``results``:
+    :func:`bodyimage_lite.experiments.time_to_quality.run_time_to_quality`'s. Returns the Figure."""
+    fig, axes = plt.subplots(2, 2, figsize=(9.6, 6.4), sharex="col", sharey="row")
+    per_point = results["images"] / results["points"]  # every schedule stops after equal images
+    lows = {"mask_match": 100.0, "appearance_match": 100.0}
+    for colour, (name, c) in zip(
+        plt.rcParams["axes.prop_cycle"].by_key()["color"] * 4, results["curves"].items()
+    ):
         label = name + (" (error branch died)" if c.get("died") else "")
-        (line,) = ax.plot(*zip(*pts), "-o", label=label) if pts else ax.plot([], [], "-o", label=label)
-        if c.get("died"):
-            ax.plot(
-                [pts[-1][0] if pts else 0],
-                [pts[-1][1] if pts else 0],
-                "x",
-                color=line.get_color(),
-                ms=10,
-                mew=2,
-            )
-    ax.set(
-        xlabel="training CPU minutes",
-        ylabel="mask match on the validation set (%)",
-        ylim=(0, 100),
-        title=f"{results['images'] // 1000} k images per schedule",
-    )
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=9, loc="lower right")
-    fig.tight_layout()
+        for row, measure in enumerate(("mask_match", "appearance_match")):
+            pts = [
+                ((i + 1) * per_point / 1000, minutes, 100 * v)
+                for i, (minutes, v) in enumerate(zip(c["minutes"], c[measure]))
+                if v is not None
+            ]
+            lows[measure] = min([lows[measure], *(p[2] for p in pts)])
+            for col in (0, 1):
+                xs = [p[col] for p in pts]
+                ys = [p[2] for p in pts]
+                ax = axes[row, col]
+                ax.plot(xs, ys, "-o", color=colour, ms=4, label=label if (row, col) == (0, 0) else None)
+                if c.get("died") and pts:  # one that died before its first point is in the legend alone
+                    ax.plot(xs[-1:], ys[-1:], "x", color=colour, ms=10, mew=2)
+    for row, (measure, what) in enumerate((("mask_match", "mask match"), ("appearance_match", "appearance"))):
+        paper = 100 * PAPER_RESULTS[f"{measure}_mean"]
+        for ax in axes[row]:
+            ax.axhline(paper, color="0.35", ls=":", lw=1.2)
+            ax.grid(alpha=0.3)
+        axes[row, 1].annotate(
+            f"the paper: {percent(paper / 100)} (test set, 5 M images)",
+            (1, paper),
+            xycoords=("axes fraction", "data"),
+            xytext=(-4, 3),
+            textcoords="offset points",
+            ha="right",
+            va="bottom",
+            fontsize=8,
+            color="0.3",
+        )
+        step = 10 if measure == "mask_match" else 1
+        axes[row, 0].set(
+            ylabel=f"{what} on validation (%)", ylim=(max(0, (lows[measure] // step - 1) * step), 100)
+        )
+    axes[1, 0].set(xlabel="images seen (thousands)")
+    axes[1, 1].set(xlabel="training CPU minutes")
+    fig.suptitle(f"Time to quality: {results['images'] // 1000} k images per schedule")
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="lower center", ncol=2, fontsize=9, frameon=False)
+    fig.tight_layout(rect=(0, 0.05 + 0.03 * ((len(results["curves"]) - 1) // 2), 1, 1))
     return legible(fig)
 
 
