@@ -101,9 +101,9 @@ def time_to_quality_figure(results: dict):
                 if v is not None
             ]
             lows[measure] = min([lows[measure], *(p[2] for p in pts)])
+            ys = [p[2] for p in pts]
             for col in (0, 1):
                 xs = [p[col] for p in pts]
-                ys = [p[2] for p in pts]
                 ax = axes[row, col]
                 ax.plot(xs, ys, "-o", color=colour, ms=4, label=label if (row, col) == (0, 0) else None)
                 if c.get("died") and pts:  # one that died before its first point is in the legend alone
