@@ -42,7 +42,7 @@ from bodyimage_lite.experiments.ablation import run_ablation
 from bodyimage_lite.experiments.ceiling import run_ceiling
 from bodyimage_lite.experiments.comparison import comparison_table, run_comparison
 from bodyimage_lite.experiments.decomposition import run_decomposition
-from bodyimage_lite.experiments.error_branch import watch_error_branch
+from bodyimage_lite.experiments.error_branch import DEAD_RULE, watch_error_branch
 from bodyimage_lite.experiments.sample_efficiency import (
     ITERATIONS,
     SCENARIO_OF_DIMENSION,
@@ -201,7 +201,7 @@ def _cmd_error_branch(args) -> None:
         load_dataset(args.data), args.out, profile(args.profile, **overrides), args.until, args.every
     )
     dead = record["dead_from"]
-    state = f"dead from iteration {dead:,} (at most 0.1 % of its outputs above 0)" if dead else "alive"
+    state = f"dead from iteration {dead:,} ({DEAD_RULE})" if dead else "alive"
     print(
         f"error branch {state} (probed {len(record['iteration'])} times); wrote {Path(args.out) / 'error_branch.json'}"
     )

@@ -9,6 +9,10 @@ a fixed batch of training motor states:
 
 - ``positive``: the share of the final convolution's outputs above 0 (what the ReLU lets through; 0 is
   death), and the final convolution's bias (one value a colour channel);
+- ``spread``: how much ê changes with the posture (the standard deviation across the probed postures,
+  averaged over pixels and colours). A branch whose ê is the same for every posture is dead too, even
+  with outputs above 0: it cannot tell the body from the world, and it gets no useful gradient (its
+  layers saturated);
 - for every convolution of the error branch, the mean and standard deviation of its output (before the
   ReLU for the last one), to see where the activations drift;
 - from Adam's state, each error-branch layer's mean update size |LR m / (sqrt(v) + eps)|, to see which
@@ -33,11 +37,24 @@ from bodyimage_lite.training import DeadErrorBranchError, train_or_resume
 # The branch counts as dead from the first probe where fewer than this share of its final outputs are
 # above 0: what the ReLU lets through, and so the share of components that still get a gradient.
 DEAD_SHARE = 1e-3
+# ... or where ê hardly changes with the posture: below this spread (a trained network's is 0.04, the
+# clipped LR 4e-3 run's frozen branch 4e-6; docs/experiments.md, "Why the error branch dies").
+DEAD_SPREAD = 1e-4
+DEAD_RULE = f"at most {100 * DEAD_SHARE:g} % of its outputs above 0, or ê the same for every posture"
 
 
 def dead_from(record: dict) -> int | None:
-    """The first probed iteration at which the branch is dead (:data:`DEAD_SHARE`), or None."""
-    return next((i for i, p in zip(record["iteration"], record["positive"]) if p < DEAD_SHARE), None)
+    """The first probed iteration at which the branch is dead (:data:`DEAD_SHARE`, :data:`DEAD_SPREAD`;
+    records without ``spread`` are judged by the share alone), or None."""
+    spreads = record.get("spread") or [np.inf] * len(record["iteration"])
+    return next(
+        (
+            i
+            for i, p, s in zip(record["iteration"], record["positive"], spreads)
+            if p < DEAD_SHARE or s < DEAD_SPREAD
+        ),
+        None,
+    )
 
 
 def error_branch_layers(model) -> list[tuple[str, torch.nn.Module]]:
@@ -47,8 +64,9 @@ def error_branch_layers(model) -> list[tuple[str, torch.nn.Module]]:
 
 @torch.no_grad()
 def probe(model, motor_unit: torch.Tensor) -> dict:
-    """The error branch on ``motor_unit`` ((N, n_joints) in [-1, 1]): {"positive": share of the final
-    convolution's outputs > 0, "bias": its bias (3,), "layers": {name: [mean, std] of each conv's output}}."""
+    """The error branch on ``motor_unit`` ((N, n_joints) in [-1, 1], N >= 2): {"positive": share of the final
+    convolution's outputs > 0, "spread": ê's standard deviation across the N postures, averaged over its
+    (3, h, w) components, "bias": its bias (3,), "layers": {name: [mean, std] of each conv's output}}."""
     outputs, hooks = {}, []
     for name, module in error_branch_layers(model):
         hooks.append(module.register_forward_hook(lambda m, i, o, name=name: outputs.__setitem__(name, o)))
@@ -62,6 +80,7 @@ def probe(model, motor_unit: torch.Tensor) -> dict:
     final = outputs[last_name].float()
     return {
         "positive": float((final > 0).float().mean()),
+        "spread": float(torch.relu(final).std(0).mean()),
         "bias": last.bias.float().tolist(),
         "layers": {n: [float(o.float().mean()), float(o.float().std())] for n, o in outputs.items()},
     }
@@ -93,13 +112,14 @@ def update_sizes(state: dict, model, lr: float) -> dict:
 def watch_error_branch(data, out, cfg, until: int, every: int = 50, n_probe: int = 64) -> dict:
     """Train ``cfg`` on ``data`` into run folder ``out`` up to iteration ``until``, probing the error
     branch every ``every`` iterations (:func:`probe`, :func:`update_sizes`). Continues where a previous
-    call stopped. Returns and writes ``out/error_branch.json``: {"iteration", "positive", "bias",
+    call stopped. Returns and writes ``out/error_branch.json``: {"iteration", "positive", "spread", "bias",
     "layers", "updates"} lists, "dead_from" (:func:`dead_from`) and "died": None or the loop's message
     (it stops a run dead for 300 iterations); plus ``error_branch.png``."""
     out = Path(out)
     record = read_json(out / "error_branch.json") or {
         "iteration": [],
         "positive": [],
+        "spread": [],
         "bias": [],
         "layers": [],
         "updates": [],
@@ -119,6 +139,7 @@ def watch_error_branch(data, out, cfg, until: int, every: int = 50, n_probe: int
         p = probe(model, motor)
         record["iteration"].append(ck.iteration)
         record["positive"].append(p["positive"])
+        record["spread"].append(p["spread"])
         record["bias"].append(p["bias"])
         record["layers"].append(p["layers"])
         record["updates"].append(update_sizes(ck.state, model, lr_at(cfg, ck.iteration - 1)))

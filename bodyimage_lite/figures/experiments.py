@@ -173,7 +173,8 @@ def error_branch_figure(record: dict):
     """The error branch along a run (:func:`bodyimage_lite.experiments.error_branch.watch_error_branch`):
     left, the share of the final convolution's outputs above 0 (near 0: the ReLU passes nothing, the
     branch is dead from ``record["dead_from"]``) and that convolution's bias per colour channel; middle, the standard deviation of each
-    error-branch layer's output (log scale: a blow-up shows as a jump); right, each layer's mean Adam
+    error-branch layer's output (log scale: a blow-up shows as a jump) and, in black, how much ê changes
+    with the posture (near 0: a frozen branch, dead too); right, each layer's mean Adam
     update size (log scale). Returns the Figure."""
     fig, (ax, cx, bx) = plt.subplots(1, 3, figsize=(13.5, 3.8))
     its = record["iteration"]
@@ -189,6 +190,9 @@ def error_branch_figure(record: dict):
     for name in names:
         cx.plot(its, [layer[name][1] for layer in record["layers"]], "-", label=name)
         bx.plot(its, [u.get(name, np.nan) for u in record["updates"]], "-", label=name)
+    if record.get("spread"):
+        cx.plot(its, record["spread"], "-", color="k", lw=2, label="ê across postures")
+        cx.legend(fontsize=7, loc="lower left")
     cx.set(xlabel="iteration", ylabel="std of the layer's output", yscale="log", title="activations by layer")
     bx.set(xlabel="iteration", ylabel="mean |Adam update|", yscale="log", title="update size by layer")
     for axis in (ax, bx, cx):
