@@ -192,7 +192,7 @@ def error_branch_figure(record: dict):
         bx.plot(its, [u.get(name, np.nan) for u in record["updates"]], "-", label=name)
     if record.get("spread"):
         cx.plot(its, record["spread"], "-", color="k", lw=2, label="ê across postures")
-        cx.legend(fontsize=7, loc="lower left")
+        cx.legend(fontsize=7, loc="best", ncol=2)
     cx.set(xlabel="iteration", ylabel="std of the layer's output", yscale="log", title="activations by layer")
     bx.set(xlabel="iteration", ylabel="mean |Adam update|", yscale="log", title="update size by layer")
     for axis in (ax, bx, cx):
