@@ -325,7 +325,15 @@ def test_each_copy_of_a_headline_number_is_metrics_json(path, claim, name, form)
     assert not wrong, f"{path}: {claim!r} says {wrong[0]!r}, but data/pretrained/metrics.json gives {want!r}"
 
 
+# Another run's number that equals a headline number by chance (file, literal text around it): not a copy.
+COINCIDENCES = [
+    ("docs/experiments.md", "82.8 % / 97.1 %, T = 0.097 (120 min)"),  # ema at 308 k; the shipped gmm-log mask
+]
+
+
 def test_every_copy_of_a_headline_number_is_registered():
+    for rel, context in COINCIDENCES:  # a stale exemption would hide nothing, so it must still be there
+        assert context in _read(ROOT / rel), f"{rel} no longer has {context!r}: take it out of COINCIDENCES"
     forms = _forms(_metrics())
     headline = {text: name for (name, form), text in forms.items() if name in SWEPT and form != "std"}
     loose = []
@@ -337,6 +345,9 @@ def test_every_copy_of_a_headline_number_is_registered():
         ]
         if path == README:
             covered.append(_results_table(text)[1])
+        covered += [
+            (m.start(), m.end()) for f, c in COINCIDENCES if f == rel for m in re.finditer(re.escape(c), text)
+        ]
         for hit in PERCENT.finditer(text):
             if hit.group() in headline and not any(a <= hit.start() < b for a, b in covered):
                 loose.append(f"{rel}: ...{text[max(0, hit.start() - 60) : hit.end() + 20]}...")
