@@ -64,6 +64,13 @@ from bodyimage_lite.threshold import ThresholdError, threshold_for_model
 # (choose_micro_batch: seconds, against the minutes such a run trains); a shorter one takes the rule.
 MEASURE_MICRO_BATCH_FROM = 1000
 DEAD_ROWS = 30  # logged rows (10 iterations each) of e_hat == 0 everywhere before we call it dead
+# A branch whose ê no longer changes with the posture is dead too (it cannot tell the body from the world)
+# though L_err does not show it: ê's spread across postures (:func:`error_spread`) below DEAD_SPREAD (a
+# trained network's is 0.04, living runs' >= 0.005 from iteration 30, a frozen one's 2e-6;
+# docs/experiments.md, "Why the error branch dies") at FROZEN_CHECKS checks FROZEN_EVERY iterations apart.
+DEAD_SPREAD = 1e-4
+FROZEN_EVERY, FROZEN_CHECKS = 100, 3
+FROZEN_POSTURES = 32  # the first training samples' motor states, the same at every check
 
 
 class DeadErrorBranchError(SettingError):
@@ -97,6 +104,12 @@ def training_step(
         torch.nn.utils.clip_grad_norm_(model.parameters(), grad_clip)
     opt.step()
     return l_rec_sum + alpha * l_err_sum, l_rec_sum, l_err_sum
+
+
+def error_spread(e_hat: torch.Tensor) -> float:
+    """How much the predicted error ê ((N, 3, h, w), N >= 2 postures, >= 0) changes with the posture: its
+    standard deviation across the N postures, averaged over the (3, h, w) components."""
+    return float(e_hat.float().std(0).mean())
 
 
 def make_optimizer(model: BodyImageNet, cfg: TrainConfig) -> torch.optim.Optimizer:
@@ -465,6 +478,17 @@ def _begin(
     return model, opt, gen, average, start, history
 
 
+@torch.no_grad()
+def _frozen_check(model, motor, checks: int, device, precision) -> tuple[int, float]:
+    """One check of the error branch on the fixed postures ``motor``: (consecutive checks with a frozen ê,
+    counting this one, and ê's spread). An ê of 0 everywhere is left to the dead-ReLU rule (DEAD_ROWS)."""
+    with autocast(device, precision):
+        e_hat = model(motor)[1]
+    spread = error_spread(e_hat)
+    frozen = spread < DEAD_SPREAD and bool((e_hat > 0).any())
+    return (checks + 1 if frozen else 0), spread
+
+
 def _train(
     data, out, cfg, resume, progress, progress_sample, until, loss_fn, device, precision
 ) -> TrainingResult:
@@ -493,7 +517,8 @@ def _train(
         disable=not progress,
         smoothing=0.05,
     )
-    it, dead_rows, t0 = start, 0, time.perf_counter()
+    it, dead_rows, frozen_checks, t0 = start, 0, 0, time.perf_counter()
+    probe_motor = tensors.motor[: min(FROZEN_POSTURES, tensors.n)]
 
     def save_state():
         _save_checkpoint(ckpt_path, model, opt, gen, it, history, cfg, average)
@@ -527,6 +552,20 @@ def _train(
                         f"again with a lower lr_start (this run: {cfg.lr_start:g}) or another seed.",
                         "lr_start",
                     )
+                if it % FROZEN_EVERY == 0 and len(probe_motor) >= 2:
+                    frozen_checks, spread = _frozen_check(
+                        model, probe_motor, frozen_checks, device, precision
+                    )
+                    if frozen_checks >= FROZEN_CHECKS:
+                        save_state()
+                        raise DeadErrorBranchError(
+                            f"the error branch froze near iteration {it - FROZEN_EVERY * (FROZEN_CHECKS - 1)}: "
+                            f"it predicts the same error for every posture (its spread across postures "
+                            f"{spread:.1e}, below {DEAD_SPREAD:g}; a trained network's is about 0.04), so it "
+                            "cannot tell the body from the world. Train again with a lower lr_start (this run: "
+                            f"{cfg.lr_start:g}), a lower error_lr_scale (--error-lr-scale 0.5) or another seed.",
+                            "lr_start",
+                        )
                 rate = bar.format_dict.get("rate")  # iterations/s, smoothed; None before the first
                 bar.set_postfix(
                     images_s=f"{rate * cfg.batch_size:.0f}" if rate else "?",

@@ -152,6 +152,25 @@ def test_a_dead_error_branch_stops_the_run_with_advice(small_dataset, tmp_path, 
     assert (tmp_path / "dead" / "checkpoint.pt").exists()
 
 
+def test_a_frozen_error_branch_stops_the_run_with_advice(small_dataset, tmp_path, monkeypatch):
+    """An error branch whose ê is the same for every posture (not 0: L_err does not show it) is dead too."""
+
+    class Frozen(BodyImageNet):  # ê averaged over the batch: above 0, but one ê for every posture
+        def forward(self, m):
+            s_hat, e_hat = super().forward(m)
+            return s_hat, e_hat.mean(0, keepdim=True).expand_as(e_hat) + 0.01
+
+    monkeypatch.setattr(training, "BodyImageNet", Frozen)
+    cfg = profile("ci", iterations=400, batch_size=2, filters=4, checkpoint_every=1000)
+    with pytest.raises(training.DeadErrorBranchError, match=r"froze near iteration 100: .* same error"):
+        train(small_dataset, tmp_path / "frozen", cfg, progress=False)
+    assert (tmp_path / "frozen" / "checkpoint.pt").exists()
+    assert read_losses(tmp_path / "frozen")[-1][0] == 100 * training.FROZEN_CHECKS  # stopped at the 3rd check
+    # the rule's measure: the spread across postures, 0 for identical ones, the std for two
+    assert training.error_spread(torch.ones(4, 3, 2, 2)) == 0.0
+    assert training.error_spread(torch.tensor([0.0, 2.0]).reshape(2, 1, 1, 1)) == pytest.approx(2**0.5)
+
+
 def test_schedule_curves_follow_the_paper():
     c = schedule_curves()
     assert c["lr"][0] == pytest.approx(1e-3) and c["lr"][-1] == pytest.approx(1e-5)

@@ -32,14 +32,12 @@ from bodyimage_lite.figures import error_branch_figure, save_figure
 from bodyimage_lite.runs import load_checkpoint, read_json, write_json
 from bodyimage_lite.schedules import lr_at
 from bodyimage_lite.subsets import random_subset
-from bodyimage_lite.training import DeadErrorBranchError, train_or_resume
+from bodyimage_lite.training import DEAD_SPREAD, DeadErrorBranchError, error_spread, train_or_resume
 
 # The branch counts as dead from the first probe where fewer than this share of its final outputs are
 # above 0: what the ReLU lets through, and so the share of components that still get a gradient.
 DEAD_SHARE = 1e-3
-# ... or where ê hardly changes with the posture: below this spread (a trained network's is 0.04, the
-# clipped LR 4e-3 run's frozen branch 4e-6; docs/experiments.md, "Why the error branch dies").
-DEAD_SPREAD = 1e-4
+# ... or where ê hardly changes with the posture: below training.DEAD_SPREAD (the training loop's rule).
 DEAD_RULE = f"at most {100 * DEAD_SHARE:g} % of its outputs above 0, or ê the same for every posture"
 
 
@@ -80,7 +78,7 @@ def probe(model, motor_unit: torch.Tensor) -> dict:
     final = outputs[last_name].float()
     return {
         "positive": float((final > 0).float().mean()),
-        "spread": float(torch.relu(final).std(0).mean()),
+        "spread": error_spread(torch.relu(final)),
         "bias": last.bias.float().tolist(),
         "layers": {n: [float(o.float().mean()), float(o.float().std())] for n, o in outputs.items()},
     }
