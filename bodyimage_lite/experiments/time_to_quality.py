@@ -33,7 +33,7 @@ class Schedule:
 
 
 # The quick profile and, one at a time, the levers of issue "time to quality" (config.TrainConfig's
-# fields beyond the paper); combinations are added once the levers alone are screened.
+# fields beyond the paper); then the screened ones combined (docs/experiments.md, "Time to quality").
 SCHEDULES = (
     Schedule("quick", "quick: LR 2e-3, batch 32"),
     Schedule("warmup", "LR 4e-3, 5 % warm-up", {"lr_start": 4e-3, "warmup_fraction": 0.05}),
@@ -45,6 +45,13 @@ SCHEDULES = (
     Schedule("clip", "LR 4e-3, gradient norm clipped to 1", {"lr_start": 4e-3, "grad_clip": 1.0}),
     Schedule("errlr", "LR 4e-3, error branch at half", {"lr_start": 4e-3, "error_lr_scale": 0.5}),
     Schedule("filters16", "16 filters", {"filters": 16}),
+    # the weight average ahead at 352 k, with the higher LR that errlr keeps alive: an average pays most
+    # where the weights are noisiest
+    Schedule(
+        "ema-errlr",
+        "EMA 0.999, LR 4e-3, error branch at half",
+        {"ema_decay": 0.999, "lr_start": 4e-3, "error_lr_scale": 0.5},
+    ),
 )
 
 
