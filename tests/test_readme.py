@@ -328,6 +328,7 @@ def test_each_copy_of_a_headline_number_is_metrics_json(path, claim, name, form)
 # Another run's number that equals a headline number by chance (file, literal text around it): not a copy.
 COINCIDENCES = [
     ("docs/experiments.md", "82.8 % / 97.1 %, T = 0.097 (120 min)"),  # ema at 308 k; the shipped gmm-log mask
+    ("docs/experiments.md", "ema's 82.0 and 82.8 %)"),  # ema at 264 and 308 k, beside cosine
 ]
 
 
