@@ -52,6 +52,9 @@ SCHEDULES = (
         "EMA 0.999, LR 4e-3, error branch at half",
         {"ema_decay": 0.999, "lr_start": 4e-3, "error_lr_scale": 0.5},
     ),
+    # the two levers ahead at 352 k that cost nothing per image; the cosine's LR stays high longer, where
+    # an average of the weights has the most noise to take out
+    Schedule("ema-cosine", "EMA 0.999, cosine LR", {"ema_decay": 0.999, "lr_shape": "cosine"}),
 )
 
 
