@@ -101,3 +101,10 @@ def test_every_schedule_is_a_valid_change_of_the_quick_profile():
     for s in ttq.SCHEDULES[1:]:
         cfg = profile("quick", **s.train)  # a field that is not one raises here
         assert all(getattr(cfg, k) == v != getattr(quick, k) for k, v in s.train.items()), s.key
+
+
+def test_a_run_log_names_its_seed_once():
+    """A seed's curve is named for its seed ("ema, seed 1"); its log label does not say it twice."""
+    spec = sweep.RunSpec("ema, seed 1", 1, "r", None, None, {})
+    assert spec.label == "ema, seed 1"
+    assert sweep.RunSpec("ema", 0, "r", None, None, {}).label == "ema, seed 0"

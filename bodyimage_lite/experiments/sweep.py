@@ -121,7 +121,9 @@ class RunSpec:
 
     @property
     def label(self) -> str:
-        return f"{self.name}, seed {self.seed}"
+        """The row and the seed, for logs ("ema, seed 1"); a row named for its seed already keeps its name."""
+        seed = f"seed {self.seed}"
+        return self.name if self.name.endswith(seed) else f"{self.name}, {seed}"
 
 
 def _check_folder(spec: RunSpec, cfg) -> None:
