@@ -1,4 +1,4 @@
-"""Every relative link in the README and docs/ points at a file that exists and, with ``#anchor``, at a
+"""Every relative link in the README, docs/, the data folders' READMEs and the lessons' sources points at a file that exists and, with ``#anchor``, at a
 heading of that page (GitHub's anchors: lower case, punctuation dropped, spaces as hyphens, a repeated
 heading numbered ``-1``, ``-2``, ...). A heading reworded without its links fails here, with the page."""
 
@@ -11,7 +11,11 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PAGES = sorted([ROOT / "README.md", *(ROOT / "docs").glob("*.md")])
+# the guides, the data folders' READMEs and the lessons' sources (their markdown cells link to docs/)
+PAGES = sorted(
+    [ROOT / "README.md", *(ROOT / "docs").glob("*.md"), *(ROOT / "data").rglob("README.md")]
+    + sorted((ROOT / "notebooks").glob("0*.py"))
+)
 FENCED = re.compile(r"```.*?```", re.S)  # code blocks hold no links, and their "# comments" no headings
 LINK = re.compile(r"\]\(([^)\s]+)\)")
 
@@ -30,15 +34,19 @@ def anchors(page: Path) -> Iterator[str]:
         yield a if seen[a] == 0 else f"{a}-{seen[a]}"
 
 
-def test_github_anchor_rule():
+def test_github_anchor_rule(tmp_path):
     assert github_anchor("Think! 3.5") == "think-35"
     assert github_anchor("Time to quality at the quick profile's budget (352 k images)") == (
         "time-to-quality-at-the-quick-profiles-budget-352-k-images"
     )
-    assert list(anchors(Path(__file__))) == []  # a test file has no markdown headings
+    page = tmp_path / "page.md"
+    page.write_text(
+        "# Results\n```bash\n# not a heading\n```\n## Results\n### Think! 1.1\n", encoding="utf-8"
+    )
+    assert list(anchors(page)) == ["results", "results-1", "think-11"]
 
 
-@pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: str(p.relative_to(ROOT)))
 def test_relative_links_reach_their_file_and_heading(page):
     broken = []
     for target in LINK.findall(FENCED.sub("", page.read_text(encoding="utf-8"))):
