@@ -22,34 +22,35 @@ import sys
 import torch
 
 from bodyimage_lite import hardware
+from bodyimage_lite.cli import _add_train_overrides
 from bodyimage_lite.config import SettingError, TrainConfig, profile
 from bodyimage_lite.dataset import DatasetError, load_dataset
 from bodyimage_lite.devices import resolve_precision
 from bodyimage_lite.training import measure_speed
 
-FIELD_TYPES = {f.name: type(getattr(TrainConfig(), f.name)) for f in dataclasses.fields(TrainConfig)}
+# the training settings as `bodyimage train` reads them (one flag a TrainConfig field, its type), so that
+# a candidate's FIELD=VALUE means what --field VALUE means there
+SETTINGS = argparse.ArgumentParser(prog="--candidate", add_help=False, exit_on_error=False)
+_add_train_overrides(SETTINGS)
 
 
 def candidate(text: str) -> tuple[str, TrainConfig]:
     """``"filters=16,batch_size=64"`` -> (that text, the quick profile with those fields changed)."""
-    changes = {}
+    argv = []
     for part in text.split(","):
         key, sep, value = part.partition("=")
-        if not sep or key not in FIELD_TYPES:
-            raise SettingError(
-                f"candidate {text!r}: each change is FIELD=VALUE with a training setting as FIELD "
-                f"(e.g. filters=16); known: {', '.join(sorted(FIELD_TYPES))}"
-            )
-        kind = FIELD_TYPES[key]
-        try:
-            if kind is bool and value.lower() not in ("true", "false"):
-                raise ValueError
-            changes[key] = value.lower() == "true" if kind is bool else kind(value)
-        except ValueError:
-            raise SettingError(
-                f"candidate {text!r}: {key} takes {'an' if kind is int else 'a'} {kind.__name__}; got {value!r}"
-            ) from None
-    return text, profile("quick", **changes)
+        argv += ["--" + key.replace("_", "-"), value] if sep else [part]
+    known = ", ".join(f.name for f in dataclasses.fields(TrainConfig))
+    try:
+        changes, unknown = SETTINGS.parse_known_args(argv)
+    except argparse.ArgumentError as e:
+        raise SettingError(f"candidate {text!r}: {e}") from None
+    if unknown:
+        raise SettingError(
+            f"candidate {text!r}: each change is FIELD=VALUE with a training setting as FIELD (e.g. "
+            f"filters=16); known: {known}"
+        )
+    return text, profile("quick", **vars(changes))
 
 
 def main(argv=None) -> None:
