@@ -55,6 +55,10 @@ SCHEDULES = (
     # the two levers ahead at 352 k that cost nothing per image; the cosine's LR stays high longer, where
     # an average of the weights has the most noise to take out
     Schedule("ema-cosine", "EMA 0.999, cosine LR", {"ema_decay": 0.999, "lr_shape": "cosine"}),
+    # 16 filters (the time lever: about three times the images a second) with the per-image levers, at
+    # its own budget of about 1 M images
+    Schedule("filters16-ema", "16 filters, EMA 0.999", {"filters": 16, "ema_decay": 0.999}),
+    Schedule("filters16-cosine", "16 filters, cosine LR", {"filters": 16, "lr_shape": "cosine"}),
 )
 
 
