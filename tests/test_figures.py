@@ -293,4 +293,18 @@ def test_time_to_quality_figure_plots_both_measures_against_images_and_minutes()
     assert "minutes" in app_minutes.get_xlabel()
     paper = [ln for ln in mask_minutes.lines if ln.get_linestyle() == ":"]
     assert paper and paper[0].get_ydata()[0] == pytest.approx(88.8)
+    assert fig._suptitle.get_text() == "Time to quality: 3 k images per schedule"
+    plt.close(fig)
+
+
+def test_time_to_quality_figure_draws_a_longer_sweeps_curve_by_its_own_budget():
+    short = {"iteration": [10, 20], "minutes": [1.0, 2.0], "mask_match": [0.7, 0.8]}
+    short["appearance_match"] = [0.96, 0.97]
+    longer = {"iteration": [30, 60], "minutes": [1.5, 3.0], "mask_match": [0.75, 0.85]}
+    longer.update(appearance_match=[0.96, 0.98], images=6000, points=2)
+    fig = figures.time_to_quality_figure({"images": 2000, "points": 2, "curves": {"a": short, "b": longer}})
+    mask_images = fig.axes[0]
+    assert list(mask_images.lines[0].get_xdata()) == [1.0, 2.0]  # 1 k images a point
+    assert list(mask_images.lines[1].get_xdata()) == [3.0, 6.0]  # 3 k images a point
+    assert fig._suptitle.get_text() == "Time to quality: 2 k or 6 k images per schedule"
     plt.close(fig)

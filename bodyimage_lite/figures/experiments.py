@@ -86,14 +86,17 @@ def time_to_quality_figure(results: dict):
     against the images it has seen (left) and its training CPU minutes (right); a schedule whose
     error branch died ends in an x; dotted, the paper's numbers (its test set, after 5 M images).
     Points without a body mode are left out. ``results``:
-    :func:`bodyimage_lite.experiments.time_to_quality.run_time_to_quality`'s. Returns the Figure."""
+    :func:`bodyimage_lite.experiments.time_to_quality.run_time_to_quality`'s; a curve with its own
+    ``images`` and ``points`` (one of a longer sweep, drawn beside shorter ones) stops by those.
+    Returns the Figure."""
     fig, axes = plt.subplots(2, 2, figsize=(9.6, 6.4), sharex="col", sharey="row")
-    per_point = results["images"] / results["points"]  # every schedule stops after equal images
     lows = {"mask_match": 100.0, "appearance_match": 100.0}
     for colour, (name, c) in zip(
         plt.rcParams["axes.prop_cycle"].by_key()["color"] * 4, results["curves"].items()
     ):
         label = name + (" (error branch died)" if c.get("died") else "")
+        # a sweep's schedules stop after equal images
+        per_point = c.get("images", results["images"]) / c.get("points", results["points"])
         for row, measure in enumerate(("mask_match", "appearance_match")):
             pts = [
                 ((i + 1) * per_point / 1000, minutes, 100 * v)
@@ -130,7 +133,8 @@ def time_to_quality_figure(results: dict):
         )
     axes[1, 0].set(xlabel="images seen (thousands)")
     axes[1, 1].set(xlabel="training CPU minutes")
-    fig.suptitle(f"Time to quality: {results['images'] // 1000} k images per schedule")
+    budgets = sorted({c.get("images", results["images"]) // 1000 for c in results["curves"].values()})
+    fig.suptitle(f"Time to quality: {' or '.join(f'{b} k' for b in budgets)} images per schedule")
     fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="lower center", ncol=2, fontsize=9, frameon=False)
     fig.tight_layout(rect=(0, 0.05 + 0.03 * ((len(results["curves"]) - 1) // 2), 1, 1))
     return legible(fig)
