@@ -180,6 +180,10 @@ class TrainConfig:
 PROFILES: dict[str, TrainConfig] = {
     "paper": TrainConfig(),
     "quick": TrainConfig(iterations=11_000, batch_size=32, lr_start=2e-3, checkpoint_every=500),
+    # The paper's network (32 filters) at batch 32 and LR 2e-3 for 352 k images: the base that every
+    # experiment's runs change one thing of (the ablation, sample efficiency, time to quality, sweeps),
+    # kept apart from "quick" so that their shipped results stay what they measured.
+    "quick32": TrainConfig(iterations=11_000, batch_size=32, lr_start=2e-3, checkpoint_every=500),
     "ci": TrainConfig(iterations=30, batch_size=8, filters=8, checkpoint_every=10),
     # Lesson 03's own run: meant for 30x40 images (``Dataset.halved``), with 16 filters (about a sixteenth
     # of the paper's arithmetic an image); 112 k images, 3.8 min on a 2-core AVX2 EPYC, and a body mode

@@ -204,7 +204,7 @@ def lesson_model(train_ds=None, fast=None, run_dir=None, prefer_pretrained=True,
         train_ds, _ = lesson_data(fast, verbose=False, progress=progress)
     name = "ci" if fast else "small"
     run = Path(run_dir) if run_dir is not None else RUN_CACHE / f"{name}_n{len(train_ds)}"
-    cfg = profile("ci") if fast else profile("quick", **SMALL_PROFILE)
+    cfg = profile("ci") if fast else profile("quick32", **SMALL_PROFILE)
     same = _same_training(run, cfg, train_ds)
     made = not (same and runs.is_finished(run))
     if run.exists() and not same:

@@ -39,6 +39,9 @@ def test_profiles_and_overrides():
     assert PROFILES["paper"].iterations == 50_000 and PROFILES["paper"].batch_size == 100
     assert PROFILES["paper"].lr_start == 1e-3 and PROFILES["paper"].lr_end == 1e-5
     assert profile("quick", batch_size=7).batch_size == 7
+    # the experiments' base: the paper's network for 352 k images, whatever the quick profile becomes
+    base = PROFILES["quick32"]
+    assert (base.filters, base.iterations * base.batch_size, base.lr_start) == (32, 352_000, 2e-3)
     with pytest.raises(ValueError, match="unknown profile"):
         profile("fast")
     with pytest.raises(ValueError, match="unknown training setting"):

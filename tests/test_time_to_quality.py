@@ -92,14 +92,14 @@ def test_a_curve_interrupted_between_points_keeps_its_minutes(small_dataset, tmp
     assert "carried_minutes" not in curve
 
 
-def test_every_schedule_is_a_valid_change_of_the_quick_profile():
-    """Each curve's settings are TrainConfig fields with allowed values, and differ from the quick profile
-    (but the baseline, which changes nothing); keys are unique run folders."""
+def test_every_schedule_is_a_valid_change_of_the_experiments_base():
+    """Each curve's settings are TrainConfig fields with allowed values, and differ from the experiments'
+    base profile, ``quick32`` (but the baseline, which changes nothing); keys are unique run folders."""
     keys = [s.key for s in ttq.SCHEDULES]
     assert len(set(keys)) == len(keys) and keys[0] == "quick" and not ttq.SCHEDULES[0].train
-    quick = profile("quick")
+    quick = profile("quick32")
     for s in ttq.SCHEDULES[1:]:
-        cfg = profile("quick", **s.train)  # a field that is not one raises here
+        cfg = profile("quick32", **s.train)  # a field that is not one raises here
         assert all(getattr(cfg, k) == v != getattr(quick, k) for k, v in s.train.items()), s.key
 
 

@@ -80,7 +80,7 @@ def ablation_sweep(
         if only and v.name not in only:
             continue
         train, val = _data(data_dir, v.data, n_train, n_val)
-        settings = {"profile": "quick", "iterations": iterations, "checkpoint_every": 500, **v.train}
+        settings = {"profile": "quick32", "iterations": iterations, "checkpoint_every": 500, **v.train}
         if device:
             settings["device"] = device
         for seed in range(seeds):

@@ -120,7 +120,7 @@ def babbling_sweep(
             )
             for split, n, seed in (("train", sizes[-1], TRAIN_SEED), ("test", n_test, TEST_SEED))
         )
-        settings = {"profile": "quick", "iterations": iterations, "checkpoint_every": 500}
+        settings = {"profile": "quick32", "iterations": iterations, "checkpoint_every": 500}
         if device:
             settings["device"] = device
         for n in sizes:

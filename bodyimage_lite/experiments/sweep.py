@@ -98,7 +98,7 @@ class RunSpec:
     ``train``, and ``score_on``, the set it is scored on (a validation set wherever runs are compared
     to choose among them, as in the ablation; never the test set then).
 
-    ``settings``: the training profile's name under ``"profile"`` (default ``quick``) and any
+    ``settings``: the training profile's name under ``"profile"`` (default ``quick32``, the experiments' base) and any
     ``TrainConfig`` overrides (iterations, init, precision, device, ...); ``seed`` is the training
     seed (initial weights, batch order), the data being the same for every seed. ``n_use``: train
     on the first n samples of the training set only (0: all of them). ``stops``: iterations at which
@@ -117,7 +117,7 @@ class RunSpec:
     def config(self):
         """The run's TrainConfig."""
         s = dict(self.settings)
-        return profile(s.pop("profile", "quick"), seed=self.seed, **s)
+        return profile(s.pop("profile", "quick32"), seed=self.seed, **s)
 
     @property
     def label(self) -> str:

@@ -97,7 +97,7 @@ def run_time_to_quality(
     train, val = DataSpec.of(train_path), DataSpec.of(val_path)
     specs = []
     for s in schedules:
-        batch = s.train.get("batch_size", profile("quick").batch_size)
+        batch = s.train.get("batch_size", profile("quick32").batch_size)
         iterations = images // batch
         if iterations < points:  # each point needs an iteration of its own
             raise SettingError(
@@ -106,7 +106,7 @@ def run_time_to_quality(
                 "images",
             )
         # checkpoints only at the stops (train writes one whenever it stops)
-        settings = {"profile": "quick", **s.train, "iterations": iterations, "checkpoint_every": 10**9}
+        settings = {"profile": "quick32", **s.train, "iterations": iterations, "checkpoint_every": 10**9}
         if device:
             settings["device"] = device
         stops = tuple(round(iterations * (i + 1) / points) for i in range(points))
