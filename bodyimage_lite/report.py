@@ -17,7 +17,7 @@ from bodyimage_lite.config import PAPER_RESULTS, TEST_SEED, TRAIN_SEED, SettingE
 from bodyimage_lite.dataset import ensure_dataset
 from bodyimage_lite.evaluation import evaluate
 from bodyimage_lite.formatting import mean_std, percent
-from bodyimage_lite.runs import is_finished, read_json, read_losses, write_text
+from bodyimage_lite.runs import is_finished, read_json, read_losses, run_settings_changed, write_text
 from bodyimage_lite.training import measure_speed, train_or_resume
 
 
@@ -129,6 +129,14 @@ def reproduce(
         sets[name] = ensure_dataset(path, n, seed, workers=workers)
     run = Path(runs_dir) / profile_name
     cfg = profile(profile_name)
+    changed = run_settings_changed(run, cfg)
+    if changed:  # e.g. a run of the kit's earlier quick profile, kept from before an update
+        raise SettingError(
+            f"{run} holds a run with other settings than the {profile_name!r} profile's (in "
+            f"{', '.join(changed)}), perhaps one of an earlier version of the kit; move it aside (e.g. to "
+            f"{run}-old) or delete it, then run again",
+            "profile",
+        )
     if is_finished(run):
         print(f"[2/4] {run} is already trained; using it (delete the folder to train again)")
     else:

@@ -1,5 +1,6 @@
 """evaluate, predict and reproduce, as a user runs them, with the shipped pretrained model."""
 
+import dataclasses
 import json
 import pathlib
 import shutil
@@ -11,7 +12,7 @@ import numpy as np
 import pytest
 import torch
 
-from bodyimage_lite import report
+from bodyimage_lite import config, report
 from bodyimage_lite.config import profile
 from bodyimage_lite.dataset import load_dataset
 from bodyimage_lite.evaluation import evaluate
@@ -243,3 +244,8 @@ def test_reproduce_says_how_long_training_will_take_before_it_trains(
         report.reproduce("ci", data, tmp_path / "runs", n_train=48, n_test=48)
     again = capsys.readouterr().out
     assert "is already trained; using it" in again and "expected: about" not in again
+    # the profile changed since (a kit update): the old run is named, not reported as the new profile's
+    monkeypatch.setitem(config.PROFILES, "ci", dataclasses.replace(config.PROFILES["ci"], filters=4))
+    with pytest.raises(config.SettingError, match=r"other settings than the 'ci' profile's \(in filters\)"):
+        report.reproduce("ci", data, tmp_path / "runs", n_train=48, n_test=48)
+    assert (tmp_path / "runs" / "ci" / "model.pt").exists()  # left as it was
