@@ -1,15 +1,15 @@
-"""A profile's budget in wall time: the quick profile's training speed against candidates', in the same run.
+"""A profile's budget in wall time: the experiments' base's training speed against candidates', in one run.
 
 Run:  .venv/bin/python benchmarks/bench_profiles.py [--candidate filters=16 ...] [--rounds 3] [--seconds 10]
       [--threads N] [--data data/pepper_train.npz]
 
 Each profile trains a throwaway network of its size for ``--seconds`` on the path ``train`` takes
 (``training.measure_speed``: the kit's memory layout, precision and micro-batch rule), ``--rounds`` times,
-interleaved (a shared machine drifts), and its median images/s is reported with its ratio to the quick
-profile's. The last column is the budget at equal time: the images a candidate trains in the wall time
-of the quick profile's 352 k, on this CPU at these threads (docs/experiments.md, "Time to quality at the
-quick profile's budget": 16 filters are compared there at equal CPU minutes). A candidate is the quick
-profile with ``FIELD=VALUE`` changes (``config.TrainConfig``'s fields: ``filters=16``, ``batch_size=64``).
+interleaved (a shared machine drifts), and its median images/s is reported with its ratio to the base's,
+``quick32`` (the paper's 32 filters at batch 32: the quick profile until 16 filters won its budget). The last
+column is the budget at equal time: the images a candidate trains in the wall time of the base's 352 k, on
+this CPU at these threads (docs/experiments.md, "Time to quality at the quick profile's budget": 16 filters
+are compared there at equal CPU minutes). A candidate is the base with ``FIELD=VALUE`` changes (``config.TrainConfig``'s fields: ``filters=16``, ``batch_size=64``).
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ _add_train_overrides(SETTINGS)
 
 
 def candidate(text: str) -> tuple[str, TrainConfig]:
-    """``"filters=16,batch_size=64"`` -> (that text, the quick profile with those fields changed)."""
+    """``"filters=16,batch_size=64"`` -> (that text, the base profile with those fields changed)."""
     argv = []
     for part in text.split(","):
         key, sep, value = part.partition("=")
@@ -50,7 +50,7 @@ def candidate(text: str) -> tuple[str, TrainConfig]:
             f"candidate {text!r}: each change is FIELD=VALUE with a training setting as FIELD (e.g. "
             f"filters=16); known: {known}"
         )
-    return text, profile("quick", **vars(changes))
+    return text, profile("quick32", **vars(changes))
 
 
 def main(argv=None) -> None:
@@ -62,7 +62,7 @@ def main(argv=None) -> None:
     parser.add_argument("--data", default="data/pepper_train.npz")
     args = parser.parse_args(argv)
     try:
-        profiles = [("quick", profile("quick"))] + [candidate(c) for c in args.candidate]
+        profiles = [("quick32", profile("quick32"))] + [candidate(c) for c in args.candidate]
         data = load_dataset(args.data)
     except (SettingError, DatasetError) as e:
         sys.exit(f"bench_profiles: {e}")
@@ -79,14 +79,16 @@ def main(argv=None) -> None:
         print(f"round {r + 1}: " + ", ".join(f"{n} {v[-1]:.1f}" for n, v in rates.items()) + " images/s")
     quick_cfg = profiles[0][1]
     quick_images = quick_cfg.iterations * quick_cfg.batch_size
-    quick = statistics.median(rates["quick"])
-    print(f"\n| profile | images/s (median of {args.rounds}) | against quick | images in quick's wall time |")
+    quick = statistics.median(rates["quick32"])
+    print(
+        f"\n| profile | images/s (median of {args.rounds}) | against quick32 | images in quick32's wall time |"
+    )
     print("|---|---|---|---|")
     for name, _ in profiles:
         rate = statistics.median(rates[name])
         print(f"| {name} | {rate:.1f} | {rate / quick:.2f}x | {quick_images * rate / quick / 1e3:,.0f} k |")
     print(
-        f"\n(quick: {quick_images / 1e3:,.0f} k images, {quick_images / quick / 60:.0f} min of training at this rate)"
+        f"\n(quick32: {quick_images / 1e3:,.0f} k images, {quick_images / quick / 60:.0f} min of training at this rate)"
     )
 
 

@@ -266,7 +266,7 @@ def main() -> None:
     info, precision, peaks = describe_machine(threads)
     kind = "AMX-BF16" if "AMX-BF16" in info.features else "AVX2" if "AVX2" in info.features else None
     targets = TARGETS.get(kind, (None, None))
-    quick = profile("quick")
+    quick = profile("quick32")  # the paper's network at batch 32, the step the tables below measure
     paper = ModelConfig().filters
     known = {100: (paper, targets[0]), quick.batch_size: (quick.filters, targets[1])}
     for batch in args.batch or (100, quick.batch_size):
