@@ -329,6 +329,9 @@ def test_each_copy_of_a_headline_number_is_metrics_json(path, claim, name, form)
 COINCIDENCES = [
     ("docs/experiments.md", "82.8 % / 97.1 %, T = 0.097 (120 min)"),  # ema at 308 k; the shipped gmm-log mask
     ("docs/experiments.md", "ema's 82.0 and 82.8 %)"),  # ema at 264 and 308 k, beside cosine
+    ("docs/experiments.md", "(159 min) | 82.8 % |"),  # ema seed 0 at 308 k, beside seed 1
+    ("docs/experiments.md", "the two seeds' mean (82.8 %)"),  # ema's mean at 352 k
+    ("docs/experiments.md", "| 82.8 % (seed 0 83.7 %"),  # the same, in the table of levers
 ]
 
 
