@@ -451,7 +451,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--profile",
         default="quick",
         choices=sorted(PROFILES),
-        help="paper (50k x 100), quick (a class's CPU, default) or ci (seconds)",
+        help="paper (50k x 100), quick (a class's CPU, default: 16 filters, 33k x 32), quick32 (the "
+        "experiments' base: the paper's network, 11k x 32), lesson or ci (seconds)",
     )
     again = p.add_mutually_exclusive_group()
     again.add_argument(

@@ -175,14 +175,17 @@ class TrainConfig:
     error_lr_scale: float = 1.0  # the error branch's LR as a multiple of the LR
 
 
-# Named training profiles. "quick" fits a class's CPU: the paper's network and losses, batches of
-# 32 and an LR peak of 2e-3 (why: docs/experiments.md, "Choosing the quick profile").
+# Named training profiles. "quick" fits a class's CPU: the paper's losses and schedule shapes, batches
+# of 32, an LR peak of 2e-3 and 16 filters, a deviation from the paper's 32: in the wall time the paper's
+# network takes for 352 k images, 16 filters train three times the images and score 4 points more
+# (why: docs/experiments.md, "Choosing the quick profile" and "Time to quality").
 PROFILES: dict[str, TrainConfig] = {
     "paper": TrainConfig(),
-    "quick": TrainConfig(iterations=11_000, batch_size=32, lr_start=2e-3, checkpoint_every=500),
-    # The paper's network (32 filters) at batch 32 and LR 2e-3 for 352 k images: the base that every
-    # experiment's runs change one thing of (the ablation, sample efficiency, time to quality, sweeps),
-    # kept apart from "quick" so that their shipped results stay what they measured.
+    "quick": TrainConfig(iterations=33_000, batch_size=32, lr_start=2e-3, filters=16, checkpoint_every=500),
+    # The paper's network (32 filters) at batch 32 and LR 2e-3 for 352 k images: the quick profile until
+    # 2026-12-24 and the base that every experiment's runs change one thing of (the ablation, sample
+    # efficiency, time to quality, sweeps), kept apart from "quick" so that their results stay what they
+    # measured.
     "quick32": TrainConfig(iterations=11_000, batch_size=32, lr_start=2e-3, checkpoint_every=500),
     "ci": TrainConfig(iterations=30, batch_size=8, filters=8, checkpoint_every=10),
     # Lesson 03's own run: meant for 30x40 images (``Dataset.halved``), with 16 filters (about a sixteenth

@@ -201,12 +201,14 @@ for it in (0, 12_500, 25_000, 49_999):
     print(f"paper, iteration {it:6,d}: lr {lr:.2e}, alpha {alpha:.2f}")
 
 # %% [markdown]
-# The kit's profiles keep both shapes and change the length, the batch and the LR peak (`config.PROFILES`):
+# The kit's profiles keep both shapes and change the length, the batch, the LR peak and, for the quick one, the
+# network's width (`config.PROFILES`):
 #
 # | profile | iterations × batch | images | LR peak | 2-core Xeon with AMX-BF16 | 2-core EPYC, AVX2 only |
 # |---|---|---|---|---|---|
 # | `paper`: the pretrained model | 50,000 × 100 | 5 M | 1e-3 | about 4.5-6 h at the 240-330 images/s it was trained at on 2 threads; 89.3 % mask match | about 21 h (66 images/s) |
-# | `quick` (`make reproduce`) | 11,000 × 32 | 352 k | 2e-3 | 16.8 min measured; 82.4 % mask match | 94 min of training measured (81.5 % mask match; docs/speed.md) |
+# | `quick` (`make reproduce`), 16 filters | 33,000 × 32 | 1.06 M | 2e-3 | not measured | about 90 min of training expected (197 images/s on 2 threads); 86.5 % mask match on the validation set |
+# | `quick32`, the paper's 32 filters (the quick profile until 2026-12-24) | 11,000 × 32 | 352 k | 2e-3 | 16.8 min measured; 82.4 % mask match | 94 min of training measured (81.5 % mask match; docs/speed.md) |
 # | `lesson` (section 4), 30 × 40 images, 16 filters | 3,500 × 32 | 112 k | 2e-3 | not measured | 3.8 min measured |
 #
 # (docs/speed.md has the commands: the images/s come from `benchmarks/bench_training.py`.)
@@ -222,7 +224,7 @@ fig = figures.schedules_figure(
 # >
 # > *After your own attempt:* [an answer in the teacher's guide](../docs/teaching.md#think-33).
 # >
-# > **Think! 3.4** The quick profile uses an LR peak of 2e-3, twice the paper's. Why might a run with 14 times fewer
+# > **Think! 3.4** The quick profile uses an LR peak of 2e-3, twice the paper's. Why might a run with five times fewer
 # > images want a higher peak, and what can go wrong if it is too high? (docs/experiments.md, "Choosing the quick profile"
 # > has the measurements.)
 # >
@@ -342,6 +344,7 @@ fig = figures.losses_figure(pre_history, title="the pretrained model: 50,000 ite
 # - Adam; the LR falls linearly to 1e-5; α rises linearly from 0 over the first half, so the image branch learns
 #   first and the error branch gets a meaningful target.
 # - The paper's 5 M images take hours on a CPU (the pretrained model was trained so, over several sittings); the
-#   quick profile is 11,000 × 32 at an LR peak of 2e-3.
+#   quick profile is 33,000 × 32 at an LR peak of 2e-3 with 16 filters, which in the same time beats the paper's
+#   network trained on a third of the images.
 # - A short run predicts a blur and one lump of errors; the body's low-error mode grows with training.
 # - Next, lesson 4: the histogram of $\hat{\mathbf e}$, a 2-component Gaussian mixture, and the threshold T.

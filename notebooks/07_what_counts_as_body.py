@@ -180,8 +180,8 @@ for name, where in places.items():
 #
 # How do we know it is *late*? The shipped tool model was trained in three stages (`data/pretrained/README.md`),
 # each started from the weights of the one before (`bodyimage train ... --start-from`): the whole quick profile
-# (11,000 iterations of 32: 352 k images), then 15,000 iterations more (480 k images), then 40,000 more (1.28 M
-# images). All three are shipped and scored on a validation set of the tool scene (seed 2: neither the
+# of then (`quick32`: 11,000 iterations of 32, 352 k images), then 15,000 iterations more (480 k images), then
+# 40,000 more (1.28 M images). All three are shipped and scored on a validation set of the tool scene (seed 2: neither the
 # training nor the test seed). Here they are:
 
 # %%
@@ -199,7 +199,7 @@ plt.show()
 # sixth to nearly three quarters. The network draws the big forearm first, then the hand, and thin, small
 # things last (the stick is in view in about half the images and then covers some 80 pixels against the arm's
 # 760; lesson 05 found the same order for small arms). The first stick the kit tried was thinner still (1.2 cm);
-# after the quick profile ŝ at its pixels was the backgrounds' grey and 6.6 % of it was in the mask
+# after the `quick32` profile ŝ at its pixels was the backgrounds' grey and 6.6 % of it was in the mask
 # (`docs/scenarios.md`).
 #
 # Eq. 1 says nothing about *when*: the stick's pixels are as predictable from m as the hand's, so their
@@ -390,8 +390,8 @@ plt.show()
 # the arm's appearance is no longer predicted by m (section 4's first cell measured its spread), its
 # conditional variance given m grows towards the world's, and it stops being body. m still predicts *where* the
 # arm is, but not what it looks like, and the network learns the image and its error, not the silhouette.
-# Whether longer training separates arm and world again is open: a longer run on the same data (the quick
-# profile) lost its error branch (ê near 0 almost everywhere) from about iteration 1,300 and was stopped.
+# Whether longer training separates arm and world again is open: a longer run on the same data (profile
+# `quick32`) lost its error branch (ê near 0 almost everywhere) from about iteration 1,300 and was stopped.
 
 # %% [markdown]
 # ## 5. Reading Eq. 1 backwards

@@ -209,7 +209,7 @@ plt.show()
 #
 # *About 11 min; about 25 of 42 min by the end of this section.*
 #
-# `bodyimage babbling` trained the paper's network (the quick profile: batches of 32, LR peak 2e-3, 32 filters;
+# `bodyimage babbling` trained the paper's network (profile `quick32`: batches of 32, LR peak 2e-3, 32 filters;
 # 30 × 40 images) for **the same number of optimiser steps** on the first n babbled samples of one data set, for
 # each n, at 4 motor dimensions (the paper's arm) and at 6 (the arm and the head: `HeadYaw` and `HeadPitch` are
 # babbled too, and the camera moves with the head; `docs/scenarios.md`, scenario `head`). Each network is scored on a test set
@@ -325,7 +325,7 @@ for n in sizes:
 # *About 13 min; about 41 of 42 min by the end of this section.*
 #
 # Train the network yourself on a few hundred samples (compare with the experiment's smallest set), with the
-# experiment's settings (the quick profile, the same number of steps), score it like the experiment does
+# experiment's settings (profile `quick32`, the same number of steps), score it like the experiment does
 # (`evaluation.evaluate`: T from your training states, the mask match on the lesson's test set), and put your
 # point on the plot. Change `MY_SAMPLES` (and, if your machine is slow, `MY_ITERATIONS`; fewer steps than the
 # experiment's put your point on another footing) and run it again.
@@ -337,7 +337,7 @@ minutes = np.median([row["minutes"] for row in results["rows"].values() if row["
 if lesson_setup.is_fast():  # CI: the kit's tiny "ci" profile, seconds; it has barely learnt anything
     cfg = profile("ci")
 else:
-    cfg = profile("quick", iterations=MY_ITERATIONS, checkpoint_every=500)
+    cfg = profile("quick32", iterations=MY_ITERATIONS, checkpoint_every=500)
     print(f"the experiment's 4-D runs took about {minutes:.0f} min each on the machine that made them")
 mine = train_ds.subset(min(MY_SAMPLES, len(train_ds)))
 run_dir = Path(tempfile.mkdtemp(prefix="lesson08_")) / "run"

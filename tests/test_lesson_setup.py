@@ -115,7 +115,7 @@ def test_the_tool_models_training_stages_are_read_in_order_from_the_shipped_file
     stages = lesson_setup.training_stages("tool")
     assert [r["stage"] for r in stages][-1] == "final" and len(stages) >= 2
     images = [r["images"] for r in stages]
-    assert images == sorted(images) and images[0] == 11_000 * 32  # the quick profile first
+    assert images == sorted(images) and images[0] == 11_000 * 32  # quick32, the quick profile then, first
     final = json.loads((runs.PRETRAINED / "scenarios/tool/validation/metrics.json").read_text())
     assert stages[-1]["object_share"] == final["objects"]["tool"]["share_in_body_mask"]
     assert stages[-1]["mask_match"] == final["mask_match"]["mean"]
