@@ -30,6 +30,8 @@ from bodyimage_lite.formatting import mean_std, percent  # "89.3 %"; "89.3 ± 16
 
 ROOT = Path(__file__).resolve().parents[1]
 METRICS = ROOT / "data" / "pretrained" / "metrics.json"
+# the quick profile's scores on the same test set (docs/experiments.md, "Choosing the quick profile")
+QUICK_METRICS = ROOT / "data" / "pretrained" / "quick" / "metrics.json"
 README = ROOT / "README.md"
 # The files that repeat the headline numbers (the instructor notebooks are generated from the sources).
 FILES = sorted(
@@ -270,45 +272,55 @@ def _results_table(text: str) -> tuple[dict, tuple[int, int]]:
     return rows, (at, at + len(flat))
 
 
-def test_the_readme_results_table_is_metrics_json():
-    m = _metrics()
+def _column(m: dict, training: str) -> dict:
+    """A model's cells of the README's results table, from its metrics.json: {row label: cell}."""
     s = _summaries(m)
-    p = m["paper"]
-    cfg = m["training"]["train_config"]
-    arm = f"mask match, arm in view ({s['arm_in_view']['n']} of {m['n_test']})"
-    expected = {  # row label: (the paper's cell, the pretrained model's cell)
-        "training": (None, f"the paper's 5 M images ({cfg['iterations']:,} x {cfg['batch_size']})"),
-        "threshold T": (f"{p['threshold']}", f"{m['threshold']:.3f} (`{m['threshold_method']}`)"),
-        "mask match (IoU)": (
-            mean_std({"mean": p["mask_match_mean"], "std": p["mask_match_std"]}),
-            f"**{mean_std(s['mask'])}**",
-        ),
-        "appearance match": (
-            mean_std({"mean": p["appearance_match_mean"], "std": p["appearance_match_std"]}),
-            f"**{mean_std(s['appearance'])}**",
-        ),
+    return {
+        "training": training,
+        "threshold T": f"{m['threshold']:.3f} (`{m['threshold_method']}`)",
+        "mask match (IoU)": f"**{mean_std(s['mask'])}**",
+        "appearance match": f"**{mean_std(s['appearance'])}**",
         "the same under the authors' protocol (mask, appearance)": (
-            "",
-            f"{mean_std(s['authors_mask'])}, {mean_std(s['authors_appearance'])}",
+            f"{mean_std(s['authors_mask'])}, {mean_std(s['authors_appearance'])}"
         ),
-        arm: ("", mean_std(s["arm_in_view"])),
-        "with the log-domain GMM instead": (
-            "",
-            f"T = {_forms(m)['log_T', 'value']}: {percent(s['log_mask']['mean'])}",
+        f"mask match, arm in view ({s['arm_in_view']['n']} of {m['n_test']})": mean_std(s["arm_in_view"]),
+        "with the log-domain GMM instead": f"T = {_forms(m)['log_T', 'value']}: {percent(s['log_mask']['mean'])}",
+    }
+
+
+def test_the_readme_results_table_is_metrics_json():
+    """The paper's column is config.PAPER_RESULTS's, the pretrained model's column its metrics.json and
+    the quick profile's column data/pretrained/quick/metrics.json, cell by cell."""
+    m, quick = _metrics(), json.loads(QUICK_METRICS.read_text(encoding="utf-8"))
+    p = m["paper"]
+    cfg, qcfg = m["training"]["train_config"], quick["training"]["train_config"]
+    images = qcfg["iterations"] * qcfg["batch_size"]
+    columns = [
+        _column(m, f"the paper's 5 M images ({cfg['iterations']:,} x {cfg['batch_size']})"),
+        _column(
+            quick,
+            f"{images / 1e6:.2f} M images ({qcfg['iterations']:,} x {qcfg['batch_size']}), "
+            f"{qcfg['filters']} filters",
         ),
+    ]
+    paper = {
+        "mask match (IoU)": mean_std({"mean": p["mask_match_mean"], "std": p["mask_match_std"]}),
+        "appearance match": mean_std({"mean": p["appearance_match_mean"], "std": p["appearance_match_std"]}),
+        "threshold T": f"{p['threshold']}",
     }
     rows, _ = _results_table(_read(README))
-    assert set(rows) == set(expected), (
-        f"the README's results table has rows {sorted(rows)}; expected {sorted(expected)}"
+    assert set(rows) == set(columns[0]) == set(columns[1]), (
+        f"the README's results table has rows {sorted(rows)}; expected {sorted(columns[0])}"
     )
-    for label, (paper, pretrained) in expected.items():
-        if paper is not None:
-            assert rows[label][0] == paper, (
-                f"README results table, {label!r}, paper: {rows[label][0]!r}, not {paper!r}"
-            )
-        assert rows[label][1] == pretrained, (
-            f"README results table, {label!r}, pretrained: {rows[label][1]!r}, but metrics.json gives {pretrained!r}"
+    for label, want in paper.items():
+        assert rows[label][0] == want, (
+            f"README results table, {label!r}, paper: {rows[label][0]!r}, not {want!r}"
         )
+    for at, (name, column) in enumerate(zip(("pretrained", "quick"), columns), start=1):
+        for label, want in column.items():
+            assert rows[label][at] == want, (
+                f"README results table, {label!r}, {name}: {rows[label][at]!r}, but its metrics.json gives {want!r}"
+            )
 
 
 @pytest.mark.parametrize(
