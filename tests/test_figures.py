@@ -176,7 +176,7 @@ def test_schedules_figure_draws_the_kit_schedules():
         assert np.allclose(alphas, [schedules.alpha_at(cfg, int(i)) for i in its])
     text = "\n".join(_texts(fig))
     assert "paper: 50,000 × 100 = 5 M images" in text
-    assert "quick: 33,000 × 32 = 1.06 M images" in text
+    assert "quick: 33,000 × 32 = 1.1 M images" in text
     assert _smallest_font(fig) >= 10
     matplotlib.pyplot.close(fig)
 
