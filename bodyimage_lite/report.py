@@ -72,6 +72,9 @@ def results_table(metrics: dict) -> str:
     return "\n".join(rows)
 
 
+PAPER_FILTERS = TrainConfig().filters  # the paper's network width (the "paper" profile's)
+
+
 def write_report(run: Path, metrics: dict, cfg: TrainConfig, seconds: float, profile_name: str) -> Path:
     """``report.md`` in the run folder: the training, the table beside the paper, the figures."""
     timing = (read_json(run / "config.json") or {}).get("timing", {})
@@ -85,7 +88,8 @@ def write_report(run: Path, metrics: dict, cfg: TrainConfig, seconds: float, pro
     lines = [
         f"# bodyimage_lite report: profile `{profile_name}`",
         "",
-        f"Training: {cfg.iterations} iterations of batch {cfg.batch_size}, {cfg.filters} filters, LR "
+        f"Training: {cfg.iterations} iterations of batch {cfg.batch_size}, {cfg.filters} filters"
+        f"{'' if cfg.filters == PAPER_FILTERS else f' (the paper: {PAPER_FILTERS})'}, LR "
         f"{cfg.lr_start:g} -> {cfg.lr_end:g}, alpha 0 -> 1 over the first {percent(cfg.alpha_fraction, 0)}; "
         f"{env.get('device', '?')}{machine}, {env.get('precision', '?')}, "
         f"{timing.get('seconds_this_session', float('nan')) / 60:.1f} min "

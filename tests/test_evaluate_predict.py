@@ -67,6 +67,9 @@ def test_the_report_names_the_cpu_that_trained(small_dataset, tmp_path):
     env = json.loads((tmp_path / "run" / "environment.json").read_text())
     text = write_report(tmp_path / "run", metrics, cfg, 60.0, "ci").read_text()
     assert f"cpu ({env['cpu']['model']}: " in text and env["precision"] in text
+    assert "batch 8, 8 filters (the paper: 32), LR" in text  # a deviation from the paper's width says so
+    paper_wide = write_report(tmp_path / "run", metrics, profile("ci", filters=32), 60.0, "ci").read_text()
+    assert "batch 8, 32 filters, LR" in paper_wide
 
 
 def test_predict_cli_and_its_errors(tmp_path):
