@@ -6,10 +6,11 @@ Run:  .venv/bin/python benchmarks/bench_profiles.py [--candidate filters=16 ...]
 Each profile trains a throwaway network of its size for ``--seconds`` on the path ``train`` takes
 (``training.measure_speed``: the kit's memory layout, precision and micro-batch rule), ``--rounds`` times,
 interleaved (a shared machine drifts), and its median images/s is reported with its ratio to the base's,
-``quick32`` (the paper's 32 filters at batch 32: the quick profile until 16 filters won its budget). The last
-column is the budget at equal time: the images a candidate trains in the wall time of the base's 352 k, on
-this CPU at these threads (docs/experiments.md, "Time to quality at the quick profile's budget": 16 filters
-are compared there at equal CPU minutes). A candidate is the base with ``FIELD=VALUE`` changes (``config.TrainConfig``'s fields: ``filters=16``, ``batch_size=64``).
+``quick32`` (the paper's 32 filters at batch 32: the quick profile until 16 filters won its budget). The
+last column is the budget at equal time: the images a candidate trains in the wall time of the base's
+352 k, on this CPU at these threads (docs/experiments.md, "Time to quality at the quick profile's budget":
+16 filters are compared there at equal CPU minutes). A candidate is the base with ``FIELD=VALUE`` changes
+(``config.TrainConfig``'s fields: ``filters=16``, ``batch_size=64``).
 """
 
 from __future__ import annotations

@@ -13,7 +13,15 @@ from pathlib import Path
 import torch
 
 from bodyimage_lite import hardware
-from bodyimage_lite.config import PAPER_RESULTS, TEST_SEED, TRAIN_SEED, SettingError, TrainConfig, profile
+from bodyimage_lite.config import (
+    PAPER_RESULTS,
+    TEST_SEED,
+    TRAIN_SEED,
+    ModelConfig,
+    SettingError,
+    TrainConfig,
+    profile,
+)
 from bodyimage_lite.dataset import ensure_dataset
 from bodyimage_lite.evaluation import evaluate
 from bodyimage_lite.formatting import mean_std, percent
@@ -72,9 +80,6 @@ def results_table(metrics: dict) -> str:
     return "\n".join(rows)
 
 
-PAPER_FILTERS = TrainConfig().filters  # the paper's network width (the "paper" profile's)
-
-
 def write_report(run: Path, metrics: dict, cfg: TrainConfig, seconds: float, profile_name: str) -> Path:
     """``report.md`` in the run folder: the training, the table beside the paper, the figures."""
     timing = (read_json(run / "config.json") or {}).get("timing", {})
@@ -89,7 +94,7 @@ def write_report(run: Path, metrics: dict, cfg: TrainConfig, seconds: float, pro
         f"# bodyimage_lite report: profile `{profile_name}`",
         "",
         f"Training: {cfg.iterations} iterations of batch {cfg.batch_size}, {cfg.filters} filters"
-        f"{'' if cfg.filters == PAPER_FILTERS else f' (the paper: {PAPER_FILTERS})'}, LR "
+        f"{'' if cfg.filters == ModelConfig.filters else f' (the paper: {ModelConfig.filters})'}, LR "
         f"{cfg.lr_start:g} -> {cfg.lr_end:g}, alpha 0 -> 1 over the first {percent(cfg.alpha_fraction, 0)}; "
         f"{env.get('device', '?')}{machine}, {env.get('precision', '?')}, "
         f"{timing.get('seconds_this_session', float('nan')) / 60:.1f} min "

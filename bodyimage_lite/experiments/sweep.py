@@ -98,9 +98,9 @@ class RunSpec:
     ``train``, and ``score_on``, the set it is scored on (a validation set wherever runs are compared
     to choose among them, as in the ablation; never the test set then).
 
-    ``settings``: the training profile's name under ``"profile"`` (default ``quick32``, the experiments' base) and any
-    ``TrainConfig`` overrides (iterations, init, precision, device, ...); ``seed`` is the training
-    seed (initial weights, batch order), the data being the same for every seed. ``n_use``: train
+    ``settings``: the training profile's name under ``"profile"`` (default ``quick32``, the experiments'
+    base) and any ``TrainConfig`` overrides (iterations, init, precision, device, ...); ``seed`` is the
+    training seed (initial weights, batch order), the data being the same for every seed. ``n_use``: train
     on the first n samples of the training set only (0: all of them). ``stops``: iterations at which
     the run stops and its checkpoint is scored (a curve, :func:`_curve`); empty: scored once, at the end.
     """
