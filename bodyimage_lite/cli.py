@@ -476,7 +476,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--data", default="data/pepper_train.npz", help="training set (default data/pepper_train.npz)"
     )
     p.add_argument("--out", default="runs/error_branch", help="run folder (default runs/error_branch)")
-    p.add_argument("--profile", default="quick", choices=sorted(PROFILES), help="the run's profile (quick)")
+    p.add_argument(
+        "--profile",
+        default="quick32",
+        choices=sorted(PROFILES),
+        help="the run's profile (default quick32, the paper's network: the experiments' base)",
+    )
     p.add_argument("--until", type=int, default=1500, help="stop after this iteration (default 1500)")
     p.add_argument("--every", type=int, default=50, help="probe every this many iterations (default 50)")
     _add_train_overrides(p)

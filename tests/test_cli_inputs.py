@@ -296,3 +296,12 @@ def test_time_to_quality_makes_the_kit_s_training_set_when_it_is_missing(
         made == [(8000, 0)]
         and f"{missing} is missing: generating the training set (8000 samples, seed 0)" in out
     )
+
+
+def test_the_experiments_commands_default_to_the_experiments_base_profile():
+    """`train` and `reproduce` take the quick profile; the error-branch probe, whose documented runs are
+    the paper's network's, takes quick32 (config.PROFILES), so a new quick profile does not change them."""
+    parser = cli.build_parser()
+    assert parser.parse_args(["train", "--out", "r"]).profile == "quick"
+    assert parser.parse_args(["reproduce"]).profile == "quick"
+    assert parser.parse_args(["error-branch"]).profile == "quick32"

@@ -1,8 +1,8 @@
 """Why the error branch dies at a high LR: its layers watched along a real run.
 
-A run of the quick profile at LR >= 3e-3 loses its error branch (docs/experiments.md, "Time to quality"):
-ê becomes 0 for every pixel, so the branch's final ReLU passes no gradient and the run cannot recover
-(training.DeadErrorBranchError). To see which layer goes first and at which step, the run is trained as
+A run of the paper's network at batch 32 (profile ``quick32``) at LR >= 3e-3 loses its error branch
+(docs/experiments.md, "Time to quality"): ê becomes 0 for every pixel, so the branch's final ReLU passes
+no gradient and the run cannot recover (training.DeadErrorBranchError). To see which layer goes first and at which step, the run is trained as
 usual (the kit's one training loop) but stopped every ``every`` iterations (``until=``, which writes a
 checkpoint; a resumed run is the same run to the bit); at each stop the checkpoint's network is probed on
 a fixed batch of training motor states:
