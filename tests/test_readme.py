@@ -20,12 +20,14 @@ When a sentence that holds a copy is reworded, update its pattern in COPIES.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 from pathlib import Path
 
 import pytest
 
+from bodyimage_lite.config import profile
 from bodyimage_lite.formatting import mean_std, percent  # "89.3 %"; "89.3 ± 16.3 %" of a summary
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -321,6 +323,19 @@ def test_the_readme_results_table_is_metrics_json():
             assert rows[label][at] == want, (
                 f"README results table, {label!r}, {name}: {rows[label][at]!r}, but its metrics.json gives {want!r}"
             )
+
+
+def test_the_shipped_quick_scores_are_the_quick_profiles():
+    """data/pretrained/quick/metrics.json was trained with config.PROFILES["quick"] (every setting but where
+    checkpoints are written), so a changed profile cannot keep an old profile's numbers in the README."""
+    trained = json.loads(QUICK_METRICS.read_text(encoding="utf-8"))["training"]["train_config"]
+    quick = dataclasses.asdict(profile("quick"))
+    differ = {
+        k: (trained.get(k), v) for k, v in quick.items() if k != "checkpoint_every" and trained.get(k) != v
+    }
+    assert not differ, (
+        f"data/pretrained/quick/metrics.json was trained with other settings (its, the profile's): {differ}"
+    )
 
 
 @pytest.mark.parametrize(
