@@ -451,7 +451,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--profile",
         default="quick",
         choices=sorted(PROFILES),
-        help="paper (50k x 100), quick (a class's CPU, default) or ci (seconds)",
+        help="paper (50k x 100), quick (a class's CPU, default: 16 filters, 33k x 32), quick32 (the "
+        "experiments' base: the paper's network, 11k x 32), lesson or ci (seconds)",
     )
     again = p.add_mutually_exclusive_group()
     again.add_argument(
@@ -475,7 +476,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--data", default="data/pepper_train.npz", help="training set (default data/pepper_train.npz)"
     )
     p.add_argument("--out", default="runs/error_branch", help="run folder (default runs/error_branch)")
-    p.add_argument("--profile", default="quick", choices=sorted(PROFILES), help="the run's profile (quick)")
+    p.add_argument(
+        "--profile",
+        default="quick32",
+        choices=sorted(PROFILES),
+        help="the run's profile (default quick32, the paper's network: the experiments' base)",
+    )
     p.add_argument("--until", type=int, default=1500, help="stop after this iteration (default 1500)")
     p.add_argument("--every", type=int, default=50, help="probe every this many iterations (default 50)")
     _add_train_overrides(p)
