@@ -17,6 +17,7 @@ import numpy as np
 
 from bodyimage_lite.backgrounds import SOURCES, background_samples
 from bodyimage_lite.config import (
+    EXPERIMENTS_PROFILE,
     N_TEST,
     N_TRAIN,
     N_VALIDATION,
@@ -478,7 +479,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs/error_branch", help="run folder (default runs/error_branch)")
     p.add_argument(
         "--profile",
-        default="quick32",
+        default=EXPERIMENTS_PROFILE,
         choices=sorted(PROFILES),
         help="the run's profile (default quick32, the paper's network: the experiments' base)",
     )

@@ -195,6 +195,10 @@ PROFILES: dict[str, TrainConfig] = {
 }
 
 
+# The profile every experiment's runs change one thing of (its name, for run settings and flags' defaults).
+EXPERIMENTS_PROFILE = "quick32"
+
+
 class SettingError(ValueError):
     """A setting has a value the kit cannot use; ``setting`` names it (e.g. ``"lr_start"``).
 

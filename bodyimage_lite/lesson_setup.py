@@ -23,7 +23,7 @@ import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 
 from bodyimage_lite import runs
-from bodyimage_lite.config import TEST_SEED, TRAIN_SEED, ThresholdConfig, profile
+from bodyimage_lite.config import EXPERIMENTS_PROFILE, TEST_SEED, TRAIN_SEED, ThresholdConfig, profile
 from bodyimage_lite.dataset import DatasetError, ensure_dataset, load_dataset
 from bodyimage_lite.figures import LESSON_STYLE, projector_png
 from bodyimage_lite.simulator import require_simulator, simulator_missing
@@ -204,7 +204,7 @@ def lesson_model(train_ds=None, fast=None, run_dir=None, prefer_pretrained=True,
         train_ds, _ = lesson_data(fast, verbose=False, progress=progress)
     name = "ci" if fast else "small"
     run = Path(run_dir) if run_dir is not None else RUN_CACHE / f"{name}_n{len(train_ds)}"
-    cfg = profile("ci") if fast else profile("quick32", **SMALL_PROFILE)
+    cfg = profile("ci") if fast else profile(EXPERIMENTS_PROFILE, **SMALL_PROFILE)
     same = _same_training(run, cfg, train_ds)
     made = not (same and runs.is_finished(run))
     if run.exists() and not same:

@@ -14,7 +14,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from bodyimage_lite.config import PAPER_THRESHOLD, TRAIN_SEED, VALIDATION_SEED, SettingError
+from bodyimage_lite.config import (
+    EXPERIMENTS_PROFILE,
+    PAPER_THRESHOLD,
+    TRAIN_SEED,
+    VALIDATION_SEED,
+    SettingError,
+)
 from bodyimage_lite.experiments.sweep import DataSpec, RunSpec, run_sweep, seed_cell, seed_summary
 from bodyimage_lite.runs import write_json, write_text
 
@@ -80,7 +86,12 @@ def ablation_sweep(
         if only and v.name not in only:
             continue
         train, val = _data(data_dir, v.data, n_train, n_val)
-        settings = {"profile": "quick32", "iterations": iterations, "checkpoint_every": 500, **v.train}
+        settings = {
+            "profile": EXPERIMENTS_PROFILE,
+            "iterations": iterations,
+            "checkpoint_every": 500,
+            **v.train,
+        }
         if device:
             settings["device"] = device
         for seed in range(seeds):

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bodyimage_lite.config import TEST_SEED, TRAIN_SEED, SettingError, ThresholdConfig
+from bodyimage_lite.config import EXPERIMENTS_PROFILE, TEST_SEED, TRAIN_SEED, SettingError, ThresholdConfig
 from bodyimage_lite.dataset import parse_size
 from bodyimage_lite.experiments.sweep import DataSpec, RunSpec, run_sweep, seed_cell, seed_summary
 from bodyimage_lite.figures import sample_efficiency_figure, save_figure
@@ -120,7 +120,7 @@ def babbling_sweep(
             )
             for split, n, seed in (("train", sizes[-1], TRAIN_SEED), ("test", n_test, TEST_SEED))
         )
-        settings = {"profile": "quick32", "iterations": iterations, "checkpoint_every": 500}
+        settings = {"profile": EXPERIMENTS_PROFILE, "iterations": iterations, "checkpoint_every": 500}
         if device:
             settings["device"] = device
         for n in sizes:

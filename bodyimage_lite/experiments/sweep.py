@@ -41,7 +41,7 @@ from threadpoolctl import threadpool_limits
 from tqdm.auto import tqdm
 
 from bodyimage_lite import formatting, hardware
-from bodyimage_lite.config import SettingError, profile
+from bodyimage_lite.config import EXPERIMENTS_PROFILE, SettingError, profile
 from bodyimage_lite.dataset import check_dataset, ensure_dataset, load_dataset
 from bodyimage_lite.evaluation import evaluate, score_model
 from bodyimage_lite.runs import (
@@ -117,7 +117,7 @@ class RunSpec:
     def config(self):
         """The run's TrainConfig."""
         s = dict(self.settings)
-        return profile(s.pop("profile", "quick32"), seed=self.seed, **s)
+        return profile(s.pop("profile", EXPERIMENTS_PROFILE), seed=self.seed, **s)
 
     @property
     def label(self) -> str:

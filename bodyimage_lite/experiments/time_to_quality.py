@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from bodyimage_lite.config import SettingError, profile
+from bodyimage_lite.config import EXPERIMENTS_PROFILE, SettingError, profile
 from bodyimage_lite.experiments.sweep import DataSpec, RunSpec, run_sweep
 from bodyimage_lite.figures import save_figure, time_to_quality_figure
 from bodyimage_lite.runs import read_json, write_json
@@ -97,7 +97,7 @@ def run_time_to_quality(
     train, val = DataSpec.of(train_path), DataSpec.of(val_path)
     specs = []
     for s in schedules:
-        batch = s.train.get("batch_size", profile("quick32").batch_size)
+        batch = s.train.get("batch_size", profile(EXPERIMENTS_PROFILE).batch_size)
         iterations = images // batch
         if iterations < points:  # each point needs an iteration of its own
             raise SettingError(
@@ -106,7 +106,12 @@ def run_time_to_quality(
                 "images",
             )
         # checkpoints only at the stops (train writes one whenever it stops)
-        settings = {"profile": "quick32", **s.train, "iterations": iterations, "checkpoint_every": 10**9}
+        settings = {
+            "profile": EXPERIMENTS_PROFILE,
+            **s.train,
+            "iterations": iterations,
+            "checkpoint_every": 10**9,
+        }
         if device:
             settings["device"] = device
         stops = tuple(round(iterations * (i + 1) / points) for i in range(points))
