@@ -207,7 +207,7 @@ for it in (0, 12_500, 25_000, 49_999):
 # | profile | iterations × batch | images | LR peak | 2-core Xeon with AMX-BF16 | 2-core EPYC, AVX2 only |
 # |---|---|---|---|---|---|
 # | `paper`: the pretrained model | 50,000 × 100 | 5 M | 1e-3 | about 4.5-6 h at the 240-330 images/s it was trained at on 2 threads; 89.3 % mask match | about 21 h (66 images/s) |
-# | `quick` (`make reproduce`), 16 filters | 33,000 × 32 | 1.06 M | 2e-3 | not measured | about 90 min of training expected (197 images/s on 2 threads); 84.6 % mask match (86.5 % on the validation set) |
+# | `quick` (`make reproduce`), 16 filters | 33,000 × 32 | 1.06 M | 2e-3 | not measured | 91 min of training measured in a fresh clone (2 threads), 83.8 % mask match; the shipped run of the same settings 84.6 % (86.5 % on the validation set) |
 # | `quick32`, the paper's 32 filters (the quick profile until 2026-12-24) | 11,000 × 32 | 352 k | 2e-3 | 16.8 min measured; 82.4 % mask match | 94 min of training measured (81.5 % mask match; docs/speed.md) |
 # | `lesson` (section 4), 30 × 40 images, 16 filters | 3,500 × 32 | 112 k | 2e-3 | not measured | 3.8 min measured |
 #

@@ -34,6 +34,8 @@ ROOT = Path(__file__).resolve().parents[1]
 METRICS = ROOT / "data" / "pretrained" / "metrics.json"
 # the quick profile's scores on the same test set (docs/experiments.md, "Choosing the quick profile")
 QUICK_METRICS = ROOT / "data" / "pretrained" / "quick" / "metrics.json"
+# `make reproduce` in a fresh clone, its runs/quick/ kept (docs/speed.md, "The two commands, end to end")
+REPRODUCED_METRICS = ROOT / "data" / "pretrained" / "quick" / "make_reproduce" / "metrics.json"
 README = ROOT / "README.md"
 # The files that repeat the headline numbers (the instructor notebooks are generated from the sources).
 FILES = sorted(
@@ -336,6 +338,22 @@ def test_the_shipped_quick_scores_are_the_quick_profiles():
     assert not differ, (
         f"data/pretrained/quick/metrics.json was trained with other settings (its, the profile's): {differ}"
     )
+
+
+def test_the_readmes_fresh_clone_scores_are_make_reproduces():
+    """The README's sentence on what `make reproduce` scored in a fresh clone is the kept run's metrics.json,
+    and that run trained the quick profile's settings."""
+    m = json.loads(REPRODUCED_METRICS.read_text(encoding="utf-8"))
+    s = _summaries(m)
+    want = f"it scored {mean_std(s['mask'])} and {mean_std(s['appearance'])}"
+    assert want in " ".join(_read(README).split()), (
+        f"README.md no longer says {want!r} (the kept run's scores)"
+    )
+    trained = m["training"]["train_config"]
+    quick = dataclasses.asdict(profile("quick"))
+    assert {k: trained.get(k) for k in quick if k != "checkpoint_every"} == {
+        k: v for k, v in quick.items() if k != "checkpoint_every"
+    }, "data/pretrained/quick/make_reproduce/ was trained with other settings than the quick profile's"
 
 
 @pytest.mark.parametrize(
