@@ -481,7 +481,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--profile",
         default=EXPERIMENTS_PROFILE,
         choices=sorted(PROFILES),
-        help="the run's profile (default quick32, the paper's network: the experiments' base)",
+        help=f"the run's profile (default {EXPERIMENTS_PROFILE}, the paper's network: the experiments' base)",
     )
     p.add_argument("--until", type=int, default=1500, help="stop after this iteration (default 1500)")
     p.add_argument("--every", type=int, default=50, help="probe every this many iterations (default 50)")

@@ -327,14 +327,20 @@ def test_the_readme_results_table_is_metrics_json():
             )
 
 
+def _not_the_quick_profiles(m: dict) -> dict:
+    """The settings a metrics.json's run was trained with that differ from config.PROFILES["quick"]'s (all but
+    where checkpoints are written): {setting: (the run's, the profile's)}."""
+    trained = m["training"]["train_config"]
+    quick = dataclasses.asdict(profile("quick"))
+    return {
+        k: (trained.get(k), v) for k, v in quick.items() if k != "checkpoint_every" and trained.get(k) != v
+    }
+
+
 def test_the_shipped_quick_scores_are_the_quick_profiles():
     """data/pretrained/quick/metrics.json was trained with config.PROFILES["quick"] (every setting but where
     checkpoints are written), so a changed profile cannot keep an old profile's numbers in the README."""
-    trained = json.loads(QUICK_METRICS.read_text(encoding="utf-8"))["training"]["train_config"]
-    quick = dataclasses.asdict(profile("quick"))
-    differ = {
-        k: (trained.get(k), v) for k, v in quick.items() if k != "checkpoint_every" and trained.get(k) != v
-    }
+    differ = _not_the_quick_profiles(json.loads(QUICK_METRICS.read_text(encoding="utf-8")))
     assert not differ, (
         f"data/pretrained/quick/metrics.json was trained with other settings (its, the profile's): {differ}"
     )
@@ -349,11 +355,10 @@ def test_the_readmes_fresh_clone_scores_are_make_reproduces():
     assert want in " ".join(_read(README).split()), (
         f"README.md no longer says {want!r} (the kept run's scores)"
     )
-    trained = m["training"]["train_config"]
-    quick = dataclasses.asdict(profile("quick"))
-    assert {k: trained.get(k) for k in quick if k != "checkpoint_every"} == {
-        k: v for k, v in quick.items() if k != "checkpoint_every"
-    }, "data/pretrained/quick/make_reproduce/ was trained with other settings than the quick profile's"
+    differ = _not_the_quick_profiles(m)
+    assert not differ, (
+        f"data/pretrained/quick/make_reproduce/ was trained with other settings (its, the profile's): {differ}"
+    )
 
 
 @pytest.mark.parametrize(
