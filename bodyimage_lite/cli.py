@@ -52,8 +52,13 @@ from bodyimage_lite.experiments.sample_efficiency import (
     run_sample_efficiency,
 )
 from bodyimage_lite.experiments.sweep import ENGINES, check_engine
-from bodyimage_lite.experiments.time_to_quality import SCHEDULES, run_time_to_quality
-from bodyimage_lite.figures import background_stats_figure, dataset_figure, save_figure
+from bodyimage_lite.experiments.time_to_quality import SCHEDULES, combine_curves, run_time_to_quality
+from bodyimage_lite.figures import (
+    background_stats_figure,
+    dataset_figure,
+    save_figure,
+    time_to_quality_figure,
+)
 from bodyimage_lite.formatting import percent
 from bodyimage_lite.inference import predict, predict_file
 from bodyimage_lite.meshes import setup_pepper
@@ -310,6 +315,12 @@ def _cmd_time_to_quality(args) -> None:
         args.data, args.val, args.out, args.images, args.points, only, seeds=args.seeds, **_sweep_kwargs(args)
     )
     print(f"wrote {Path(args.out) / 'time_to_quality.json'} and {Path(args.out) / 'time_to_quality.png'}")
+
+
+def _cmd_time_to_quality_figure(args) -> None:
+    results = combine_curves(args.files, args.curves)
+    save_figure(time_to_quality_figure(results), args.out)
+    print(f"wrote {args.out} ({len(results['curves'])} curves)")
 
 
 def _add_train_overrides(p) -> None:
@@ -604,6 +615,22 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _sweep_arguments(p)
     p.set_defaults(func=_cmd_time_to_quality)
+
+    p = sub.add_parser(
+        "time-to-quality-figure",
+        help="draw the curves of several time-to-quality sweeps (other budgets) in one figure",
+    )
+    p.add_argument(
+        "files", nargs="+", help="time_to_quality.json files (the first one's budget is the plain one)"
+    )
+    p.add_argument(
+        "--curves",
+        nargs="+",
+        metavar="KEY",
+        help="curves to draw by run folder, in this order (quick, filters16-seed1; default all)",
+    )
+    p.add_argument("--out", required=True, help="the figure (.png)")
+    p.set_defaults(func=_cmd_time_to_quality_figure)
     return ap
 
 

@@ -305,3 +305,19 @@ def test_the_experiments_commands_default_to_the_experiments_base_profile():
     assert parser.parse_args(["train", "--out", "r"]).profile == "quick"
     assert parser.parse_args(["reproduce"]).profile == "quick"
     assert parser.parse_args(["error-branch"]).profile == "quick32"
+
+
+def test_time_to_quality_figure(bodyimage, tmp_path):
+    refused(
+        bodyimage("time-to-quality-figure", tmp_path / "none.json", "--out", tmp_path / "f.png"),
+        "does not exist",
+    )
+    sweep = {"images": 100, "points": 1, "curves": {}}
+    (tmp_path / "t.json").write_text(json.dumps(sweep))
+    refused(
+        bodyimage(
+            "time-to-quality-figure", tmp_path / "t.json", "--curves", "quick", "--out", tmp_path / "f.png"
+        ),
+        "(command line: --curves)",
+    )
+    assert not (tmp_path / "f.png").exists()

@@ -3,10 +3,13 @@
 import dataclasses
 import itertools
 import json
+import re
 import time
+from pathlib import Path
 
 import pytest
 
+from bodyimage_lite import cli
 from bodyimage_lite.config import SettingError, profile
 from bodyimage_lite.experiments import sweep
 from bodyimage_lite.experiments import time_to_quality as ttq
@@ -108,3 +111,55 @@ def test_a_run_log_names_its_seed_once():
     spec = sweep.RunSpec("ema, seed 1", 1, "r", None, None, {})
     assert spec.label == "ema, seed 1"
     assert sweep.RunSpec("ema", 0, "r", None, None, {}).label == "ema, seed 0"
+
+
+def _sweep_file(path, images, points, names):
+    curve = {
+        "iteration": [1],
+        "minutes": [1.0],
+        "mask_match": [0.8],
+        "appearance_match": [0.97],
+        "died": None,
+    }
+    path.write_text(json.dumps({"images": images, "points": points, "curves": dict.fromkeys(names, curve)}))
+    return path
+
+
+def test_a_curve_is_keyed_by_its_run_folder():
+    assert ttq.curve_key("16 filters") == "filters16"
+    assert ttq.curve_key("16 filters, seed 1") == "filters16-seed1"
+    assert ttq.curve_key("16 filters, cosine LR, seed 12") == "filters16-cosine-seed12"
+    assert ttq.curve_key("mine") == "mine"  # a curve of a schedule the kit does not have
+
+
+def test_curves_of_two_budgets_are_drawn_together_by_key(tmp_path):
+    short = _sweep_file(
+        tmp_path / "a.json", 352_000, 8, ["quick: LR 2e-3, batch 32", "cosine LR 2e-3 -> 1e-5"]
+    )
+    longer = _sweep_file(tmp_path / "b.json", 1_056_000, 12, ["16 filters", "16 filters, seed 1"])
+    results = ttq.combine_curves([short, longer], ["filters16-seed1", "quick"])
+    assert (results["images"], results["points"]) == (352_000, 8)  # the first file's budget
+    assert list(results["curves"]) == ["16 filters, seed 1 (1056 k images)", "quick: LR 2e-3, batch 32"]
+    assert results["curves"]["quick: LR 2e-3, batch 32"]["points"] == 8
+    assert results["curves"]["16 filters, seed 1 (1056 k images)"]["images"] == 1_056_000
+    assert len(ttq.combine_curves([short, longer])["curves"]) == 4  # all, file by file
+    with pytest.raises(
+        SettingError, match=r"no curve filters16-cosine in .*they hold quick, cosine, filters16"
+    ):
+        ttq.combine_curves([short, longer], ["quick", "filters16-cosine"])
+    with pytest.raises(SettingError, match=r"curve quick is in .*a\.json and in .*a\.json"):
+        ttq.combine_curves([short, short])
+    with pytest.raises(SettingError, match=r"missing\.json does not exist; a sweep writes it"):
+        ttq.combine_curves([short, tmp_path / "missing.json"])
+
+
+def test_the_docs_time_to_quality_figures_commands_find_their_curves():
+    """Each `bodyimage time-to-quality-figure ...` in docs/experiments.md names shipped files and curves."""
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "docs" / "experiments.md").read_text()
+    commands = re.findall(r"`bodyimage\s+time-to-quality-figure\s+([^`]+)`", text)
+    assert commands
+    for command in commands:
+        args = cli.build_parser().parse_args(["time-to-quality-figure", *command.split()])
+        results = ttq.combine_curves([root / f for f in args.files], args.curves)
+        assert len(results["curves"]) == len(args.curves) and (root / args.out).exists()

@@ -129,3 +129,50 @@ def run_time_to_quality(
     write_json(out / "time_to_quality.json", results)
     save_figure(time_to_quality_figure(results), out / "time_to_quality.png")
     return results
+
+
+def curve_key(name: str) -> str:
+    """The run folder (``--only`` key, with ``-seedk``) of a curve named as :func:`run_time_to_quality`
+    names it: ``"16 filters, seed 1"`` -> ``"filters16-seed1"``. A name no schedule has is its own key."""
+    for s in SCHEDULES:
+        if name == s.name:
+            return s.key
+        seed = name.removeprefix(f"{s.name}, seed ")
+        if seed != name and seed.isdigit():
+            return f"{s.key}-seed{seed}"
+    return name
+
+
+def combine_curves(paths, keys=None) -> dict:
+    """The curves of several sweeps (their ``time_to_quality.json``) as one results dict for
+    :func:`bodyimage_lite.figures.time_to_quality_figure`. Each curve keeps its own ``images`` and
+    ``points``; one of another budget than the first file's is labelled with it ("16 filters (1056 k
+    images)"). ``keys``: the curves to keep, by run folder (``quick``, ``filters16-seed1``), in this order;
+    default all, file by file."""
+    if not paths:
+        raise SettingError("give one or more time_to_quality.json files")
+    results, found = None, {}
+    for path in map(Path, paths):
+        sweep = read_json(path)
+        if sweep is None:
+            raise SettingError(
+                f"{path} does not exist; a sweep writes it: bodyimage time-to-quality --out {path.parent}"
+            )
+        results = results or {"images": sweep["images"], "points": sweep["points"], "curves": {}}
+        other = (sweep["images"], sweep["points"]) != (results["images"], results["points"])
+        for name, c in sweep["curves"].items():
+            key = curve_key(name)
+            if key in found:
+                raise SettingError(f"curve {key} is in {found[key][0]} and in {path}; give each file once")
+            label = f"{name} ({sweep['images'] // 1000} k images)" if other else name
+            found[key] = (path, label, {**c, "images": sweep["images"], "points": sweep["points"]})
+    missing = [k for k in keys or () if k not in found]
+    if missing:
+        raise SettingError(
+            f"no curve {', '.join(missing)} in {', '.join(map(str, paths))}; they hold {', '.join(found)}",
+            "curves",
+        )
+    for key in keys or found:
+        _, label, c = found[key]
+        results["curves"][label] = c
+    return results
