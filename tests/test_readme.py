@@ -382,6 +382,9 @@ COINCIDENCES = [
     ("docs/experiments.md", "(159 min) | 82.8 % |"),  # ema seed 0 at 308 k, beside seed 1
     ("docs/experiments.md", "the two seeds' mean (82.8 %)"),  # ema's mean at 352 k
     ("docs/experiments.md", "| 82.8 % (seed 0 83.7 %"),  # the same, in the table of levers
+    ("docs/experiments.md", "| 82.8 % (seed 0 83.5 %"),  # cosine's two seeds' mean, in the table of levers
+    ("docs/experiments.md", "82.8 % / 97.1 %, T = 0.103 (75 min)"),  # filters16-cosine at 528 k
+    ("docs/experiments.md", "82.8 % / 97.2 %, T = 0.085 (87 min)"),  # and at 616 k
 ]
 
 

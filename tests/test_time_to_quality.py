@@ -162,4 +162,20 @@ def test_the_docs_time_to_quality_figures_commands_find_their_curves():
     for command in commands:
         args = cli.build_parser().parse_args(["time-to-quality-figure", *command.split()])
         results = ttq.combine_curves([root / f for f in args.files], args.curves)
-        assert len(results["curves"]) == len(args.curves) and (root / args.out).exists()
+        assert len(results["curves"]) == len(args.curves or results["curves"]) > 0
+        assert (root / args.out).exists()
+
+
+@pytest.mark.parametrize("budget", ["352k", "1056k"])
+def test_the_docs_time_to_quality_tables_are_the_shipped_curves(budget):
+    """Every point of a shipped curve at the quick profile's budgets is a row of docs/experiments.md, as
+    the table writes it: mask / appearance on validation, T, training CPU minutes."""
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "docs" / "experiments.md").read_text().replace("**", "")
+    sweep = json.loads((root / f"data/pretrained/time_to_quality/time_to_quality_{budget}.json").read_text())
+    for name, c in sweep["curves"].items():
+        points = zip(c["mask_match"], c["appearance_match"], c["threshold"], c["minutes"], strict=True)
+        for mask, appearance, t, minutes in points:
+            if mask is not None:
+                row = f"{100 * mask:.1f} % / {100 * appearance:.1f} %, T = {t:.3f} ({minutes:.0f} min)"
+                assert row in text, f"{name}: {row}"
