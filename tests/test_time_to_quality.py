@@ -151,6 +151,12 @@ def test_curves_of_two_budgets_are_drawn_together_by_key(tmp_path):
         ttq.combine_curves([short, short])
     with pytest.raises(SettingError, match=r"missing\.json does not exist; a sweep writes it"):
         ttq.combine_curves([short, tmp_path / "missing.json"])
+    (tmp_path / "metrics.json").write_text(json.dumps({"mask_match_mean": 0.8}))
+    with pytest.raises(SettingError, match=r"metrics\.json is not a sweep's time_to_quality\.json"):
+        ttq.combine_curves([tmp_path / "metrics.json"])
+    (tmp_path / "t.png").write_bytes(b"\x89PNG\r\n\x1a\n\xff")
+    with pytest.raises(SettingError, match=r"t\.png is not a sweep's"):
+        ttq.combine_curves([tmp_path / "t.png"])
 
 
 def test_the_docs_time_to_quality_figures_commands_find_their_curves():

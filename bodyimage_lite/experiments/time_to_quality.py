@@ -153,11 +153,16 @@ def combine_curves(paths, keys=None) -> dict:
         raise SettingError("give one or more time_to_quality.json files")
     results, found = None, {}
     for path in map(Path, paths):
-        sweep = read_json(path)
+        try:
+            sweep = read_json(path)
+        except ValueError:  # not text, or not JSON (a figure given for its data)
+            sweep = {}
         if sweep is None:
             raise SettingError(
                 f"{path} does not exist; a sweep writes it: bodyimage time-to-quality --out {path.parent}"
             )
+        if not (isinstance(sweep, dict) and {"images", "points", "curves"} <= sweep.keys()):
+            raise SettingError(f"{path} is not a sweep's time_to_quality.json (no images, points and curves)")
         results = results or {"images": sweep["images"], "points": sweep["points"], "curves": {}}
         other = (sweep["images"], sweep["points"]) != (results["images"], results["points"])
         for name, c in sweep["curves"].items():
