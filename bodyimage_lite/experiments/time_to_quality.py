@@ -82,9 +82,9 @@ def run_time_to_quality(
     ``train_path``, ``val_path``: the data set files (the validation set made if missing is the
     caller's job). The schedules are one sweep (``experiments.sweep``: ``engine``, ``address``,
     ``workers`` as there), each run a curve. ``seeds``: training seeds of every schedule (the data are the
-    same); seed 0's curve is the schedule's name and folder, seed k's adds ", seed k" and "-seedk". Returns {"images", "points", "curves": {name:
-    {"iteration", "minutes", "mask_match", "appearance_match", "threshold"} lists, "died": None or a
-    message}}; a point where no body mode was found yet has mask match None.
+    same); each seed's curve and folder are named by :func:`curve_name_and_key`. Returns {"images",
+    "points", "curves": {name: {"iteration", "minutes", "mask_match", "appearance_match", "threshold"}
+    lists, "died": None or a message}}; a point where no body mode was found yet has mask match None.
     """
     if not seeds or any(int(k) < 0 for k in seeds):
         raise SettingError(f"seeds must be one or more training seeds >= 0; got {list(seeds)}", "seeds")
@@ -116,7 +116,7 @@ def run_time_to_quality(
             settings["device"] = device
         stops = tuple(round(iterations * (i + 1) / points) for i in range(points))
         for seed in seeds:
-            name, key = (s.name, s.key) if seed == 0 else (f"{s.name}, seed {seed}", f"{s.key}-seed{seed}")
+            name, key = curve_name_and_key(s, seed)
             specs.append(
                 RunSpec(name, int(seed), str((out / key).resolve()), train, val, settings, stops=stops)
             )
@@ -131,15 +131,22 @@ def run_time_to_quality(
     return results
 
 
+def curve_name_and_key(s: Schedule, seed: int) -> tuple[str, str]:
+    """A schedule's curve name and run folder for a training seed: seed 0's are the schedule's own,
+    seed k's add ", seed k" and "-seedk" ("16 filters, seed 1", "filters16-seed1")."""
+    return (s.name, s.key) if seed == 0 else (f"{s.name}, seed {seed}", f"{s.key}-seed{seed}")
+
+
 def curve_key(name: str) -> str:
-    """The run folder (``--only`` key, with ``-seedk``) of a curve named as :func:`run_time_to_quality`
-    names it: ``"16 filters, seed 1"`` -> ``"filters16-seed1"``. A name no schedule has is its own key."""
+    """The run folder of a curve named by :func:`curve_name_and_key`: ``"16 filters, seed 1"`` ->
+    ``"filters16-seed1"``. A name no schedule has is its own key."""
+    last = name.rsplit(" ", 1)[-1]
+    seeds = (0, int(last)) if last.isdigit() else (0,)
     for s in SCHEDULES:
-        if name == s.name:
-            return s.key
-        seed = name.removeprefix(f"{s.name}, seed ")
-        if seed != name and seed.isdigit():
-            return f"{s.key}-seed{seed}"
+        for seed in seeds:
+            named, key = curve_name_and_key(s, seed)
+            if named == name:
+                return key
     return name
 
 
